@@ -1,0 +1,23 @@
+# Both targets create .venv and install the project into it the first time (or when
+# pyproject.toml changes); after that they only run.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: bench test clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+bench: $(STAMP)
+	$(VENV)/bin/python benchmarks/plant.py
+	$(VENV)/bin/mrs dyno --damper rd1005 --freq 1.59 --amplitude 0.005 --volts 0 1.25 2.5 5 --plot out/dyno-rd1005.png
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest
+
+clean:
+	rm -rf $(VENV) out

@@ -1,0 +1,1 @@
+"""The emulated MTB MRS board: chip models, sensors and the plant simulator."""

@@ -1,0 +1,1 @@
+"""Chip-level models of the MTB MRS board's parts."""

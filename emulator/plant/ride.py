@@ -1,0 +1,30 @@
+"""What a bike rides through: a road at a speed and a rider, as plant inputs over time."""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from emulator.plant import layout as L
+from emulator.plant.road import Flat
+from emulator.plant.rider import Still
+
+
+@dataclass
+class Ride:
+    """Road under the wheels at ``speed_ms`` (front wheel at ``start_m`` at t = 0) and rider."""
+    road: object = field(default_factory=Flat)
+    speed_ms: float = 5.0
+    rider: object = field(default_factory=Still)
+    start_m: float = 0.0
+
+    def inputs(self, t, wheelbase_m):
+        """Input vectors (len(t), NINPUT) at times t: the rear wheel is one wheelbase behind."""
+        t = np.asarray(t, dtype=float)
+        xf = self.start_m + self.speed_ms * t
+        xr = xf - wheelbase_m
+        out = np.empty(t.shape + (L.NINPUT,))
+        out[..., L.RF] = self.road.height(xf)
+        out[..., L.RFD] = self.speed_ms * self.road.slope(xf)
+        out[..., L.RR] = self.road.height(xr)
+        out[..., L.RRD] = self.speed_ms * self.road.slope(xr)
+        out[..., L.C1], out[..., L.C2], out[..., L.C3] = self.rider.forces(t)
+        return out

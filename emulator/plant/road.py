@@ -1,0 +1,86 @@
+"""Road profiles under the wheels: height z(x) and slope dz/dx along the trail.
+
+The front wheel is at distance x = x0 + v·t, the rear wheel one wheelbase behind, so the
+rear input is the front one delayed by τ = wheelbase / v (DESIGN.md §4).
+
+- ``HalfSineBump``: a single bump (or, with a negative height, a dip).
+- ``Iso8608``: a random road of an ISO 8608 class as a sum of harmonics with seeded random
+  phases, displacement PSD Gd(n) = Gd(n0)·(n/n0)^-2 with n0 = 0.1 cycles/m and Gd(n0) the
+  class's *geometric mean* value (16·4^k × 10⁻⁶ m³ for classes A, B, …; not the class's
+  upper limit, which is twice that).
+- ``Profile``: piecewise-linear samples (x_m, z_m), e.g. from a CSV.
+- ``Flat``: z = 0.
+"""
+import numpy as np
+
+ISO8608_GD_N0 = {c: 16e-6 * 4 ** k for k, c in enumerate("ABCDEFGH")}
+N0 = 0.1
+
+
+class Flat:
+    def height(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+    def slope(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+
+class HalfSineBump:
+    """A half sine of ``height_m`` over ``length_m``, starting at ``start_m``."""
+
+    def __init__(self, height_m=0.05, length_m=0.3, start_m=1.0):
+        self.h, self.l, self.x0 = height_m, length_m, start_m
+
+    def _phase(self, x):
+        xi = (np.asarray(x, dtype=float) - self.x0) / self.l
+        return xi, (xi > 0.0) & (xi < 1.0)
+
+    def height(self, x):
+        xi, on = self._phase(x)
+        return np.where(on, self.h * np.sin(np.pi * xi), 0.0)
+
+    def slope(self, x):
+        xi, on = self._phase(x)
+        return np.where(on, self.h * np.pi / self.l * np.cos(np.pi * xi), 0.0)
+
+
+class Iso8608:
+    """ISO 8608 random road of class ``road_class`` between n_min and n_max cycles/m."""
+
+    def __init__(self, road_class="C", seed=0, n_min=0.05, n_max=10.0, harmonics=400):
+        if road_class not in ISO8608_GD_N0:
+            raise ValueError(f"unknown ISO 8608 class {road_class!r}; valid: A-H")
+        edges = np.geomspace(n_min, n_max, harmonics + 1)
+        n = np.sqrt(edges[1:] * edges[:-1])
+        gd = ISO8608_GD_N0[road_class] * (n / N0) ** -2
+        self.k = 2.0 * np.pi * n
+        self.amp = np.sqrt(2.0 * gd * np.diff(edges))
+        self.phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, harmonics)
+        # the road starts at height 0 so that a ride starts from static equilibrium
+        self.offset = float(np.sum(self.amp * np.cos(self.phase)))
+
+    def _arg(self, x):
+        return np.multiply.outer(np.asarray(x, dtype=float), self.k) + self.phase
+
+    def height(self, x):
+        return np.cos(self._arg(x)) @ self.amp - self.offset
+
+    def slope(self, x):
+        return -np.sin(self._arg(x)) @ (self.amp * self.k)
+
+
+class Profile:
+    """A measured or drawn road: heights z at distances x, linear in between."""
+
+    def __init__(self, x_m, z_m):
+        self.x = np.asarray(x_m, dtype=float)
+        self.z = np.asarray(z_m, dtype=float)
+        self.dz = np.diff(self.z) / np.diff(self.x)
+
+    def height(self, x):
+        return np.interp(x, self.x, self.z)
+
+    def slope(self, x):
+        i = np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, len(self.dz) - 1)
+        inside = (np.asarray(x) >= self.x[0]) & (np.asarray(x) < self.x[-1])
+        return np.where(inside, self.dz[i], 0.0)

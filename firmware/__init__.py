@@ -1,0 +1,1 @@
+"""Integer-only firmware of the MTB MRS board (written against ``hal`` only)."""

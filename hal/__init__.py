@@ -1,0 +1,1 @@
+"""Device interfaces of the MTB MRS board (imports nothing of the project)."""

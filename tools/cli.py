@@ -1,0 +1,35 @@
+"""``mrs``: the MTB MRS command line.
+
+Every sub-command lives in its own module under ``tools/`` and registers itself here.
+A user's mistake (unknown name, bad file, out-of-range value) is a ``UserError`` or a
+``ParamError``: one line on stderr and exit code 2, never a traceback.
+"""
+import argparse
+import sys
+
+from emulator.plant.params import ParamError
+from tools import dyno
+from tools.errors import UserError
+
+COMMANDS = (dyno,)
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="mrs", description="MTB MRS: semi-active MR rear suspension tools")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in COMMANDS:
+        module.register(sub)
+    return p
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args) or 0
+    except (UserError, ParamError) as e:
+        print(f"mrs {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
