@@ -54,7 +54,7 @@ def relative_velocity(s, p, inp):
 dyno_steps = integrator.stepper(evaluate, relative_velocity)
 
 
-@numba.njit(cache=True)
+@numba.njit(**integrator.JIT)
 def _run(S, P, Ug, cmd, h, F):
     """Step every damper through Ug, recording the force after each step into F."""
     work = np.empty((5, L.NSTATE))
@@ -96,7 +96,7 @@ class DynoResult:
 
 
 def steps_per_cycle(freq_hz):
-    """Integration steps per stroke cycle: ≤ 0.2 ms (the bike's step) and ≥ 2000 a cycle."""
+    """Integration steps per stroke cycle: at most the bike's step and at least 2000 a cycle."""
     return max(2000, int(np.ceil(1.0 / (freq_hz * integrator.STEP_S))))
 
 

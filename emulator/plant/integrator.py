@@ -1,12 +1,13 @@
 """Fixed-step integrator of the plant: Strang splitting of the stiff Bouc-Wen state.
 
 One step of length h is  Z(h/2) ∘ M(h) ∘ Z(h/2):  M is classical RK4 on every state but
-the Bouc-Wen z (held), Z is the exact flow of eq (10) for z with the relative velocity held
-(``mr_damper.bw_flow``). Consecutive half flows at the same state merge into one exact
-flow of h, so n steps cost n RK4 steps and n + 1 flows. The splitting is second order and
-unconditionally stable in z; what is left (tyres, bump stops, wheel hop at ~30 Hz) is
-resolved by h = 0.2 ms, the step the accuracy tests against ``scipy.integrate.solve_ivp``
-(Radau, rtol 1e-9) justify.
+the Bouc-Wen z (held), Z is the exact solution of eq (10) for z with the relative velocity
+held at its midpoint value (``mr_damper.bw_flow``; w depends on z through eq 11).
+Consecutive half flows at the same state merge into one flow of h, so n steps cost n RK4
+steps and n + 1 flows. The splitting is second order and unconditionally stable in z; what is left (tyres, bump stops, wheel hop at ~30 Hz) is
+resolved by h = 0.5 ms (2 steps per 1 ms control tick): against ``scipy.integrate.solve_ivp``
+(Radau, rtol 1e-9) the ride figures differ by < 0.1 % on a bump, on a random road and on a
+bottoming drop, 1 ms gives up to 0.4 %, 0.25 ms < 0.01 % (tests/plant/test_reference.py).
 
 ``stepper(evaluate, relative_velocity)`` builds that step for a system (the bicycle, the
 shock dyno) given its rate function and the velocity across its Bouc-Wen element. The step
@@ -23,7 +24,11 @@ from numba.extending import register_jitable
 from emulator.plant import bicycle, mr_damper
 from emulator.plant.layout import NINPUT, NOUTPUT, NSTATE, ZBW
 
-STEP_S = 2e-4
+STEP_S = 5e-4
+
+# Division by zero gives inf (numpy's rule) instead of a Python exception check on every
+# divide, and contraction/reassociation let LLVM fuse the RK sums; no NaN/inf assumptions.
+JIT = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "reassoc"})
 
 
 def stepper(evaluate, relative_velocity):
@@ -38,7 +43,13 @@ def stepper(evaluate, relative_velocity):
 
     @register_jitable
     def flow(s, p, u, h):
-        s[ZBW] = mr_damper.bw_flow(s[ZBW], relative_velocity(s, p, u), h, p)
+        # w depends on z itself (through ẏ, eq 11): hold it at the flow's midpoint value,
+        # predicted by one flow at the start value, so that the flow stays second order
+        z0 = s[ZBW]
+        z1 = mr_damper.bw_flow(z0, relative_velocity(s, p, u), h, p)
+        s[ZBW] = 0.5 * (z0 + z1)
+        w = relative_velocity(s, p, u)
+        s[ZBW] = mr_damper.bw_flow(z0, w, h, p)
 
     @register_jitable
     def steps(s, p, ug, cmd, h, work, inp, obs):
@@ -77,7 +88,7 @@ def numpy_path(steps, S, P, Ug, cmd, h):
 bike_steps = stepper(bicycle.evaluate, bicycle.bw_relative_velocity)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def _advance_bikes(S, P, Ug, cmd, h):
     work = np.empty((5, NSTATE))
     inp = np.empty(NINPUT)
@@ -86,7 +97,7 @@ def _advance_bikes(S, P, Ug, cmd, h):
         bike_steps(S[j], P[j], Ug[:, j, :], cmd[j], h, work, inp, obs)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def _observe_bikes(S, P, inp, cmd, D, O):
     for j in range(S.shape[0]):
         bicycle.evaluate(S[j], P[j], inp[j], cmd[j], D[j], O[j])

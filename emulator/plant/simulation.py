@@ -13,7 +13,7 @@ from emulator.plant.equilibrium import equilibrium
 from emulator.plant.params import load_bike, load_damper, vector
 
 TICK_S = 1e-3
-SUBSTEPS = 5
+SUBSTEPS = 2
 
 
 class Plant:
