@@ -8,12 +8,12 @@ command voltage, advanced together.
 """
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
 
 from emulator.plant import integrator, mr_damper, wonder_box
 from emulator.plant import layout as L
+from emulator.plant.jit import kernel
 from emulator.plant.params import damper_vector, load_damper
 
 X_IN, XD_IN = 0, 1
@@ -54,7 +54,7 @@ def relative_velocity(s, p, inp):
 dyno_steps = integrator.stepper(evaluate, relative_velocity)
 
 
-@numba.njit(**integrator.JIT)
+@kernel
 def _run(S, P, Ug, cmd, h, F):
     """Step every damper through Ug, recording the force after each step into F."""
     work = np.empty((5, L.NSTATE))
@@ -100,19 +100,20 @@ def steps_per_cycle(freq_hz):
     return max(2000, int(np.ceil(1.0 / (freq_hz * integrator.STEP_S))))
 
 
-def run(damper, freq_hz, amplitude_m, volts, cycles=3, compiled=True):
-    """Stroke the damper ``cycles`` times at each command voltage."""
-    d = damper if hasattr(damper, "values") else load_damper(damper)
-    per = steps_per_cycle(freq_hz)
-    h = 1.0 / (freq_hz * per)
-    t = np.arange(cycles * per + 1) * h
-    volts = [float(v) for v in volts]
+def stroke(damper, t, x, xd, volts, state=None, compiled=True):
+    """Move a damper through x(t), ẋ(t) at each command; returns (forces (T, n), states).
+
+    ``state`` (n, NSTATE) continues an earlier stroke; by default every damper starts at rest.
+    """
     n = len(volts)
-    P = np.tile(damper_vector(d), (n, 1))
-    S = np.zeros((n, L.NSTATE))
-    Ug = np.ascontiguousarray(np.broadcast_to(stroke_inputs(freq_hz, amplitude_m, t)[:, None, :],
-                                              (len(t), n, L.NINPUT)))
-    cmd = np.asarray(volts)
+    P = np.tile(damper_vector(damper), (n, 1))
+    start = np.zeros((n, L.NSTATE)) if state is None else state
+    S = start.copy()
+    u = np.zeros((len(t), L.NINPUT))
+    u[:, X_IN], u[:, XD_IN] = x, xd
+    Ug = np.ascontiguousarray(np.broadcast_to(u[:, None, :], (len(t), n, L.NINPUT)))
+    cmd = np.asarray(volts, dtype=float)
+    h = t[1] - t[0]
     F = np.zeros((len(t), n))
     if compiled:
         _run(S, P, Ug, cmd, h, F)
@@ -123,6 +124,21 @@ def run(damper, freq_hz, amplitude_m, volts, cycles=3, compiled=True):
             integrator.numpy_path(dyno_steps, S, P, Ug[k:k + 2], cmd, h)
             evaluate(S.T, P.T, Ug[k + 1].T, cmd, ds, obs)
             F[k + 1] = obs[L.O_DAMPER_F]
-    u = Ug[:, 0, :]
+    ds = np.empty(L.NSTATE)
+    obs = np.zeros(L.NOUTPUT)
+    for j in range(n):  # the force at t[0], from the starting state
+        evaluate(start[j], P[j], Ug[0, j], cmd[j], ds, obs)
+        F[0, j] = obs[L.O_DAMPER_F]
+    return F, S
+
+
+def run(damper, freq_hz, amplitude_m, volts, cycles=3, compiled=True):
+    """Stroke the damper ``cycles`` times at each command voltage, from rest."""
+    d = damper if hasattr(damper, "values") else load_damper(damper)
+    per = steps_per_cycle(freq_hz)
+    t = np.arange(cycles * per + 1) / (freq_hz * per)
+    u = stroke_inputs(freq_hz, amplitude_m, t)
+    volts = [float(v) for v in volts]
+    F, _ = stroke(d, t, u[:, X_IN], u[:, XD_IN], volts, compiled=compiled)
     return DynoResult(d.name, freq_hz, amplitude_m, volts, t, u[:, X_IN], u[:, XD_IN], F,
                       slice((cycles - 1) * per, cycles * per + 1))

@@ -17,18 +17,14 @@ systems at once (2-D rows, plain numpy: the reference path the tests compare wit
 Shapes: state S (N, NSTATE), parameters P (N, NPARAM), inputs Ug (n+1, N, NINPUT) sampled
 on the step grid and interpolated linearly within a step, command (N,) volts held.
 """
-import numba
 import numpy as np
 from numba.extending import register_jitable
 
 from emulator.plant import bicycle, mr_damper
+from emulator.plant.jit import kernel
 from emulator.plant.layout import NINPUT, NOUTPUT, NSTATE, ZBW
 
 STEP_S = 5e-4
-
-# Division by zero gives inf (numpy's rule) instead of a Python exception check on every
-# divide, and contraction/reassociation let LLVM fuse the RK sums; no NaN/inf assumptions.
-JIT = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "reassoc"})
 
 
 def stepper(evaluate, relative_velocity):
@@ -45,7 +41,7 @@ def stepper(evaluate, relative_velocity):
     def flow(s, p, u, h):
         # w depends on z itself (through ẏ, eq 11): hold it at the flow's midpoint value,
         # predicted by one flow at the start value, so that the flow stays second order
-        z0 = s[ZBW]
+        z0 = s[ZBW] * 1.0  # a copy when s holds rows (numpy path), not a view
         z1 = mr_damper.bw_flow(z0, relative_velocity(s, p, u), h, p)
         s[ZBW] = 0.5 * (z0 + z1)
         w = relative_velocity(s, p, u)
@@ -88,7 +84,7 @@ def numpy_path(steps, S, P, Ug, cmd, h):
 bike_steps = stepper(bicycle.evaluate, bicycle.bw_relative_velocity)
 
 
-@numba.njit(**JIT)
+@kernel
 def _advance_bikes(S, P, Ug, cmd, h):
     work = np.empty((5, NSTATE))
     inp = np.empty(NINPUT)
@@ -97,7 +93,7 @@ def _advance_bikes(S, P, Ug, cmd, h):
         bike_steps(S[j], P[j], Ug[:, j, :], cmd[j], h, work, inp, obs)
 
 
-@numba.njit(**JIT)
+@kernel
 def _observe_bikes(S, P, inp, cmd, D, O):
     for j in range(S.shape[0]):
         bicycle.evaluate(S[j], P[j], inp[j], cmd[j], D[j], O[j])

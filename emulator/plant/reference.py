@@ -4,22 +4,25 @@ The independent reference for the fixed-step integrator: the same rate function 
 included as an ODE, no splitting, no exact flow), an implicit adaptive solver, and the
 inputs evaluated exactly at every time it asks for, not interpolated on a grid.
 """
-import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from emulator.plant import bicycle, dyno
+from emulator.plant.jit import kernel
 from emulator.plant.layout import NOUTPUT
 
 
-def _one(evaluate):
-    @numba.njit(cache=False)
-    def call(s, p, inp, cmd, ds, obs):
-        evaluate(s, p, inp, cmd, ds, obs)
-    return call
+@kernel
+def _bike(s, p, inp, cmd, ds, obs):
+    bicycle.evaluate(s, p, inp, cmd, ds, obs)
 
 
-_CALLS = {bicycle.evaluate: _one(bicycle.evaluate), dyno.evaluate: _one(dyno.evaluate)}
+@kernel
+def _dyno(s, p, inp, cmd, ds, obs):
+    dyno.evaluate(s, p, inp, cmd, ds, obs)
+
+
+_CALLS = {bicycle.evaluate: _bike, dyno.evaluate: _dyno}
 
 
 def solve(evaluate, s0, p, inputs_at, cmd, t, rtol=1e-9, atol=1e-12):

@@ -1,0 +1,40 @@
+"""numba compilation of the plant's kernels, cached on disk per version of the plant.
+
+numba's own cache checks only the file that defines a jitted function, not the files of
+the functions it inlines (the physics lives in ``bicycle``, ``mr_damper``, …), so an edit
+there would silently run stale machine code. The kernels are therefore cached in a folder
+named after a hash of every source file of the plant: any edit compiles afresh (~5 s once),
+an unchanged plant starts from the cache. The folder is ``$XDG_CACHE_HOME/mtb-mrs``
+(default ``~/.cache/mtb-mrs``); deleting it is always safe.
+"""
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+from numba.core import config
+
+# Division by zero gives inf (numpy's rule) instead of a Python exception check on every
+# divide, and contraction/reassociation let LLVM fuse the RK sums; no NaN/inf assumptions.
+FLAGS = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "reassoc"})
+
+
+def _cache_dir():
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + path.read_bytes())
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mtb-mrs"
+    return str(root / f"numba-{digest.hexdigest()[:16]}")
+
+
+CACHE_DIR = _cache_dir()
+
+
+def kernel(fn):
+    """numba.njit(fn) with the plant's flags, cached in CACHE_DIR."""
+    saved = config.CACHE_DIR
+    config.CACHE_DIR = CACHE_DIR
+    try:
+        return numba.njit(**FLAGS)(fn)
+    finally:
+        config.CACHE_DIR = saved
