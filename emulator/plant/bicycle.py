@@ -58,11 +58,9 @@ def rear_stroke(s, p):
 
 @register_jitable
 def bw_relative_velocity(s, p, inp):
-    """ẋ − ẏ across the Bouc-Wen element, for its exact flow (inputs do not enter)."""
+    """(ẋ − ẏ across the Bouc-Wen element, its derivative in z), for the exact flow."""
     stroke, stroke_vel = rear_stroke(s, p)
-    alpha, c0, c1 = mr_damper.coefficients(s[U], p)
-    yd = mr_damper.inner_rate(-stroke, -stroke_vel, s[Y], s[ZBW], alpha, c0, c1, p)
-    return -stroke_vel - yd
+    return mr_damper.relative_velocity(-stroke, -stroke_vel, s[Y], s[ZBW], s[U], p)
 
 
 @register_jitable
@@ -75,7 +73,7 @@ def tyre(road, road_rate, z, vz, p):
     return f, (f - p[P_KT] * pen * contact) * rate
 
 
-@register_jitable
+@register_jitable(inline="always")
 def evaluate(s, p, inp, cmd, ds, obs):
     """Time derivatives ``ds`` of the state ``s`` and the observables ``obs``.
 

@@ -46,9 +46,7 @@ def evaluate(s, p, inp, cmd, ds, obs):
 
 @register_jitable
 def relative_velocity(s, p, inp):
-    alpha, c0, c1 = mr_damper.coefficients(s[L.U], p)
-    return inp[XD_IN] - mr_damper.inner_rate(inp[X_IN], inp[XD_IN], s[L.Y], s[L.ZBW],
-                                             alpha, c0, c1, p)
+    return mr_damper.relative_velocity(inp[X_IN], inp[XD_IN], s[L.Y], s[L.ZBW], s[L.U], p)
 
 
 dyno_steps = integrator.stepper(evaluate, relative_velocity)
@@ -62,9 +60,9 @@ def _run(S, P, Ug, cmd, h, F):
     obs = np.zeros(L.NOUTPUT)
     ds = np.empty(L.NSTATE)
     for j in range(S.shape[0]):
-        for k in range(Ug.shape[0] - 1):
-            dyno_steps(S[j], P[j], Ug[k:k + 2, j, :], cmd[j], h, work, inp, obs)
-            evaluate(S[j], P[j], Ug[k + 1, j, :], cmd[j], ds, obs)
+        for k in range(Ug.shape[1] - 1):
+            dyno_steps(S[j], P[j], Ug[j, k:k + 2], cmd[j], h, work, inp, obs)
+            evaluate(S[j], P[j], Ug[j, k + 1], cmd[j], ds, obs)
             F[k + 1, j] = obs[L.O_DAMPER_F]
 
 
@@ -111,7 +109,7 @@ def stroke(damper, t, x, xd, volts, state=None, compiled=True):
     S = start.copy()
     u = np.zeros((len(t), L.NINPUT))
     u[:, X_IN], u[:, XD_IN] = x, xd
-    Ug = np.ascontiguousarray(np.broadcast_to(u[:, None, :], (len(t), n, L.NINPUT)))
+    Ug = np.ascontiguousarray(np.broadcast_to(u, (n, len(t), L.NINPUT)))
     cmd = np.asarray(volts, dtype=float)
     h = t[1] - t[0]
     F = np.zeros((len(t), n))
@@ -121,13 +119,13 @@ def stroke(damper, t, x, xd, volts, state=None, compiled=True):
         obs = np.zeros((L.NOUTPUT, n))
         ds = np.empty((L.NSTATE, n))
         for k in range(len(t) - 1):
-            integrator.numpy_path(dyno_steps, S, P, Ug[k:k + 2], cmd, h)
-            evaluate(S.T, P.T, Ug[k + 1].T, cmd, ds, obs)
+            integrator.numpy_path(dyno_steps, S, P, Ug[:, k:k + 2], cmd, h)
+            evaluate(S.T, P.T, Ug[:, k + 1].T, cmd, ds, obs)
             F[k + 1] = obs[L.O_DAMPER_F]
     ds = np.empty(L.NSTATE)
     obs = np.zeros(L.NOUTPUT)
     for j in range(n):  # the force at t[0], from the starting state
-        evaluate(start[j], P[j], Ug[0, j], cmd[j], ds, obs)
+        evaluate(start[j], P[j], Ug[j, 0], cmd[j], ds, obs)
         F[0, j] = obs[L.O_DAMPER_F]
     return F, S
 

@@ -10,63 +10,65 @@ resolved by h = 0.5 ms (2 steps per 1 ms control tick): against ``scipy.integrat
 bottoming drop, 1 ms gives up to 0.4 %, 0.25 ms < 0.01 % (tests/plant/test_reference.py).
 
 ``stepper(evaluate, relative_velocity)`` builds that step for a system (the bicycle, the
-shock dyno) given its rate function and the velocity across its Bouc-Wen element. The step
+shock dyno) given its rate function and the velocity across its Bouc-Wen element with its
+derivative in z (w is linear in z, eq 11). The step
 works on one system's rows (1-D, compiled by numba in a loop over systems) and on all
 systems at once (2-D rows, plain numpy: the reference path the tests compare with).
 
-Shapes: state S (N, NSTATE), parameters P (N, NPARAM), inputs Ug (n+1, N, NINPUT) sampled
-on the step grid and interpolated linearly within a step, command (N,) volts held.
+Shapes: state S (N, NSTATE), parameters P (N, NPARAM), inputs Ug (N, n+1, NINPUT) sampled
+on the step grid and interpolated linearly within a step (each bike's inputs contiguous),
+command (N,) volts held. A batch of at least PARALLEL_MIN bikes is spread over the cores.
 """
+import numba
 import numpy as np
 from numba.extending import register_jitable
 
 from emulator.plant import bicycle, mr_damper
-from emulator.plant.jit import kernel
+from emulator.plant.jit import kernel, parallel_kernel
 from emulator.plant.layout import NINPUT, NOUTPUT, NSTATE, ZBW
 
 STEP_S = 5e-4
+_C = (0.0, 0.5, 0.5, 1.0)  # RK4 nodes
 
 
 def stepper(evaluate, relative_velocity):
     """The Strang-split RK4 step function of a system."""
 
-    @register_jitable
+    @register_jitable(inline="always")
     def rates(s, p, u0, u1, theta, cmd, ds, inp, obs):
         for i in range(NINPUT):
             inp[i] = u0[i] + theta * (u1[i] - u0[i])
         evaluate(s, p, inp, cmd, ds, obs)
         ds[ZBW] = 0.0
 
-    @register_jitable
+    @register_jitable(inline="always")
     def flow(s, p, u, h):
-        # w depends on z itself (through ẏ, eq 11): hold it at the flow's midpoint value,
-        # predicted by one flow at the start value, so that the flow stays second order
-        z0 = s[ZBW] * 1.0  # a copy when s holds rows (numpy path), not a view
-        z1 = mr_damper.bw_flow(z0, relative_velocity(s, p, u), h, p)
-        s[ZBW] = 0.5 * (z0 + z1)
-        w = relative_velocity(s, p, u)
-        s[ZBW] = mr_damper.bw_flow(z0, w, h, p)
+        # w depends on z itself (eq 11): hold it at its value at the flow's midpoint,
+        # predicted by one flow with the start value, so that the flow stays second order
+        z0 = s[ZBW]
+        w0, dw_dz = relative_velocity(s, p, u)
+        z1 = mr_damper.bw_flow(z0, w0, h, p)
+        s[ZBW] = mr_damper.bw_flow(z0, w0 + 0.5 * dw_dz * (z1 - z0), h, p)
 
     @register_jitable
     def steps(s, p, ug, cmd, h, work, inp, obs):
-        k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-        n = ug.shape[0] - 1
+        tmp = work[4]
+        n = ug.shape[0] - 1  # ug: (n+1, NINPUT) for one system, (n+1, NINPUT, N) for rows
         flow(s, p, ug[0], 0.5 * h)
         for k in range(n):
             u0 = ug[k]
             u1 = ug[k + 1]
-            rates(s, p, u0, u1, 0.0, cmd, k1, inp, obs)
             for i in range(NSTATE):
-                tmp[i] = s[i] + 0.5 * h * k1[i]
-            rates(tmp, p, u0, u1, 0.5, cmd, k2, inp, obs)
+                tmp[i] = s[i]
+            # the four RK4 stages through one call site, so that the inlined rates are
+            # compiled once: stage j is evaluated at t + c_j·h from s + c_j·h·k_(j-1)
+            for j in range(4):
+                rates(tmp, p, u0, u1, _C[j], cmd, work[j], inp, obs)
+                if j < 3:
+                    for i in range(NSTATE):
+                        tmp[i] = s[i] + _C[j + 1] * h * work[j][i]
             for i in range(NSTATE):
-                tmp[i] = s[i] + 0.5 * h * k2[i]
-            rates(tmp, p, u0, u1, 0.5, cmd, k3, inp, obs)
-            for i in range(NSTATE):
-                tmp[i] = s[i] + h * k3[i]
-            rates(tmp, p, u0, u1, 1.0, cmd, k4, inp, obs)
-            for i in range(NSTATE):
-                s[i] = s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                s[i] = s[i] + h / 6.0 * (work[0][i] + 2.0 * work[1][i] + 2.0 * work[2][i] + work[3][i])
             flow(s, p, u1, 0.5 * h if k == n - 1 else h)
 
     return steps
@@ -76,7 +78,7 @@ def numpy_path(steps, S, P, Ug, cmd, h):
     """Run a step function on all systems at once, rows = systems (the reference path)."""
     n = S.shape[0]
     s = S.T.copy()
-    steps(s, P.T, Ug.transpose(0, 2, 1), np.asarray(cmd, dtype=float), h,
+    steps(s, P.T, Ug.transpose(1, 2, 0), np.asarray(cmd, dtype=float), h,
           np.empty((5, NSTATE, n)), np.empty((NINPUT, n)), np.empty((NOUTPUT, n)))
     S[:] = s.T
 
@@ -84,13 +86,31 @@ def numpy_path(steps, S, P, Ug, cmd, h):
 bike_steps = stepper(bicycle.evaluate, bicycle.bw_relative_velocity)
 
 
+PARALLEL_MIN = 16
+SCRATCH_ROWS = 7  # 5 RK4 rows, the interpolated inputs, the final rates
+
+
+def scratch():
+    """Work space of one call of ``advance`` for one system."""
+    return np.empty((SCRATCH_ROWS, NSTATE))  # NSTATE ≥ NINPUT, NOUTPUT
+
+
+@register_jitable
+def _bike(s, p, ug, cmd, h, work, out):
+    bike_steps(s, p, ug, cmd, h, work[:5], work[5], out)
+    bicycle.evaluate(s, p, ug[ug.shape[0] - 1], cmd, work[6], out)
+
+
 @kernel
-def _advance_bikes(S, P, Ug, cmd, h):
-    work = np.empty((5, NSTATE))
-    inp = np.empty(NINPUT)
-    obs = np.empty(NOUTPUT)
+def _advance_bikes(S, P, Ug, cmd, h, work, O):
     for j in range(S.shape[0]):
-        bike_steps(S[j], P[j], Ug[:, j, :], cmd[j], h, work, inp, obs)
+        _bike(S[j], P[j], Ug[j], cmd[j], h, work, O[j])
+
+
+@parallel_kernel
+def _advance_bikes_parallel(S, P, Ug, cmd, h, work, O):
+    for j in numba.prange(S.shape[0]):
+        _bike(S[j], P[j], Ug[j], cmd[j], h, np.empty_like(work), O[j])
 
 
 @kernel
@@ -99,9 +119,15 @@ def _observe_bikes(S, P, inp, cmd, D, O):
         bicycle.evaluate(S[j], P[j], inp[j], cmd[j], D[j], O[j])
 
 
-def advance(S, P, Ug, cmd, h=STEP_S):
-    """Compiled: advance every bike in place by Ug.shape[0] − 1 steps of h."""
-    _advance_bikes(S, P, Ug, cmd, h)
+def advance(S, P, Ug, cmd, h=STEP_S, work=None, out=None):
+    """Compiled: advance every bike in place by Ug.shape[1] − 1 steps of h.
+
+    Returns the observables (N, NOUTPUT) at the end, for the last inputs (into ``out``).
+    """
+    out = np.empty((S.shape[0], NOUTPUT)) if out is None else out
+    work = scratch() if work is None else work
+    (_advance_bikes_parallel if S.shape[0] >= PARALLEL_MIN else _advance_bikes)(S, P, Ug, cmd, h, work, out)
+    return out
 
 
 def advance_numpy(S, P, Ug, cmd, h=STEP_S):

@@ -30,11 +30,16 @@ def _cache_dir():
 CACHE_DIR = _cache_dir()
 
 
-def kernel(fn):
+def kernel(fn, **extra):
     """numba.njit(fn) with the plant's flags, cached in CACHE_DIR."""
     saved = config.CACHE_DIR
     config.CACHE_DIR = CACHE_DIR
     try:
-        return numba.njit(**FLAGS)(fn)
+        return numba.njit(**FLAGS, **extra)(fn)
     finally:
         config.CACHE_DIR = saved
+
+
+def parallel_kernel(fn):
+    """A kernel whose ``numba.prange`` loop runs on all cores."""
+    return kernel(fn, parallel=True)

@@ -37,6 +37,13 @@ def inner_rate(x, xd, y, z, alpha, c0, c1, p):
 
 
 @register_jitable
+def relative_velocity(x, xd, y, z, u, p):
+    """(w = ẋ − ẏ, dw/dz): ẏ of eq (11) is linear in z with slope α/(c0 + c1)."""
+    alpha, c0, c1 = coefficients(u, p)
+    return xd - inner_rate(x, xd, y, z, alpha, c0, c1, p), -alpha / (c0 + c1)
+
+
+@register_jitable
 def force(x, yd, c1, p):
     """f of eq (9): the force needed to move the damper at extension x."""
     return c1 * yd + p[P_K1] * (x - p[P_X0])

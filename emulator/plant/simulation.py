@@ -25,8 +25,10 @@ class Plant:
         self.P = np.tile(vector(self.bike, self.damper), (n, 1))
         self.tick_s, self.substeps = tick_s, substeps
         self.h = tick_s / substeps
-        self._advance = integrator.advance if compiled else integrator.advance_numpy
+        self.compiled = compiled
         self.S = np.empty((n, L.NSTATE))
+        self.obs = np.empty((n, L.NOUTPUT))
+        self._work = integrator.scratch()
         self.rest(cmd)
 
     @property
@@ -39,8 +41,16 @@ class Plant:
             self.S[j] = equilibrium(self.P[j], cmd)
 
     def tick(self, ug, cmd):
-        """Advance one tick: ug (substeps+1, N, NINPUT) inputs on the step grid, cmd (N,) V."""
-        self._advance(self.S, self.P, ug, cmd, self.h)
+        """Advance one tick: ug (N, substeps+1, NINPUT) inputs on the step grid, cmd (N,) V.
+
+        Returns the observables (N, NOUTPUT) at the end of the tick (a buffer reused by
+        the next tick).
+        """
+        if self.compiled:
+            return integrator.advance(self.S, self.P, ug, cmd, self.h, self._work, self.obs)
+        integrator.advance_numpy(self.S, self.P, ug, cmd, self.h)
+        self.obs[:] = self.observe(ug[:, -1], cmd)
+        return self.obs
 
     def observe(self, inp, cmd):
         """Observables (N, NOUTPUT) at the current state for inputs inp (N, NINPUT)."""
@@ -48,14 +58,14 @@ class Plant:
 
 
 def ride_inputs(plant, ride, ticks):
-    """Inputs on the integrator grid for ``ticks`` ticks: (ticks·substeps + 1, N, NINPUT).
+    """Inputs on the integrator grid for ``ticks`` ticks: (N, ticks·substeps + 1, NINPUT).
 
     One ride for all bikes (broadcast), or a list of N rides.
     """
     t = np.arange(ticks * plant.substeps + 1) * plant.h
     rides = ride if isinstance(ride, (list, tuple)) else [ride]
-    u = np.stack([r.inputs(t, plant.wheelbase_m) for r in rides], axis=1)
-    return np.ascontiguousarray(np.broadcast_to(u, (len(t), plant.n, L.NINPUT)))
+    u = np.stack([r.inputs(t, plant.wheelbase_m) for r in rides])
+    return np.ascontiguousarray(np.broadcast_to(u, (plant.n, len(t), L.NINPUT)))
 
 
 def simulate(plant, ride, duration_s, cmd=0.0):
@@ -75,11 +85,10 @@ def simulate(plant, ride, duration_s, cmd=0.0):
     obs = np.empty((ticks + 1, plant.n, L.NOUTPUT))
     states = np.empty((ticks + 1, plant.n, L.NSTATE))
     c = law(0, None)
-    obs[0] = plant.observe(u[0], c)
+    obs[0] = plant.observe(u[:, 0], c)
     states[0] = plant.S
     for k in range(ticks):
         c = law(k, obs[k])
-        plant.tick(u[k * sub:(k + 1) * sub + 1], c)
-        obs[k + 1] = plant.observe(u[(k + 1) * sub], c)
+        obs[k + 1] = plant.tick(u[:, k * sub:(k + 1) * sub + 1], c)
         states[k + 1] = plant.S
     return np.arange(ticks + 1) * plant.tick_s, obs, states

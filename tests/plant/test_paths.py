@@ -23,8 +23,8 @@ def test_compiled_and_numpy_paths_agree():
     plant, u, cmd = sweep(4)
     S, P = plant.S.copy(), plant.P
     for k in range(400):  # tick by tick on both paths: a call's ends are half flows
-        integrator.advance(plant.S, P, u[2 * k:2 * k + 3], cmd, plant.h)
-        integrator.advance_numpy(S, P, u[2 * k:2 * k + 3], cmd, plant.h)
+        integrator.advance(plant.S, P, u[:, 2 * k:2 * k + 3], cmd, plant.h)
+        integrator.advance_numpy(S, P, u[:, 2 * k:2 * k + 3], cmd, plant.h)
     scale = np.abs(S).max(axis=0) + 1e-12
     assert (np.abs(plant.S - S) / scale).max() < 1e-9
 
@@ -34,7 +34,7 @@ def test_a_batch_is_its_bikes_run_alone():
     alone = []
     for j in range(3):
         S = plant.S[j:j + 1].copy()
-        integrator.advance(S, plant.P[j:j + 1], np.ascontiguousarray(u[:, j:j + 1]), cmd[j:j + 1], plant.h)
+        integrator.advance(S, plant.P[j:j + 1], u[j:j + 1], cmd[j:j + 1], plant.h)
         alone.append(S[0])
     integrator.advance(plant.S, plant.P, u, cmd, plant.h)
     np.testing.assert_array_equal(plant.S, np.array(alone))
