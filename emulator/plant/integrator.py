@@ -96,7 +96,8 @@ def scratch():
 
 
 @register_jitable
-def _bike(s, p, ug, cmd, h, work, out):
+def bike_tick(s, p, ug, cmd, h, work, out):
+    """One bike over the steps of ug, then its observables at the end into ``out``."""
     bike_steps(s, p, ug, cmd, h, work[:5], work[5], out)
     bicycle.evaluate(s, p, ug[ug.shape[0] - 1], cmd, work[6], out)
 
@@ -104,13 +105,13 @@ def _bike(s, p, ug, cmd, h, work, out):
 @kernel
 def _advance_bikes(S, P, Ug, cmd, h, work, O):
     for j in range(S.shape[0]):
-        _bike(S[j], P[j], Ug[j], cmd[j], h, work, O[j])
+        bike_tick(S[j], P[j], Ug[j], cmd[j], h, work, O[j])
 
 
 @parallel_kernel
 def _advance_bikes_parallel(S, P, Ug, cmd, h, work, O):
     for j in numba.prange(S.shape[0]):
-        _bike(S[j], P[j], Ug[j], cmd[j], h, np.empty_like(work), O[j])
+        bike_tick(S[j], P[j], Ug[j], cmd[j], h, np.empty_like(work), O[j])
 
 
 @kernel

@@ -1,9 +1,9 @@
-"""numba compilation of the plant's kernels, cached on disk per version of the plant.
+"""numba compilation of the emulator's kernels, cached on disk per version of its source.
 
 numba's own cache checks only the file that defines a jitted function, not the files of
 the functions it inlines (the physics lives in ``bicycle``, ``mr_damper``, …), so an edit
 there would silently run stale machine code. The kernels are therefore cached in a folder
-named after a hash of every source file of the plant: any edit compiles afresh (~5 s once),
+named after a hash of every source file of the emulator: any edit compiles afresh (~5 s once),
 an unchanged plant starts from the cache. The folder is ``$XDG_CACHE_HOME/mtb-mrs``
 (default ``~/.cache/mtb-mrs``); deleting it is always safe.
 """
@@ -21,7 +21,7 @@ FLAGS = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract
 
 def _cache_dir():
     digest = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
+    for path in sorted(Path(__file__).parents[1].rglob("*.py")):
         digest.update(path.name.encode() + path.read_bytes())
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mtb-mrs"
     return str(root / f"numba-{digest.hexdigest()[:16]}")

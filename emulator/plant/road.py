@@ -58,15 +58,37 @@ class Iso8608:
         self.phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, harmonics)
         # the road starts at height 0 so that a ride starts from static equilibrium
         self.offset = float(np.sum(self.amp * np.cos(self.phase)))
-
-    def _arg(self, x):
-        return np.multiply.outer(np.asarray(x, dtype=float), self.k) + self.phase
+        self._grid_key = self._grid = None
 
     def height(self, x):
-        return np.cos(self._arg(x)) @ self.amp - self.offset
+        return self._series(x).real
 
     def slope(self, x):
-        return -np.sin(self._arg(x)) @ (self.amp * self.k)
+        return self._series(x, derivative=True).real
+
+    def _series(self, x, derivative=False):
+        """Σ a_k·e^{i(k·x + φ_k)} (or its x-derivative) at the points x.
+
+        Rides sample the road on a uniform grid, where e^{i·k·x_n} = e^{i·k·x_0}·W[k, n]
+        with W[k, n] = e^{i·k·n·dx} the same for every chunk: one matrix product instead
+        of len(x)·harmonics cosines.
+        """
+        x = np.asarray(x, dtype=float)
+        coef = self.amp * np.exp(1j * self.phase)
+        if derivative:
+            coef = coef * 1j * self.k
+        flat = x.reshape(-1)
+        if flat.size > 16:
+            dx = flat[1] - flat[0]
+            grid = flat[0] + dx * np.arange(flat.size)
+            if dx != 0 and np.allclose(flat, grid, rtol=0, atol=1e-9 * max(1.0, abs(flat[-1]))):
+                key = (round(dx, 12), flat.size)   # front and rear differ in the last bits
+                if self._grid_key != key:
+                    self._grid_key, self._grid = key, np.exp(1j * np.outer(self.k, dx * np.arange(flat.size)))
+                out = (coef * np.exp(1j * self.k * flat[0])) @ self._grid
+                return (out - (0 if derivative else self.offset)).reshape(x.shape)
+        out = np.exp(1j * np.multiply.outer(flat, self.k)) @ coef
+        return (out - (0 if derivative else self.offset)).reshape(x.shape)
 
 
 class Profile:

@@ -1,0 +1,324 @@
+"""The emulated MTB MRS board: the HAL implemented on chip models, driving the plant.
+
+ArduPilot's SITL split: ``hal`` is the interface, this module is the board port (its SPI
+and bus drivers talk to the chip models in ``emulator.chips`` byte by byte), and the
+plant (``emulator.plant``) is the physics. The board owns simulated time, kept exactly
+in perclk cycles of the Rabbit 3000, and advances in frames of one Timer B period:
+
+    timer interrupt → the firmware's tick handler (reads the ADC, writes the DAC)
+    → one pass of the firmware's main loop → DAC7513 volts into the W-Box → the plant
+    over one period → accelerometers → ADS8345 inputs for the next interrupt.
+
+It boots whatever firmware entry point it is given (``hal.Entry``) and never imports
+``firmware``. A watchdog timeout reboots it: the entry point runs again with RAM lost;
+DataFlash, the user block (Nvm) and the DAC keep their contents, and the bike rides on.
+Everything is deterministic for a seed and a ride.
+"""
+from pathlib import Path
+
+import numpy as np
+
+import hal
+from emulator.chips.ads8345 import ADS8345, CONTROL, decode
+from emulator.chips.at45db642d import AT45DB642D
+from emulator.chips.dac7513 import DAC7513, word
+from emulator.chips.hd44780 import HD44780, ROW_BASE
+from emulator.chips.keypad import Keypad
+from emulator.chips.rabbit import PERCLK_HZ, TimerB, Uart, Watchdog
+from emulator.plant import integrator, layout as L
+from emulator.plant.jit import kernel
+from emulator.plant.ride import Ride
+from emulator.plant.simulation import Plant, ride_inputs
+from emulator.sensors import memsic
+from emulator.sensors.memsic import Accelerometers
+
+# one CS-low transaction scans all 8 channels: 3-byte frames back to back, the LSB of each
+# arriving in the next frame's first byte, and one trailing byte for the last LSB
+SCAN_TX = b"".join(bytes((c, 0, 0)) for c in CONTROL) + b"\x00"
+SCAN_FRAMES = tuple(range(0, 24, 3))
+IDLE_RATE_HZ = 1000
+INPUT_CHUNK_TICKS = 1000
+
+
+@kernel
+def _analog(S, P, chunk, k, sub, cmd, h, work, obs, sens, noise, row):
+    """The analog side of one frame, in one compiled call: the plant over the frame's
+    steps (inputs chunk[0, k·sub … (k+1)·sub]), then the accelerometers."""
+    integrator.bike_tick(S[0], P[0], chunk[0, k * sub:(k + 1) * sub + 1], cmd, h, work, obs[0])
+    memsic.sense(sens, obs[0], S[0, L.PHI], P[0, L.P_G], noise[row])
+
+
+class _Adc:
+    def __init__(self, board):
+        self._b = board
+
+    def scan(self):
+        b = self._b
+        b.bus_time(b.ads.frame_time_s(len(SCAN_TX)))
+        return decode(b.ads.transaction(SCAN_TX), SCAN_FRAMES)
+
+    def read(self, channel):
+        b = self._b
+        tx = bytes((CONTROL[channel], 0, 0, 0))
+        b.bus_time(b.ads.frame_time_s(len(tx)))
+        return decode(b.ads.transaction(tx), (0,))[0]
+
+
+class _Dac:
+    def __init__(self, board):
+        self._b = board
+
+    def write(self, code, power_down=hal.DAC_PD_NORMAL):
+        self._b.dac_chip.transaction(word(code, power_down))
+
+
+class _Timer:
+    def __init__(self, board):
+        self._b = board
+
+    def start(self, rate_hz, callback):
+        b = self._b
+        b.period = TimerB.configure(rate_hz)
+        b.tick_handler = callback
+        b.timer_ticks = 0
+        return b.period.ns
+
+    def stop(self):
+        self._b.tick_handler = None
+
+    def ticks(self):
+        return self._b.timer_ticks
+
+
+class _Watchdog:
+    def __init__(self, board):
+        self._b = board
+
+    def start(self, timeout_s_index):
+        self._b.wdt_chip.start(timeout_s_index, self._b.now())
+
+    def kick(self):
+        self._b.wdt_chip.kick(self._b.now())
+
+    def reset_cause(self):
+        return self._b.watchdog_resets > 0 and self._b.last_reset == "watchdog"
+
+
+class _DataFlash:
+    def __init__(self, board):
+        self._b = board
+
+    def _x(self, tx):
+        return self._b.dataflash_chip.transaction(tx, self._b.now())
+
+    def _addr(self, page, offset=0):
+        a = (page << (10 if self._b.dataflash_chip.page_size == 1024 else 11)) | offset
+        return bytes(((a >> 16) & 0xFF, (a >> 8) & 0xFF, a & 0xFF))
+
+    def status(self):
+        return self._x(b"\xd7\x00")[1]
+
+    def ident(self):
+        return self._x(b"\x9f" + bytes(4))[1:4]
+
+    def read_page(self, page, offset, length):
+        return self._x(b"\xd2" + self._addr(page, offset) + bytes(4 + length))[8:]
+
+    def write_buffer(self, buffer, offset, data):
+        self._x((b"\x84", b"\x87")[buffer] + self._addr(0, offset) + bytes(data))
+
+    def program(self, buffer, page, erase=True):
+        op = (0x83, 0x86)[buffer] if erase else (0x88, 0x89)[buffer]
+        self._x(bytes((op,)) + self._addr(page))
+
+    def erase_page(self, page):
+        self._x(b"\x81" + self._addr(page))
+
+
+class _Nvm:
+    """The RCM3000 flash user block, kept in ``userblock.bin``."""
+
+    def __init__(self, path):
+        self._path = path
+        if not path.exists() or path.stat().st_size != hal.NVM_SIZE:
+            path.write_bytes(b"\xff" * hal.NVM_SIZE)
+        self._data = bytearray(path.read_bytes())
+
+    def read(self, offset, length):
+        if offset < 0 or length < 0 or offset + length > hal.NVM_SIZE:
+            raise ValueError(f"user block read {offset}+{length} outside 0..{hal.NVM_SIZE}")
+        return bytes(self._data[offset:offset + length])
+
+    def write(self, offset, data):
+        if offset < 0 or offset + len(data) > hal.NVM_SIZE:
+            raise ValueError(f"user block write {offset}+{len(data)} outside 0..{hal.NVM_SIZE}")
+        self._data[offset:offset + len(data)] = data
+        self._path.write_bytes(self._data)
+
+
+class _Lcd:
+    """HD44780 driver: initialises the controller at boot, waits on its busy flag."""
+
+    def __init__(self, board):
+        self._b = board
+        for instr in (0x38, 0x0C, 0x06, 0x01):   # 8-bit, 2 lines; display on; increment; clear
+            self._put(0, instr)
+
+    def _put(self, rs, value):
+        b = self._b
+        chip = b.lcd_chip
+        if chip.busy(b.now()):
+            b.bus_time(chip.busy_until - b.now())
+        chip.write(rs, value, b.now())
+
+    def clear(self):
+        self._put(0, 0x01)
+
+    def write(self, row, col, text):
+        if not (0 <= row < hal.LCD_ROWS and 0 <= col < hal.LCD_COLS):
+            return
+        self._put(0, 0x80 | (ROW_BASE[row] + col))
+        for ch in text[:hal.LCD_COLS - col]:
+            code = ord(ch)
+            self._put(1, code if 0x20 <= code <= 0x7D else ord("?"))
+
+
+class _Buttons:
+    def __init__(self, board):
+        self._b = board
+
+    def read(self):
+        return self._b.keypad.level(self._b.now())
+
+
+class EmulatedBoard:
+    """The board, its chips and the bike it rides on.
+
+    ``folder`` holds what survives power cycles (DataFlash, user block); ``ride`` is what
+    the bike rides through (a ``Ride``, default standing still), ``seed`` fixes the
+    sensors' tolerances and noise and the buttons' bounce.
+    """
+
+    def __init__(self, folder, ride=None, seed=0, bike="g-zero"):
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.folder = folder
+        self.ride = ride or Ride(speed_ms=0.0)
+        self.seed = seed
+        self.ads = ADS8345(vref=hal.ADC_VREF_V, com=hal.ADC_COM_V)
+        self.dac_chip = DAC7513(vref=hal.DAC_VREF_V)
+        self.dataflash_chip = AT45DB642D(folder)
+        self.lcd_chip = HD44780(hal.LCD_ROWS, hal.LCD_COLS)
+        self.keypad = Keypad(seed=seed)
+        self.wdt_chip = Watchdog()
+        self.uart = Uart()
+        self.cycles = 0
+        self._bus_s = 0.0
+        self.period = TimerB.configure(IDLE_RATE_HZ)
+        self.plant = Plant(bike, tick_s=self.period.seconds)
+        self.sensors = Accelerometers(self.period.seconds, seed=seed)
+        self._g = self.plant.P[0, L.P_G]
+        obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
+        self.sensors.settle(obs[0], self.plant.S[0, L.PHI], self._g)
+        self.ads.vin = self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g).tolist()
+        self.nvm = _Nvm(folder / "userblock.bin")
+        self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
+        self.dataflash = _DataFlash(self)
+        self.boots = 0
+        self.watchdog_resets = 0
+        self.last_reset = "power-on"
+        self.tick_handler = None
+        self.main_loop = None
+        self.timer_ticks = 0
+        self.frames = 0
+        self._chunk = None
+        self._chunk_k = 0
+        self._entry = None
+        self._work = integrator.scratch()
+
+    # --- time -------------------------------------------------------------------------
+    def now(self):
+        """Simulated time (s): the current frame's start plus bus time spent in it."""
+        return self.cycles / PERCLK_HZ + self._bus_s
+
+    def bus_time(self, seconds):
+        """A driver spent ``seconds`` on a bus (SPI frame, waiting on a busy chip)."""
+        self._bus_s += seconds
+
+    # --- boot and run -------------------------------------------------------------------
+    def boot(self, entry):
+        """Power on (or reset): the firmware's entry point sets up and returns its main loop."""
+        self._entry = entry
+        self._reset_cpu()
+
+    def _reset_cpu(self):
+        self.tick_handler = None
+        self.wdt_chip = Watchdog()
+        self.timer = _Timer(self)
+        self.watchdog = _Watchdog(self)
+        self.lcd = _Lcd(self)
+        self.boots += 1
+        self.main_loop = self._entry(self)
+
+    def run(self, seconds):
+        """Advance ``seconds`` of simulated time, frame by frame."""
+        end = self.cycles + round(seconds * PERCLK_HZ)
+        while self.cycles < end:
+            self.frame()
+
+    def frame(self):
+        """One Timer B period: interrupt, main loop, outputs to the plant, inputs sampled."""
+        self._bus_s = 0.0
+        if self.tick_handler is not None:
+            self.timer_ticks += 1
+            self.tick_handler()
+        if self.main_loop is not None:
+            self.main_loop()
+        plant, sensors = self.plant, self.sensors
+        chunk, k = self._frame_inputs()
+        noise, row = sensors.noise_block()
+        _analog(plant.S, plant.P, chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
+                self._work, plant.obs, sensors.sens, noise, row)
+        self.ads.vin = sensors.sens[memsic.VOLTS].tolist()
+        self.uart.advance(self.period.seconds)
+        self.cycles += self.period.cycles
+        self.frames += 1
+        if self.wdt_chip.expired(self.now()):
+            self.watchdog_resets += 1
+            self.last_reset = "watchdog"
+            self._reset_cpu()
+
+    def _frame_inputs(self):
+        """This frame's plant inputs, computed a chunk of frames at a time."""
+        sub = self.plant.substeps
+        if self._chunk is None or self._chunk_k == INPUT_CHUNK_TICKS or \
+                self.plant.tick_s != self.period.seconds:
+            self.plant.tick_s = self.period.seconds
+            self.plant.h = self.period.seconds / sub
+            self._chunk = ride_inputs(self.plant, _Shifted(self.ride, self.cycles / PERCLK_HZ),
+                                      INPUT_CHUNK_TICKS)
+            self._chunk_k = 0
+        k = self._chunk_k
+        self._chunk_k = k + 1
+        return self._chunk, k
+
+    # --- what a person at the bench sees and does ------------------------------------------
+    def lcd_text(self):
+        return self.lcd_chip.text()
+
+    def press(self, mask, hold_s=0.1, at_s=None):
+        """Press buttons (hal.BTN_*) for ``hold_s``, now or at ``at_s``."""
+        self.keypad.press(mask, self.now() if at_s is None else at_s, hold_s)
+
+    def close(self):
+        self.dataflash_chip.flush()
+
+
+class _Shifted:
+    """A ride seen from time t0 on (the plant's inputs are sampled from t = 0)."""
+
+    def __init__(self, ride, t0):
+        self.ride, self.t0 = ride, t0
+
+    def inputs(self, t, wheelbase_m):
+        return self.ride.inputs(np.asarray(t) + self.t0, wheelbase_m)

@@ -1,0 +1,1 @@
+"""Sensors of the MTB MRS board: the MEMSIC accelerometers at the four sites."""

@@ -1,0 +1,111 @@
+"""MEMSIC ±2 g two-axis thermal accelerometers at the four sites, into the ADS8345.
+
+Each sensor (MXA2312A-class, DESIGN.md §3) measures *specific force* (acceleration minus
+gravity) along two axes fixed to the frame: Z (up) and X (forward). At a site whose
+vertical acceleration is a and with the frame pitched nose-up by φ, the specific force is
+(a + g) upwards, so  f_Z = (a + g)·cos φ,  f_X = (a + g)·sin φ  — +1 g on Z at rest, −1 g
+upside down. The unsprung sites (fork, rear axle) are taken to pitch with the frame.
+
+The chain per axis, once per control tick: white noise of density ``noise_g_rthz``
+(0.75 mg/√Hz) → the thermal sensor's first-order low-pass (~30 Hz) → per-unit gain and
+offset errors (seeded: the same seed gives the same sensors) → saturation of the sensing
+element (±``saturation_g``) → 312 mV/g about COM = 2.5 V, clipped to the output rails →
+volts at the ADC input.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from numba.extending import register_jitable
+
+from emulator.plant import layout as L
+from emulator.plant.jit import kernel
+
+# sites in hal.board channel order: front axle, bars, saddle, rear axle — two axes each
+SITE_OUTPUTS = (L.O_ACC_FRONT_AXLE, L.O_ACC_BARS, L.O_ACC_SADDLE, L.O_ACC_REAR_AXLE)
+NOISE_BLOCK = 1024
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    mv_per_g: float = 312.0          # MXA2312A sensitivity
+    com_v: float = 2.5               # zero-g output, = the ADC's COM
+    bandwidth_hz: float = 30.0       # thermal response, first order (estimate of the shape)
+    noise_g_rthz: float = 0.75e-3    # MXA2312A noise density
+    saturation_g: float = 2.5        # the ±2 g element saturates a little beyond (estimate)
+    rail_low_v: float = 0.05         # output stage rails (estimate)
+    rail_high_v: float = 4.95
+    offset_sigma_g: float = 0.03     # unit-to-unit zero-g offset (estimate, clipped ±0.1 g)
+    gain_sigma: float = 0.02         # unit-to-unit sensitivity error (estimate, clipped ±5 %)
+
+
+# the sensors' numbers, one row each of an (NROWS, 8) array so that a compiled frame
+# takes them as one argument: low-pass state, gain, offset, output volts, and constants
+LP, GAIN, OFFSET, VOLTS, CONST = range(5)
+NROWS = 5
+C_ALPHA, C_SAT, C_V_PER_G, C_COM, C_RAIL_LO, C_RAIL_HI = range(6)
+
+
+@register_jitable
+def sense(sens, obs, phi, g, noise):
+    """Advance the 8 axes one tick from the plant's observables; volts into sens[VOLTS]."""
+    c = sens[CONST]
+    cz = np.cos(phi) / g
+    cx = np.sin(phi) / g
+    for k in range(4):
+        a = obs[SITE_OUTPUTS[k]] + g
+        for axis in range(2):
+            i = 2 * k + axis
+            force = a * (cz if axis == 0 else cx)
+            sens[LP, i] += c[C_ALPHA] * (force + noise[i] - sens[LP, i])
+            f = sens[LP, i] * sens[GAIN, i] + sens[OFFSET, i]
+            f = min(max(f, -c[C_SAT]), c[C_SAT])
+            sens[VOLTS, i] = min(max(c[C_COM] + f * c[C_V_PER_G], c[C_RAIL_LO]), c[C_RAIL_HI])
+
+
+@kernel
+def _update(sens, obs, phi, g, noise):
+    sense(sens, obs, phi, g, noise)
+
+
+class Accelerometers:
+    """The four sensors of one board: state, unit tolerances and noise stream."""
+
+    def __init__(self, tick_s, seed=0, spec=SensorSpec()):
+        self.spec = spec
+        rng = np.random.default_rng([seed, 0x4D454D53])
+        self.sens = np.zeros((NROWS, 8))
+        self.sens[OFFSET] = np.clip(rng.normal(0, spec.offset_sigma_g, 8), -0.1, 0.1)
+        self.sens[GAIN] = np.clip(1 + rng.normal(0, spec.gain_sigma, 8), 0.95, 1.05)
+        self.sens[VOLTS] = spec.com_v
+        self.sens[CONST, :6] = (1.0 - np.exp(-2 * np.pi * spec.bandwidth_hz * tick_s),
+                                spec.saturation_g, spec.mv_per_g / 1000.0, spec.com_v,
+                                spec.rail_low_v, spec.rail_high_v)
+        self.noise_sigma = spec.noise_g_rthz * np.sqrt(0.5 / tick_s)
+        self._rng = rng
+        self._noise = np.empty((0, 8))
+        self._k = 0
+
+    @property
+    def volts(self):
+        return self.sens[VOLTS]
+
+    def noise_block(self):
+        """(block, row) of this tick's noise (g) in the seeded stream, drawn a block at a time."""
+        if self._k == len(self._noise):
+            self._noise = self._rng.standard_normal((NOISE_BLOCK, 8)) * self.noise_sigma
+            self._k = 0
+        self._k += 1
+        return self._noise, self._k - 1
+
+    def settle(self, obs, phi, g):
+        """Start the low-pass at its steady value for the present motion (a board at rest)."""
+        c, s = np.cos(phi) / g, np.sin(phi) / g
+        for k, o in enumerate(SITE_OUTPUTS):
+            self.sens[LP, 2 * k] = (obs[o] + g) * c
+            self.sens[LP, 2 * k + 1] = (obs[o] + g) * s
+
+    def update(self, obs, phi, g):
+        """Advance one tick with the plant's observables; returns the 8 ADC input volts."""
+        block, row = self.noise_block()
+        _update(self.sens, obs, phi, g, block[row])
+        return self.volts

@@ -1,0 +1,44 @@
+"""Constants of the MTB MRS board: channel map, units, buttons, chip geometry.
+
+Sources: DESIGN.md §3 (datasheet facts) and the seed's Table 1.
+"""
+
+# --- Rabbit 3000 / RCM3000 -----------------------------------------------------------
+PERCLK_HZ = 29_491_200            # RCM3000 main oscillator, 29.4912 MHz
+WATCHDOG_TIMEOUTS_S = (0.25, 0.5, 1.0, 2.0)   # hardware watchdog settings
+NVM_SIZE = 4096                   # the flash "user block" the firmware uses (bytes)
+
+# --- accelerometer sites and ADC channels (ADS8345 single-ended inputs) -------------------
+# 4 MEMSIC two-axis sensors, vertical (Z) and longitudinal (X) axes of the frame.
+SITES = ("front_axle", "bars", "saddle", "rear_axle")   # z2, z1, z4 (near), z3 of the seed
+CH_FRONT_Z, CH_FRONT_X, CH_BARS_Z, CH_BARS_X, CH_SADDLE_Z, CH_SADDLE_X, CH_REAR_Z, CH_REAR_X = range(8)
+ADC_CHANNELS = 8
+CHANNEL_NAMES = ("front_z", "front_x", "bars_z", "bars_x", "saddle_z", "saddle_x", "rear_z", "rear_x")
+
+# ADS8345 with COM = VREF = 2.5 V: input COM ± VREF as signed 16-bit codes
+ADC_VREF_V = 2.5
+ADC_COM_V = 2.5
+ADC_FULL_SCALE = 32768            # code = (V − COM) / VREF · 32768, clipped to int16
+# MEMSIC ±2 g thermal accelerometer (MXA2312A-class), 312 mV/g around COM
+ACCEL_MV_PER_G = 312
+ACCEL_CODES_PER_G = ACCEL_MV_PER_G * ADC_FULL_SCALE // int(ADC_VREF_V * 1000)  # 4089
+
+# --- DAC7513 into the LORD Wonder Box ------------------------------------------------------
+DAC_BITS = 12
+DAC_FULL_SCALE = 4096             # VOUT = VREF · D / 4096
+DAC_VREF_V = 5.0                  # the W-Box control input spans 0-5 V
+DAC_PD_NORMAL, DAC_PD_1K, DAC_PD_100K, DAC_PD_HIZ = range(4)
+WBOX_AMPS_PER_VOLT_MILLI = 400    # 0-5 V → 0-2 A: 0.4 A/V
+COIL_LIMIT_CONTINUOUS_MA = 1000   # RD-1005-3: 1 A continuous
+COIL_LIMIT_INTERMITTENT_MA = 2000  # RD-1005-3: 2 A intermittent
+
+# --- AT45DB642D DataFlash -------------------------------------------------------------------
+DF_PAGES = 8192
+DF_PAGE_SIZE = 1056               # 1024 in power-of-two mode
+DF_BUFFERS = 2
+DF_ID = bytes((0x1F, 0x28, 0x00))  # Atmel, DataFlash 64 Mbit
+
+# --- 16×2 LCD and keyboard ----------------------------------------------------------------
+LCD_ROWS, LCD_COLS = 2, 16
+BTN_UP, BTN_DOWN, BTN_OK, BTN_BACK = 1, 2, 4, 8   # bit masks, as PROTOCOL.md BUTTON
+BUTTON_NAMES = {BTN_UP: "UP", BTN_DOWN: "DOWN", BTN_OK: "OK", BTN_BACK: "BACK"}

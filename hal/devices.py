@@ -1,0 +1,114 @@
+"""The board's device interfaces, as typing.Protocols: what the firmware may call.
+
+Units are those of the chips: ADC codes, DAC codes, bytes, nanoseconds. No backend detail
+(SPI framing, serial frames) shows through: the emulated board drives its chip models over
+SPI, the serial backend maps the same calls onto agent commands.
+"""
+from typing import Callable, Protocol, Sequence
+
+
+class Timer(Protocol):
+    """Rabbit Timer B as a periodic interrupt."""
+
+    def start(self, rate_hz: int, callback: Callable[[], None]) -> int:
+        """Call ``callback`` at ``rate_hz``; returns the actual period in ns (quantized)."""
+
+    def stop(self) -> None: ...
+
+    def ticks(self) -> int:
+        """Interrupts raised since start (a tick missed by a late handler still counts)."""
+
+
+class Watchdog(Protocol):
+    """The Rabbit's hardware watchdog: not kicked within the timeout → CPU reset."""
+
+    def start(self, timeout_s_index: int) -> None:
+        """Enable with hal.board.WATCHDOG_TIMEOUTS_S[timeout_s_index]."""
+
+    def kick(self) -> None: ...
+
+    def reset_cause(self) -> bool:
+        """True when the last boot came from a watchdog reset."""
+
+
+class Adc(Protocol):
+    """ADS8345: 8 single-ended channels as signed 16-bit codes."""
+
+    def scan(self) -> Sequence[int]:
+        """All 8 channels in channel order, sampled at the start of the current tick."""
+
+    def read(self, channel: int) -> int: ...
+
+
+class Dac(Protocol):
+    """DAC7513 into the W-Box: 12-bit code and power-down mode, latched at the tick's end."""
+
+    def write(self, code: int, power_down: int = 0) -> None: ...
+
+
+class DataFlash(Protocol):
+    """AT45DB642D: two SRAM buffers in front of 8192 pages (opcodes of DESIGN.md §3)."""
+
+    def status(self) -> int:
+        """The status register: bit7 ready, bit6 compare, bits5-2 density, bit0 page size."""
+
+    def ident(self) -> bytes: ...
+
+    def read_page(self, page: int, offset: int, length: int) -> bytes: ...
+
+    def write_buffer(self, buffer: int, offset: int, data: bytes) -> None: ...
+
+    def program(self, buffer: int, page: int, erase: bool = True) -> None:
+        """Buffer → page (erase first, or AND into it); returns at once, the chip goes busy."""
+
+    def erase_page(self, page: int) -> None: ...
+
+
+class Nvm(Protocol):
+    """The RCM3000 flash user block (parameters, calibration)."""
+
+    def read(self, offset: int, length: int) -> bytes: ...
+
+    def write(self, offset: int, data: bytes) -> None: ...
+
+
+class Lcd(Protocol):
+    """16×2 character display."""
+
+    def clear(self) -> None: ...
+
+    def write(self, row: int, col: int, text: str) -> None: ...
+
+
+class Buttons(Protocol):
+    """Raw levels of UP, DOWN, OK, BACK (hal.board.BTN_*), bouncing: debounce in firmware."""
+
+    def read(self) -> int: ...
+
+
+class Uart(Protocol):
+    """A serial port, non-blocking."""
+
+    def read(self, max_bytes: int = -1) -> bytes:
+        """What has arrived, possibly nothing."""
+
+    def write(self, data: bytes) -> int:
+        """Queue bytes; returns how many were accepted (the FIFO may be full)."""
+
+
+class Board(Protocol):
+    timer: Timer
+    watchdog: Watchdog
+    adc: Adc
+    dac: Dac
+    dataflash: DataFlash
+    nvm: Nvm
+    lcd: Lcd
+    buttons: Buttons
+    uart: Uart
+
+
+# A firmware is its entry point: called at every boot with the board, it sets up (starts
+# the timer with its tick handler) and returns the body of its main loop, which the board
+# calls between ticks for as long as it runs.
+Entry = Callable[[Board], Callable[[], None]]
