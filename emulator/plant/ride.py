@@ -22,9 +22,9 @@ class Ride:
         xf = self.start_m + self.speed_ms * t
         xr = xf - wheelbase_m
         out = np.empty(t.shape + (L.NINPUT,))
-        out[..., L.RF] = self.road.height(xf)
-        out[..., L.RFD] = self.speed_ms * self.road.slope(xf)
-        out[..., L.RR] = self.road.height(xr)
-        out[..., L.RRD] = self.speed_ms * self.road.slope(xr)
+        out[..., L.RF], slope_f = self.road.profile(xf)
+        out[..., L.RR], slope_r = self.road.profile(xr)
+        out[..., L.RFD] = self.speed_ms * slope_f
+        out[..., L.RRD] = self.speed_ms * slope_r
         out[..., L.C1], out[..., L.C2], out[..., L.C3] = self.rider.forces(t)
         return out

@@ -13,11 +13,15 @@ rear input is the front one delayed by τ = wheelbase / v (DESIGN.md §4).
 """
 import numpy as np
 
+GRID_BLOCK = 64
 ISO8608_GD_N0 = {c: 16e-6 * 4 ** k for k, c in enumerate("ABCDEFGH")}
 N0 = 0.1
 
 
 class Flat:
+    def profile(self, x):
+        return self.height(x), self.slope(x)
+
     def height(self, x):
         return np.zeros_like(np.asarray(x, dtype=float))
 
@@ -34,6 +38,9 @@ class HalfSineBump:
     def _phase(self, x):
         xi = (np.asarray(x, dtype=float) - self.x0) / self.l
         return xi, (xi > 0.0) & (xi < 1.0)
+
+    def profile(self, x):
+        return self.height(x), self.slope(x)
 
     def height(self, x):
         xi, on = self._phase(x)
@@ -61,34 +68,44 @@ class Iso8608:
         self._grid_key = self._grid = None
 
     def height(self, x):
-        return self._series(x).real
+        return self.profile(x)[0]
 
     def slope(self, x):
-        return self._series(x, derivative=True).real
+        return self.profile(x)[1]
 
-    def _series(self, x, derivative=False):
-        """Σ a_k·e^{i(k·x + φ_k)} (or its x-derivative) at the points x.
+    def profile(self, x):
+        """(height, slope) at the points x: the real parts of Σ c_k·e^{i·k·x} with
+        c_k = a_k·e^{iφ_k} and of its derivative Σ i·k·c_k·e^{i·k·x}.
 
-        Rides sample the road on a uniform grid, where e^{i·k·x_n} = e^{i·k·x_0}·W[k, n]
-        with W[k, n] = e^{i·k·n·dx} the same for every chunk: one matrix product instead
-        of len(x)·harmonics cosines.
+        Rides sample the road on a uniform grid x_n = x_0 + n·dx; there the phases
+        factor into per-block rows (a running product) times one small matrix
+        W[k, j] = e^{i·k·j·dx}, j < GRID_BLOCK, that stays in cache — two small matrix
+        products instead of len(x)·harmonics cosines.
         """
         x = np.asarray(x, dtype=float)
-        coef = self.amp * np.exp(1j * self.phase)
-        if derivative:
-            coef = coef * 1j * self.k
         flat = x.reshape(-1)
-        if flat.size > 16:
+        coef = np.stack([self.amp * np.exp(1j * self.phase),
+                         1j * self.k * self.amp * np.exp(1j * self.phase)])
+        if flat.size > GRID_BLOCK:
             dx = flat[1] - flat[0]
             grid = flat[0] + dx * np.arange(flat.size)
             if dx != 0 and np.allclose(flat, grid, rtol=0, atol=1e-9 * max(1.0, abs(flat[-1]))):
-                key = (round(dx, 12), flat.size)   # front and rear differ in the last bits
+                key = round(dx, 12)   # front and rear grids differ in the last bits
                 if self._grid_key != key:
-                    self._grid_key, self._grid = key, np.exp(1j * np.outer(self.k, dx * np.arange(flat.size)))
-                out = (coef * np.exp(1j * self.k * flat[0])) @ self._grid
-                return (out - (0 if derivative else self.offset)).reshape(x.shape)
-        out = np.exp(1j * np.multiply.outer(flat, self.k)) @ coef
-        return (out - (0 if derivative else self.offset)).reshape(x.shape)
+                    self._grid_key = key
+                    self._grid = np.exp(1j * np.outer(self.k, dx * np.arange(GRID_BLOCK)))
+                    self._block_step = np.exp(1j * self.k * dx * GRID_BLOCK)
+                blocks = -(-flat.size // GRID_BLOCK)
+                phases = np.empty((blocks, self.k.size), dtype=complex)
+                phases[0] = np.exp(1j * self.k * flat[0])
+                phases[1:] = self._block_step
+                np.cumprod(phases, axis=0, out=phases)
+                out = np.stack([((phases * c) @ self._grid).reshape(-1)[:flat.size] for c in coef])
+            else:
+                out = coef @ np.exp(1j * np.multiply.outer(self.k, flat))
+        else:
+            out = coef @ np.exp(1j * np.multiply.outer(self.k, flat))
+        return (out[0].real - self.offset).reshape(x.shape), out[1].real.reshape(x.shape)
 
 
 class Profile:
@@ -98,6 +115,9 @@ class Profile:
         self.x = np.asarray(x_m, dtype=float)
         self.z = np.asarray(z_m, dtype=float)
         self.dz = np.diff(self.z) / np.diff(self.x)
+
+    def profile(self, x):
+        return self.height(x), self.slope(x)
 
     def height(self, x):
         return np.interp(x, self.x, self.z)
