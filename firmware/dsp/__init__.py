@@ -1,0 +1,1 @@
+"""Fixed-point filters of the firmware's sensor pipeline."""

@@ -1,0 +1,34 @@
+"""Leaky integrator: band-limited integration of acceleration to velocity.
+
+    v[n] = v[n-1] − v[n-1]/2^k + a[n]·dt        (state in µm/s · 2^VEL_FRAC)
+
+The leak makes it a first-order low-pass with corner fs/(2π·2^k) and gain 1/s above
+it: a constant sensor bias gives a bounded velocity offset instead of a ramp. ``dt`` is
+the tick period in µs; a in mm/s² times dt in µs is nm/s, scaled to the state by a
+constant multiplier ``dt_q`` = dt·2^VEL_FRAC / 1000 computed once (no division at run
+time).
+"""
+from firmware.fixed import i32, shr_round
+
+VEL_FRAC = 8
+
+
+def dt_multiplier(period_ns):
+    """(a in mm/s²)·dt_q = velocity increment in (µm/s)·2^VEL_FRAC, for a tick period."""
+    return (period_ns * (1 << VEL_FRAC) + 500_000) // 1_000_000
+
+
+class LeakyIntegrator:
+    __slots__ = ("k", "dt_q", "state")
+
+    def __init__(self, leak_shift, dt_q):
+        self.k, self.dt_q, self.state = leak_shift, dt_q, 0
+
+    def step(self, a_mm_s2):
+        s = self.state
+        s = i32(s - (s >> self.k) + i32(a_mm_s2 * self.dt_q))
+        self.state = s
+        return shr_round(s, VEL_FRAC)          # µm/s
+
+    def reset(self):
+        self.state = 0

@@ -1,0 +1,72 @@
+"""Fixed-point arithmetic as the Rabbit 3000 firmware does it: int16/int32, no floats.
+
+Conventions (DESIGN.md §1):
+- a Qn value v stands for v / 2^n; products of Qa and Qb are Q(a+b) in an int32;
+- rounding is explicit: ``shr_round(x, n)`` = floor((x + 2^(n-1)) / 2^n), round half up.
+  Python's ``>>`` floors toward −∞ for negative numbers, exactly like the arithmetic
+  shift a C compiler emits for signed ints on the Rabbit, so the same expression written
+  in C gives the same bits; C's ``/`` truncates toward zero instead, so this firmware
+  never divides at run time (divisions by constants are folded into multipliers);
+- ``sat16``/``sat32`` saturate where a value may overflow by design (filter outputs,
+  commands); ``i16``/``i32`` *declare* that an intermediate fits its width. They cost
+  nothing in normal running; in checking mode (``checking(True)``, used by the tests)
+  they raise ``WidthError`` as soon as any intermediate leaves its declared width, so
+  the tests prove on their traces that no Python int silently grows past what the
+  target's registers hold.
+"""
+
+INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
+INT32_MIN, INT32_MAX = -0x80000000, 0x7FFFFFFF
+
+
+class WidthError(OverflowError):
+    """An intermediate left its declared integer width (checking mode only)."""
+
+
+_checking = False
+
+
+def checking(on):
+    """Switch checking mode on or off; returns the previous setting."""
+    global _checking
+    was, _checking = _checking, bool(on)
+    return was
+
+
+def i16(x):
+    if _checking and not INT16_MIN <= x <= INT16_MAX:
+        raise WidthError(f"{x} does not fit int16")
+    return x
+
+
+def i32(x):
+    if _checking and not INT32_MIN <= x <= INT32_MAX:
+        raise WidthError(f"{x} does not fit int32")
+    return x
+
+
+def sat16(x):
+    return INT16_MIN if x < INT16_MIN else INT16_MAX if x > INT16_MAX else x
+
+
+def sat32(x):
+    return INT32_MIN if x < INT32_MIN else INT32_MAX if x > INT32_MAX else x
+
+
+def clamp(x, lo, hi):
+    return lo if x < lo else hi if x > hi else x
+
+
+def shr_round(x, n):
+    """x / 2^n rounded half up (n ≥ 1)."""
+    return (x + (1 << (n - 1))) >> n
+
+
+def mul_q15(a, b):
+    """Q15 × Q15 → Q15, int16 operands, int32 product, rounded and saturated."""
+    return sat16(shr_round(i32(i16(a) * i16(b)), 15))
+
+
+def q(value_num, value_den, n):
+    """The Qn integer nearest value_num / value_den, for constants (exact, integer maths)."""
+    return (2 * value_num * (1 << n) + value_den) // (2 * value_den)

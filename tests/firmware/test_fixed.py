@@ -1,0 +1,126 @@
+"""The fixed-point core against exact rational references (fractions.Fraction) and float
+designs, and the checking mode that catches an intermediate leaving its width."""
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+from scipy import signal
+
+from firmware import fixed
+from firmware.dsp.biquad import Biquad
+from firmware.dsp.first_order import FRAC, HighPass, LowPass
+from firmware.dsp.integrator import VEL_FRAC, LeakyIntegrator, dt_multiplier
+
+int16 = st.integers(fixed.INT16_MIN, fixed.INT16_MAX)
+
+
+@pytest.fixture(autouse=True)
+def checking_mode():
+    was = fixed.checking(True)
+    yield
+    fixed.checking(was)
+
+
+def round_half_up(fr):
+    return math.floor(fr + Fraction(1, 2))
+
+
+@given(st.integers(-2**40, 2**40), st.integers(1, 30))
+def test_shr_round_is_round_half_up(x, n):
+    assert fixed.shr_round(x, n) == round_half_up(Fraction(x, 2 ** n))
+
+
+@given(int16, int16)
+def test_mul_q15(a, b):
+    want = max(-32768, min(32767, round_half_up(Fraction(a * b, 2 ** 15))))
+    assert fixed.mul_q15(a, b) == want
+
+
+@given(st.integers(-2**33, 2**33))
+def test_saturation(x):
+    assert fixed.sat16(x) == max(-32768, min(32767, x))
+    assert fixed.sat32(x) == max(-2**31, min(2**31 - 1, x))
+
+
+def test_q_constants():
+    assert fixed.q(1, 3, 15) == round(32768 / 3)
+    assert fixed.q(-1, 2, 14) == -8192
+
+
+def butterworth_q14(fc, fs):
+    b, a = signal.butter(2, fc / (fs / 2))
+    return [round(c * 2 ** 14) for c in (*b, *a[1:])], (b, a)
+
+
+@given(st.lists(int16, min_size=1, max_size=200))
+def test_biquad_step_is_exact(xs):
+    coeffs, _ = butterworth_q14(30.0, 1000.0)
+    bq = Biquad(*coeffs)
+    b0, b1, b2, a1, a2 = (Fraction(c) for c in coeffs)
+    x1 = x2 = y1 = y2 = 0
+    for x in xs:
+        acc = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+        want = max(-32768, min(32767, round_half_up(acc / 2 ** 14)))
+        assert bq.step(x) == want
+        x2, x1, y2, y1 = x1, x, y1, want
+
+
+def test_biquad_tracks_its_float_design():
+    coeffs, (b, a) = butterworth_q14(30.0, 1000.0)
+    x = (np.random.default_rng(1).normal(0, 6000, 5000)).clip(-32768, 32767).astype(int)
+    bq = Biquad(*coeffs)
+    got = np.array([bq.step(int(v)) for v in x])
+    want = signal.lfilter(b, a, x)
+    # coefficient quantization (2^-14) and output rounding: within 0.5 % of full scale
+    assert np.abs(got - want).max() < 0.005 * 32768
+
+
+def test_checking_mode_catches_an_accumulator_overflow():
+    bq = Biquad(32767, 32767, 32767, 0, 0)
+    bq.step(32767)
+    bq.step(32767)
+    with pytest.raises(fixed.WidthError):
+        bq.step(32767)
+    fixed.checking(False)
+    quiet = Biquad(32767, 32767, 32767, 0, 0)
+    assert [quiet.step(32767) for _ in range(3)][-1] == 32767   # saturated, no exception
+
+
+@given(st.lists(st.integers(-30000, 30000), min_size=1, max_size=300), st.integers(1, 12))
+def test_low_pass_recursion_is_exact(xs, m):
+    lp = LowPass(m)
+    s = 0
+    for x in xs:
+        s = s + math.floor(Fraction((x << FRAC) - s, 2 ** m))
+        assert lp.step(x) == round_half_up(Fraction(s, 2 ** FRAC))
+
+
+def test_low_and_high_pass_track_their_float_filters():
+    m, fs = 6, 1000.0
+    alpha = 2.0 ** -m
+    x = np.round(8000 * np.sin(2 * np.pi * 3.0 * np.arange(3000) / fs)).astype(int)
+    lp, hp = LowPass(m), HighPass(m)
+    got_lp = np.array([lp.step(int(v)) for v in x])
+    got_hp = np.array([hp.step(int(v)) for v in x])
+    want_lp = signal.lfilter([alpha], [1, -(1 - alpha)], x)
+    assert np.abs(got_lp - want_lp).max() <= 2
+    assert np.abs(got_hp - (x - want_lp)).max() <= 2
+
+
+def test_leaky_integrator_against_the_float_integral():
+    fs, k = 1000.0, 10
+    dt_q = dt_multiplier(1_000_000)
+    assert dt_q == 2 ** VEL_FRAC
+    t = np.arange(4000) / fs
+    w = 2 * np.pi * 2.0
+    a = np.round(5000 * np.cos(w * t)).astype(int)        # mm/s²
+    li = LeakyIntegrator(k, dt_q)
+    v = np.array([li.step(int(x)) for x in a])            # µm/s
+    leak = 2.0 ** -k
+    want = signal.lfilter([1.0], [1, -(1 - leak)], a)     # mm/s² for 1 ms = 1 µm/s a tick
+    # the leak's shift floors: ≤ 1 state LSB a tick, decaying over 2^k ticks
+    assert np.abs(v - want).max() <= 2 ** k / 2 ** VEL_FRAC + 0.5
+    # and, above the leak's corner, it integrates: amplitude 5000/w mm/s
+    assert np.abs(v[2000:]).max() == pytest.approx(5000 / w * 1000, rel=0.02)
