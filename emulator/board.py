@@ -233,6 +233,7 @@ class EmulatedBoard:
         self.frames = 0
         self._chunk = None
         self._chunk_k = 0
+        self.sensor_faults = {}
         self._entry = None
         self._work = integrator.scratch()
 
@@ -279,7 +280,10 @@ class EmulatedBoard:
         noise, row = sensors.noise_block()
         _analog(plant.S, plant.P, chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
                 self._work, plant.obs, sensors.sens, noise, row)
-        self.ads.vin = sensors.sens[memsic.VOLTS].tolist()
+        vin = sensors.sens[memsic.VOLTS].tolist()
+        for ch, fault in self.sensor_faults.items():
+            vin[ch] = fault if fault is not None else self.ads.vin[ch]
+        self.ads.vin = vin
         self.uart.advance(self.period.seconds)
         self.cycles += self.period.cycles
         self.frames += 1
@@ -303,6 +307,19 @@ class EmulatedBoard:
         return self._chunk, k
 
     # --- what a person at the bench sees and does ------------------------------------------
+    def inject_fault(self, channel, kind):
+        """Break one accelerometer output: "stuck" (holds its present volts),
+        "disconnected" (the ADC input pulled to 0 V), "railed" (shorted to 5 V), or
+        None to mend it."""
+        if kind is None:
+            self.sensor_faults.pop(channel, None)
+        elif kind == "stuck":
+            self.sensor_faults[channel] = None
+        elif kind in ("disconnected", "railed"):
+            self.sensor_faults[channel] = 0.0 if kind == "disconnected" else 5.0
+        else:
+            raise ValueError(f"unknown fault {kind!r}; valid: stuck, disconnected, railed")
+
     def lcd_text(self):
         return self.lcd_chip.text()
 

@@ -5,8 +5,9 @@ Conventions (DESIGN.md §1):
 - rounding is explicit: ``shr_round(x, n)`` = floor((x + 2^(n-1)) / 2^n), round half up.
   Python's ``>>`` floors toward −∞ for negative numbers, exactly like the arithmetic
   shift a C compiler emits for signed ints on the Rabbit, so the same expression written
-  in C gives the same bits; C's ``/`` truncates toward zero instead, so this firmware
-  never divides at run time (divisions by constants are folded into multipliers);
+  in C gives the same bits; C's ``/`` truncates toward zero instead, so the firmware
+  uses ``//`` only on non-negative operands, where floor and truncation agree
+  (``div_pos`` checks it in checking mode);
 - ``sat16``/``sat32`` saturate where a value may overflow by design (filter outputs,
   commands); ``i16``/``i32`` *declare* that an intermediate fits its width. They cost
   nothing in normal running; in checking mode (``checking(True)``, used by the tests)
@@ -55,6 +56,13 @@ def sat32(x):
 
 def clamp(x, lo, hi):
     return lo if x < lo else hi if x > hi else x
+
+
+def div_pos(a, b):
+    """a // b for a ≥ 0, b > 0: C's unsigned-style division, floor = truncation."""
+    if _checking and not (a >= 0 and b > 0):
+        raise WidthError(f"div_pos({a}, {b}) needs a >= 0 and b > 0")
+    return a // b
 
 
 def shr_round(x, n):

@@ -1,21 +1,21 @@
 """Leaky integrator: band-limited integration of acceleration to velocity.
 
-    v[n] = v[n-1] − v[n-1]/2^k + a[n]·dt        (state in µm/s · 2^VEL_FRAC)
+    v[n] = v[n-1] − v[n-1]/2^k + a[n]·dt        (state in mm/s · 2^VEL_FRAC, int32)
 
 The leak makes it a first-order low-pass with corner fs/(2π·2^k) and gain 1/s above
-it: a constant sensor bias gives a bounded velocity offset instead of a ramp. ``dt`` is
-the tick period in µs; a in mm/s² times dt in µs is nm/s, scaled to the state by a
-constant multiplier ``dt_q`` = dt·2^VEL_FRAC / 1000 computed once (no division at run
-time).
+it: a constant sensor bias gives a bounded velocity offset instead of a ramp. The
+acceleration is in mm/s²; dt enters as the constant multiplier ``dt_q`` = dt·2^VEL_FRAC
+(dt in s; 524 for 1 ms, 0.06 % from exact), computed once from the tick period. The state
+spans ±4 m/s (2^31 / 2^19 mm/s); the output is mm/s.
 """
 from firmware.fixed import i32, shr_round
 
-VEL_FRAC = 8
+VEL_FRAC = 19
 
 
 def dt_multiplier(period_ns):
-    """(a in mm/s²)·dt_q = velocity increment in (µm/s)·2^VEL_FRAC, for a tick period."""
-    return (period_ns * (1 << VEL_FRAC) + 500_000) // 1_000_000
+    """(a in mm/s²)·dt_q = velocity increment in (mm/s)·2^VEL_FRAC, for a tick period."""
+    return (period_ns * (1 << VEL_FRAC) + 500_000_000) // 1_000_000_000
 
 
 class LeakyIntegrator:
@@ -28,7 +28,7 @@ class LeakyIntegrator:
         s = self.state
         s = i32(s - (s >> self.k) + i32(a_mm_s2 * self.dt_q))
         self.state = s
-        return shr_round(s, VEL_FRAC)          # µm/s
+        return shr_round(s, VEL_FRAC)          # mm/s
 
     def reset(self):
         self.state = 0

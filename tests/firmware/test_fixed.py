@@ -112,15 +112,15 @@ def test_low_and_high_pass_track_their_float_filters():
 def test_leaky_integrator_against_the_float_integral():
     fs, k = 1000.0, 10
     dt_q = dt_multiplier(1_000_000)
-    assert dt_q == 2 ** VEL_FRAC
+    assert dt_q == round(2 ** VEL_FRAC / 1000)
     t = np.arange(4000) / fs
     w = 2 * np.pi * 2.0
     a = np.round(5000 * np.cos(w * t)).astype(int)        # mm/s²
     li = LeakyIntegrator(k, dt_q)
-    v = np.array([li.step(int(x)) for x in a])            # µm/s
+    v = np.array([li.step(int(x)) for x in a])            # mm/s
     leak = 2.0 ** -k
-    want = signal.lfilter([1.0], [1, -(1 - leak)], a)     # mm/s² for 1 ms = 1 µm/s a tick
-    # the leak's shift floors: ≤ 1 state LSB a tick, decaying over 2^k ticks
-    assert np.abs(v - want).max() <= 2 ** k / 2 ** VEL_FRAC + 0.5
+    want = signal.lfilter([1e-3], [1, -(1 - leak)], a)    # the same recursion in float
+    # dt_q is 2^19/1000 rounded (0.06 %), the output rounded to 1 mm/s
+    assert np.abs(v - want).max() <= 0.0006 * np.abs(want).max() + 1.0
     # and, above the leak's corner, it integrates: amplitude 5000/w mm/s
-    assert np.abs(v[2000:]).max() == pytest.approx(5000 / w * 1000, rel=0.02)
+    assert np.abs(v[2000:]).max() == pytest.approx(5000 / w, rel=0.02)

@@ -1,0 +1,107 @@
+"""The firmware's entry point: parameters, calibration, the control tick and its safety.
+
+``main(board)`` is the ``hal.Entry``: it loads the parameters and the calibration from the
+user block, starts Timer B at ``tick_hz`` with ``App.tick`` as its handler and the
+watchdog, and returns the main loop. Every tick:
+
+    ADC scan → sensor monitor → pipeline (accelerations, velocities) → strategy → coil
+    limits (or the fail-safe current on a fault) → DAC code for the W-Box (0-5 V = 0-2 A)
+
+The main loop kicks the watchdog only while ticks keep coming and none was missed in a
+burst (overrun), and switches the strategy when its parameter changes. Calibration runs on
+request (``request_calibration``): SAMPLES ticks at rest, then the offsets go to Nvm.
+"""
+import hal
+from firmware import calibration, control
+from firmware.calibration import Calibration
+from firmware.fixed import div_pos
+from firmware.params import STRATEGIES, Params
+from firmware.safety import FAULT_OVERRUN, CoilLimiter, SensorMonitor
+from firmware.sensing import Pipeline
+
+OVERRUN_BURST = 3           # ticks missed in a row that stop the watchdog kicks
+
+
+def ma_to_code(ma):
+    """DAC code for a coil current: the W-Box gives 2000 mA at 5 V = code 4096."""
+    code = div_pos(ma * hal.DAC_FULL_SCALE + 1000, 2000)
+    return 4095 if code > 4095 else code
+
+
+class App:
+    def __init__(self, board):
+        self.board = board
+        self.params = Params()
+        self.params.load(board.nvm)
+        offsets = calibration.load(board.nvm)
+        self.calibrated = offsets is not None
+        self.offsets = offsets or [0] * 8
+        self.period_ns = board.timer.start(self.params["tick_hz"], self.tick)
+        self.pipeline = Pipeline(self.offsets, self.period_ns, self.params["tick_hz"])
+        self.monitor = SensorMonitor(self.offsets)
+        self.limiter = CoilLimiter()
+        self.strategy_index = self.params["strategy"]
+        self.strategy = control.make(STRATEGIES[self.strategy_index], self.params, self.period_ns)
+        self.calibrating = None
+        self.ticks = 0
+        self.overruns = 0
+        self.missed_in_row = 0
+        self.kicked_at = 0
+        self.ma = 0
+        self.code = 0
+        board.watchdog.start(self.params["watchdog"])
+
+    @property
+    def faults(self):
+        return self.monitor.faults | (FAULT_OVERRUN if self.missed_in_row >= OVERRUN_BURST else 0)
+
+    @property
+    def strategy_name(self):
+        return STRATEGIES[self.strategy_index]
+
+    def request_calibration(self):
+        self.calibrating = Calibration()
+
+    def tick(self):
+        board = self.board
+        self.ticks += 1
+        missed = board.timer.ticks() - self.ticks
+        if missed > 0:                       # interrupts raised while we were late
+            self.overruns += missed
+            self.missed_in_row += 1
+            self.ticks += missed
+        else:
+            self.missed_in_row = 0
+        codes = board.adc.scan()
+        if self.calibrating is not None:
+            self._calibrate(codes)
+        healthy = self.monitor.check(codes)
+        signals = self.pipeline.step(codes)
+        ma = self.strategy.command(signals) if healthy else self.params["failsafe_ma"]
+        self.ma = self.limiter.limit(ma)
+        self.code = ma_to_code(self.ma)
+        board.dac.write(self.code)
+
+    def _calibrate(self, codes):
+        cal = self.calibrating
+        cal.add(codes)
+        if cal.done:
+            self.offsets = cal.offsets()
+            calibration.save(self.board.nvm, self.offsets)
+            self.calibrated = True
+            self.calibrating = None
+            self.pipeline = Pipeline(self.offsets, self.period_ns, self.params["tick_hz"])
+            self.monitor = SensorMonitor(self.offsets)
+
+    def main_loop(self):
+        if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST:
+            self.kicked_at = self.ticks
+            self.board.watchdog.kick()
+        if self.params["strategy"] != self.strategy_index:
+            self.strategy_index = self.params["strategy"]
+            self.strategy = control.make(self.strategy_name, self.params, self.period_ns)
+
+
+def main(board):
+    """hal.Entry: set up, return the main loop (the App stays reachable as its __self__)."""
+    return App(board).main_loop

@@ -1,0 +1,20 @@
+"""The control strategies of the seed's §4, one small module each.
+
+A strategy is made from the parameters and the tick period and turns this tick's
+``sensing.Signals`` into a coil current command in mA (``command``); the safety layer
+limits it afterwards. Sign conventions: velocities up positive, ``v_rel`` = frame minus
+rear wheel, positive when the strut extends.
+"""
+from firmware.control import (antibob, groundhook, hybrid, onoff, passive, preview, skyhook,
+                              skyhook_cont)
+
+FACTORIES = {
+    "passive-soft": passive.soft, "passive-medium": passive.medium, "passive-firm": passive.firm,
+    "onoff": onoff.OnOff, "skyhook": skyhook.Skyhook, "skyhook-cont": skyhook_cont.SkyhookCont,
+    "groundhook": groundhook.Groundhook, "hybrid": hybrid.Hybrid, "preview": preview.Preview,
+    "antibob": antibob.AntiBob,
+}
+
+
+def make(name, params, period_ns):
+    return FACTORIES[name](params, period_ns)

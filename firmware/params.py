@@ -1,0 +1,90 @@
+"""The firmware's parameter table (PROTOCOL.md §5): one row per tunable, with its type,
+bounds, default, unit and scaling (physical = raw · 10^scale_exp unit), and the record
+that keeps them in the user block power-fail safe: two copies, each with a CRC-32.
+"""
+import binascii
+import struct
+
+I16, U16, I32, ENUM = range(4)
+
+STRATEGIES = ("passive-soft", "passive-medium", "passive-firm", "onoff", "skyhook",
+              "skyhook-cont", "groundhook", "hybrid", "preview", "antibob")
+
+
+class Param:
+    __slots__ = ("id", "name", "type", "scale_exp", "min", "max", "default", "unit", "doc")
+
+    def __init__(self, id, name, type, min, max, default, unit="", scale_exp=0, doc=""):
+        self.id, self.name, self.type, self.scale_exp = id, name, type, scale_exp
+        self.min, self.max, self.default, self.unit, self.doc = min, max, default, unit, doc
+
+
+TABLE = (
+    Param(1, "strategy", ENUM, 0, len(STRATEGIES) - 1, STRATEGIES.index("skyhook"),
+          doc="control strategy, an index into STRATEGIES"),
+    Param(2, "tick_hz", U16, 100, 2000, 1000, "Hz", doc="control tick rate (Timer B, quantized)"),
+    Param(3, "soft_ma", U16, 0, 2000, 0, "mA", doc="coil current of the soft setting"),
+    Param(4, "medium_ma", U16, 0, 2000, 400, "mA", doc="coil current of the medium setting"),
+    Param(5, "firm_ma", U16, 0, 2000, 1000, "mA", doc="coil current of the firm setting"),
+    Param(6, "failsafe_ma", U16, 0, 1000, 400, "mA", doc="coil current on a sensor fault"),
+    Param(7, "onoff_on_mg", U16, 0, 2000, 150, "mg", doc="on-off: saddle acceleration to go firm"),
+    Param(8, "onoff_off_mg", U16, 0, 2000, 80, "mg", doc="on-off: acceleration to go soft again"),
+    Param(9, "sky_gain", U16, 0, 20000, 4000, "uA/mm/s", doc="skyhook-cont: mA per m/s of frame velocity"),
+    Param(10, "ground_gain", U16, 0, 20000, 1500, "uA/mm/s", doc="groundhook: mA per m/s of wheel velocity"),
+    Param(11, "hybrid_alpha", U16, 0, 1000, 700, "1/1000", -3, doc="hybrid: share of skyhook"),
+    Param(12, "speed", U16, 0, 20000, 0, "mm/s", doc="preview: riding speed, 0 = estimate it"),
+    Param(13, "wheelbase", U16, 500, 1500, 1070, "mm", doc="preview: front to rear axle"),
+    Param(14, "preview_mm_s", U16, 0, 5000, 250, "mm/s", doc="preview: front wheel speed that means a hit"),
+    Param(15, "bob_mg", U16, 0, 2000, 40, "mg", doc="anti-bob: pedalling amplitude that firms up"),
+    Param(16, "watchdog", U16, 0, 3, 1, "", doc="watchdog timeout index: 0.25/0.5/1/2 s"),
+)
+BY_NAME = {p.name: p for p in TABLE}
+BY_ID = {p.id: p for p in TABLE}
+
+MAGIC = 0x4D525031          # "MRP1"
+RECORD = struct.Struct("<II" + "i" * len(TABLE))   # magic, crc, values
+COPY_OFFSETS = (0, 512)     # two copies in the user block
+
+
+class OutOfRange(ValueError):
+    pass
+
+
+class Params:
+    """The values in RAM; ``set`` checks bounds, ``save``/``load`` use the user block."""
+
+    def __init__(self):
+        self.values = {p.name: p.default for p in TABLE}
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+    def set(self, name, value):
+        p = BY_NAME[name]
+        if not p.min <= value <= p.max:
+            raise OutOfRange(f"{name} = {value} outside {p.min}..{p.max}")
+        self.values[name] = value
+
+    def defaults(self):
+        self.values = {p.name: p.default for p in TABLE}
+
+    def _record(self):
+        body = struct.pack("<" + "i" * len(TABLE), *(self.values[p.name] for p in TABLE))
+        return RECORD.pack(MAGIC, binascii.crc32(body), *(self.values[p.name] for p in TABLE))
+
+    def save(self, nvm):
+        """Write both copies; a power cut during one leaves the other whole."""
+        rec = self._record()
+        for off in COPY_OFFSETS:
+            nvm.write(off, rec)
+
+    def load(self, nvm):
+        """Take the first copy whose CRC holds; False (defaults kept) when neither does."""
+        for off in COPY_OFFSETS:
+            magic, crc, *vals = RECORD.unpack(nvm.read(off, RECORD.size))
+            body = struct.pack("<" + "i" * len(TABLE), *vals)
+            if magic == MAGIC and crc == binascii.crc32(body) and all(
+                    p.min <= v <= p.max for p, v in zip(TABLE, vals)):
+                self.values = {p.name: v for p, v in zip(TABLE, vals)}
+                return True
+        return False

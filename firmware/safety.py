@@ -1,0 +1,82 @@
+"""Safety: sensor faults → fail-safe current, and the RD-1005-3's coil limits.
+
+Sensor faults, per channel, each reached within 20 ms at 1 kHz:
+- railed: the code at the ADC's end of scale (|code| ≥ 32000), two ticks running — a
+  disconnected sensor (its input pulled to 0 V) or a short to a rail;
+- implausible: beyond anything the ±2 g sensor can output (|code| ≥ 12000, ≈ 2.9 g)
+  while not railed, two ticks running;
+- stuck: the very same code for ``STUCK_TICKS`` ticks while the reading is inside the
+  sensor's range, within ±2.3 g of the channel's zero-g code (a saturated sensor
+  legitimately holds its rail value on a hard hit); the sensor's noise (~20 codes rms)
+  makes an unchanged code for 12 ms a fault.
+A fault latches until the next boot: the firmware commands ``failsafe_ma``.
+
+Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are clipped to
+2000 mA, and a running mean of I² (time constant 2^13 ticks ≈ 8 s) above (1 A)² limits
+the command to 1000 mA until it falls below (0.9 A)².
+"""
+RAIL = 32000
+IMPLAUSIBLE = 12000
+IN_RANGE = 9400             # ≈ 2.3 g: below saturation, where a live sensor always moves
+STUCK_TICKS = 12
+CONFIRM_TICKS = 2
+
+FAULT_STUCK, FAULT_RAILED, FAULT_IMPLAUSIBLE, FAULT_OVERRUN = 0x100, 0x200, 0x400, 0x800
+
+MAX_MA = 2000
+CONTINUOUS_MA = 1000
+DUTY_SHIFT = 13
+
+
+class SensorMonitor:
+    """Feed it each tick's codes; ``faults`` is the latched fault word (channel bits 0-7).
+    ``zero_codes`` are the channels' zero-g codes (the calibration offsets)."""
+
+    def __init__(self, zero_codes):
+        self.zero = list(zero_codes)
+        self.last = [None] * 8
+        self.same = [0] * 8
+        self.bad = [0] * 8
+        self.faults = 0
+
+    def check(self, codes):
+        faults = self.faults
+        for ch in range(8):
+            c = codes[ch]
+            kind = 0
+            if c >= RAIL or c <= -RAIL:
+                kind = FAULT_RAILED
+            elif c >= IMPLAUSIBLE or c <= -IMPLAUSIBLE:
+                kind = FAULT_IMPLAUSIBLE
+            self.bad[ch] = self.bad[ch] + 1 if kind else 0
+            if self.bad[ch] >= CONFIRM_TICKS:
+                faults |= kind | (1 << ch)
+            d = c - self.zero[ch]
+            if c == self.last[ch] and -IN_RANGE < d < IN_RANGE:
+                self.same[ch] += 1
+                if self.same[ch] >= STUCK_TICKS:
+                    faults |= FAULT_STUCK | (1 << ch)
+            else:
+                self.same[ch] = 0
+            self.last[ch] = c
+        self.faults = faults
+        return faults == 0
+
+
+class CoilLimiter:
+    """Clip a command to the coil's ratings; ``duty`` is the running mean of I², mA²."""
+
+    def __init__(self):
+        self.duty = 0
+        self.limited = False
+
+    def limit(self, ma):
+        ma = 0 if ma < 0 else MAX_MA if ma > MAX_MA else ma
+        if self.limited:
+            self.limited = self.duty > 810_000
+        else:
+            self.limited = self.duty > CONTINUOUS_MA * CONTINUOUS_MA
+        if self.limited and ma > CONTINUOUS_MA:
+            ma = CONTINUOUS_MA
+        self.duty += (ma * ma - self.duty) >> DUTY_SHIFT
+        return ma

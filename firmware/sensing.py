@@ -1,0 +1,96 @@
+"""The sensor pipeline: ADC codes → accelerations → band-limited velocities.
+
+Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
+
+1. code → acceleration: a = (code − offset)·K / 2^12 with K = 9807·2^12 / 4089 (mm/s² per
+   code, Q12: 4089 codes per g, hal.ACCEL_CODES_PER_G); gravity removed from the vertical
+   axes by subtracting 9807 mm/s² (calibration made them read exactly 1 g at rest).
+2. thermal-lag compensation on the unsprung sites (front and rear axle), where the wheel
+   hop (~30 Hz) is as fast as the sensor: the lead-lag (1 + s/ωs)/(1 + s/ωp), ωs = 2π·30 Hz
+   (the sensor's pole), ωp = 2π·150 Hz, by the bilinear transform, as a first-order
+   section of the DF-I biquad in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
+   the saddle (sprung, ≤ 5 Hz) does not need it.
+3. high-pass 2^−8 (0.62 Hz at 1 kHz) against sensor drift, then a leaky integrator
+   (2^−9) to absolute vertical velocity: sprung (saddle), front and rear unsprung.
+4. the rear strut's relative velocity, frame minus wheel (positive = extending).
+"""
+import hal
+from firmware.dsp.biquad import Biquad
+from firmware.dsp.first_order import HighPass
+from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
+from firmware.fixed import i32, sat16
+
+G_MM = 9807                                   # standard gravity, mm/s²
+K_Q12 = (G_MM * 4096 * 2 + hal.ACCEL_CODES_PER_G) // (2 * hal.ACCEL_CODES_PER_G)
+HP_SHIFT = 8
+LEAK_SHIFT = 9
+SENSOR_HZ, LEAD_POLE_HZ = 30, 150
+PI_NUM, PI_DEN = 355, 113                     # π, to 8e-8
+
+
+LEAD_Q = 12
+LEAD_IN_SHIFT = 2
+
+
+def lead_lag(tick_hz):
+    """Q12 (b0, b1, 0, a1, 0) of (1 + s/ωs)/(1 + s/ωp) by the bilinear transform at tick_hz.
+
+    With s = 2·fs·(1 − z⁻¹)/(1 + z⁻¹) and ω = 2π·f, 2·fs/ω = fs/(π·f) =: T:
+    b0 = (1 + Ts)/(1 + Tp), b1 = (1 − Ts)/(1 + Tp), a1 = (1 − Tp)/(1 + Tp).
+    Integer arithmetic at start-up (the tick rate is a parameter), rounded to Q12.
+    """
+    ts_num, ts_den = tick_hz * PI_DEN, PI_NUM * SENSOR_HZ
+    tp_num, tp_den = tick_hz * PI_DEN, PI_NUM * LEAD_POLE_HZ
+    den = (tp_den + tp_num) * ts_den          # (1 + Tp) over the common denominator
+
+    def qn(num):
+        return (2 * num * (1 << LEAD_Q) + den) // (2 * den)
+
+    b0 = qn((ts_den + ts_num) * tp_den)
+    b1 = qn((ts_den - ts_num) * tp_den)
+    a1 = qn((tp_den - tp_num) * ts_den)
+    return b0, b1, 0, a1, 0
+
+
+class Signals:
+    """This tick's estimates, updated in place by ``Pipeline.step``."""
+    __slots__ = ("a_saddle", "a_front", "a_rear", "a_bars", "v_saddle", "v_front", "v_rear",
+                 "v_rel")
+
+    def __init__(self):
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+
+class Pipeline:
+    def __init__(self, offsets, period_ns, tick_hz):
+        self.offsets = list(offsets)
+        dt_q = dt_multiplier(period_ns)
+        lead = lead_lag(tick_hz)
+        self.lead_front, self.lead_rear = Biquad(*lead, q=LEAD_Q), Biquad(*lead, q=LEAD_Q)
+        self.hp = [HighPass(HP_SHIFT) for _ in range(3)]
+        self.vel = [LeakyIntegrator(LEAK_SHIFT, dt_q) for _ in range(3)]
+        self.signals = Signals()
+
+    def accel(self, codes, ch):
+        """Vertical acceleration of a channel, gravity removed, mm/s²."""
+        return ((i32((codes[ch] - self.offsets[ch]) * K_Q12) + 2048) >> 12) - G_MM
+
+    @staticmethod
+    def _lead(section, a):
+        # the section works on int16 samples of 4 mm/s² (±131 m/s²)
+        return section.step(sat16(a >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
+
+    def step(self, codes):
+        s = self.signals
+        a_s = self.accel(codes, hal.CH_SADDLE_Z)
+        a_f = self._lead(self.lead_front, self.accel(codes, hal.CH_FRONT_Z))
+        a_r = self._lead(self.lead_rear, self.accel(codes, hal.CH_REAR_Z))
+        s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
+        s.a_bars = self.accel(codes, hal.CH_BARS_Z)
+        hp, vel = self.hp, self.vel
+        s.v_saddle = vel[0].step(hp[0].step(a_s))
+        s.v_front = vel[1].step(hp[1].step(a_f))
+        s.v_rear = vel[2].step(hp[2].step(a_r))
+        s.v_rel = s.v_saddle - s.v_rear
+        return s
