@@ -1,0 +1,105 @@
+"""Float references of the firmware's sensor pipeline and control laws (tests only).
+
+The same equations as firmware/sensing.py and firmware/control/*, written in floating
+point with the exact constants (9807/4089 mm/s² per code, the bilinear lead-lag, 2^−m
+filters, dt), so that the fixed-point code can be held to a quantization bound.
+"""
+import numpy as np
+from scipy import signal
+
+import hal
+
+G = 9807.0
+PER_CODE = G / hal.ACCEL_CODES_PER_G
+
+
+def ema(x, m):
+    return signal.lfilter([2.0 ** -m], [1, -(1 - 2.0 ** -m)], x)
+
+
+def pipeline(codes, offsets, period_s=1.000434e-3, tick_hz=1000):
+    """Float signals (dict of arrays, mm/s² and mm/s) from ADC code traces (T, 8)."""
+    codes = np.asarray(codes, dtype=float)
+
+    def accel(ch):
+        return (codes[:, ch] - offsets[ch]) * PER_CODE - G
+
+    ws, wp = 2 * np.pi * 30, 2 * np.pi * 150
+    b, a = signal.bilinear([1 / ws, 1], [1 / wp, 1], tick_hz)
+
+    def velocity(acc):
+        hp = acc - ema(acc, 8)
+        return signal.lfilter([period_s], [1, -(1 - 2.0 ** -9)], hp)
+
+    a_s = accel(hal.CH_SADDLE_Z)
+    a_f = signal.lfilter(b, a, accel(hal.CH_FRONT_Z))
+    a_r = signal.lfilter(b, a, accel(hal.CH_REAR_Z))
+    v_s, v_f, v_r = velocity(a_s), velocity(a_f), velocity(a_r)
+    return {"a_saddle": a_s, "a_front": a_f, "a_rear": a_r, "v_saddle": v_s, "v_front": v_f,
+            "v_rear": v_r, "v_rel": v_s - v_r}
+
+
+def skyhook(s, p):
+    on = s["v_saddle"] * s["v_rel"] > 0
+    return np.where(on, p["firm_ma"], p["soft_ma"])
+
+
+def skyhook_cont(s, p):
+    on = s["v_saddle"] * s["v_rel"] > 0
+    i = p["soft_ma"] + p["sky_gain"] * np.abs(s["v_saddle"]) / 1000
+    return np.where(on, np.clip(i, p["soft_ma"], p["firm_ma"]), p["soft_ma"])
+
+
+def groundhook(s, p):
+    on = s["v_rear"] * s["v_rel"] < 0
+    i = p["soft_ma"] + p["ground_gain"] * np.abs(s["v_rear"]) / 1000
+    return np.where(on, np.clip(i, p["soft_ma"], p["firm_ma"]), p["soft_ma"])
+
+
+def hybrid(s, p):
+    sky = np.where(s["v_saddle"] * s["v_rel"] > 0, p["sky_gain"] * np.abs(s["v_saddle"]) / 1000, 0)
+    ground = np.where(s["v_rear"] * s["v_rel"] < 0, p["ground_gain"] * np.abs(s["v_rear"]) / 1000, 0)
+    a = p["hybrid_alpha"] / 1000
+    return np.clip(p["soft_ma"] + a * sky + (1 - a) * ground, p["soft_ma"], p["firm_ma"])
+
+
+def onoff(s, p):
+    on, off = p["onoff_on_mg"] * G / 1000, p["onoff_off_mg"] * G / 1000
+    firm, out = False, []
+    for a in np.abs(s["a_saddle"]):
+        firm = a >= off if firm else a > on
+        out.append(p["firm_ma"] if firm else p["soft_ma"])
+    return np.array(out)
+
+
+def passive(level):
+    return lambda s, p: np.full(len(s["v_saddle"]), p[level])
+
+
+def preview(s, p, period_s=1.000434e-3, hold_s=0.060):
+    """Rear soft for hold_s once a front hit (|v_front| > threshold) is τ old, τ set by the
+    speed parameter (the estimate is tested separately); skyhook otherwise."""
+    tau = int(p["wheelbase"] / 1000 / (p["speed"] / 1000) / period_s)
+    hit = np.abs(s["v_front"]) > p["preview_mm_s"]
+    hold = int(hold_s * 1e9) // int(period_s * 1e9)
+    sky = skyhook(s, p)
+    out, soft_until = [], -1
+    for n in range(len(hit)):
+        if n >= tau and hit[n - tau]:
+            soft_until = n + hold
+        out.append(p["soft_ma"] if n <= soft_until else sky[n])
+    return np.array(out)
+
+
+def antibob(s, p):
+    band = ema(s["a_saddle"] - ema(s["a_saddle"], 8), 4)
+    bob = ema(np.abs(band), 8)
+    road = ema(np.abs(s["a_rear"] - ema(s["a_rear"], 3)), 8)
+    th = p["bob_mg"] * G / 1000
+    return np.where((bob > th) & (road < 3 * th), p["firm_ma"], skyhook(s, p))
+
+
+LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),
+        "passive-firm": passive("firm_ma"), "onoff": onoff, "skyhook": skyhook,
+        "skyhook-cont": skyhook_cont, "groundhook": groundhook, "hybrid": hybrid,
+        "preview": preview, "antibob": antibob}

@@ -1,0 +1,135 @@
+"""The fixed-point pipeline and every strategy against their float references
+(tests/firmware/float_reference.py) on sensor traces recorded from the emulated board.
+
+Quantization bound, documented: the fixed pipeline's velocities stay within 2 % of the
+trace's peak + 6 mm/s of the float pipeline's, the saddle's acceleration within 0.5 % +
+8 mm/s² (code scaling in Q12), the axles' lead-lagged accelerations within 0.5 % +
+20 mm/s² (their 4 mm/s² input steps times the section's high-frequency gain of 3.7, and
+its Q12 coefficients); 2^−8 filter states and dt in 2^−19 s stay below that. A strategy's fixed-point current must then lie within the
+range its float law gives over signals moved by ± that bound (every sign combination),
+± 1 mA for the integer gains' rounding: switching laws may switch differently only
+where a signal is within the bound of its threshold.
+"""
+import itertools
+
+import numpy as np
+import pytest
+
+import float_reference as ref
+from emulator.board import EmulatedBoard
+from emulator.plant.ride import Ride
+from emulator.plant.rider import Pedalling
+from emulator.plant.road import HalfSineBump, Iso8608
+from firmware import control, fixed
+from firmware.calibration import Calibration
+from firmware.params import STRATEGIES, Params
+from firmware.sensing import Pipeline
+
+PERIOD_NS = 1_000_434
+RIDES = {
+    "bump": Ride(road=HalfSineBump(0.05, 0.3, 2.0), speed_ms=5.0),
+    "iso-c": Ride(road=Iso8608("C", seed=5), speed_ms=5.0),
+    "pedalling": Ride(speed_ms=4.0, rider=Pedalling(cadence_rpm=90)),
+}
+
+
+def record(folder, ride, seconds, seed=3, code=800):
+    scans = []
+
+    def recorder(board):
+        def tick():
+            scans.append(board.adc.scan())
+            board.dac.write(code)
+        board.timer.start(1000, tick)
+        return lambda: None
+
+    board = EmulatedBoard(folder, ride=ride, seed=seed)
+    board.boot(recorder)
+    board.run(seconds)
+    return np.array(scans)
+
+
+@pytest.fixture(scope="module")
+def traces(tmp_path_factory):
+    rest = record(tmp_path_factory.mktemp("rest"), Ride(speed_ms=0.0), 0.6)
+    cal = Calibration()
+    for codes in rest[:512]:
+        cal.add(codes.tolist())
+    offsets = cal.offsets()
+    return offsets, {name: record(tmp_path_factory.mktemp(name), ride, 2.5)
+                     for name, ride in RIDES.items()}
+
+
+def fixed_run(codes, offsets, strategy, params):
+    was = fixed.checking(True)
+    try:
+        pipe = Pipeline(offsets, PERIOD_NS, 1000)
+        law = control.make(strategy, params, PERIOD_NS) if strategy else None
+        sig, out = {k: [] for k in ref.pipeline(codes[:2], offsets)}, []
+        for c in codes.tolist():
+            s = pipe.step(c)
+            for k in sig:
+                sig[k].append(getattr(s, k))
+            if law:
+                out.append(law.command(s))
+        return {k: np.array(v) for k, v in sig.items()}, np.array(out)
+    finally:
+        fixed.checking(was)
+
+
+def bounds(s):
+    fixed_part = {"a_saddle": 8, "a_front": 20, "a_rear": 20}
+    return {k: (0.02 if k.startswith("v") else 0.005) * np.abs(v).max() + fixed_part.get(k, 6)
+            for k, v in s.items()}
+
+
+@pytest.mark.parametrize("ride", RIDES)
+def test_pipeline_within_its_quantization_bound(traces, ride):
+    offsets, recorded = traces
+    codes = recorded[ride]
+    got, _ = fixed_run(codes, offsets, None, None)
+    want = ref.pipeline(codes, offsets)
+    b = bounds(want)
+    for k in want:
+        assert np.abs(got[k] - want[k]).max() <= b[k], k
+
+
+def params_for(ride):
+    p = Params()
+    p.set("speed", 5000 if ride != "pedalling" else 4000)
+    return p
+
+
+# the signals each law reads
+USES = {"passive-soft": (), "passive-medium": (), "passive-firm": (), "onoff": ("a_saddle",),
+        "skyhook": ("v_saddle", "v_rel"), "skyhook-cont": ("v_saddle", "v_rel"),
+        "groundhook": ("v_rear", "v_rel"), "hybrid": ("v_saddle", "v_rear", "v_rel"),
+        "preview": ("v_front", "v_saddle", "v_rel"),
+        "antibob": ("a_saddle", "a_rear", "v_saddle", "v_rel")}
+
+
+def variants(x, b):
+    """A signal moved to the edges of its bound, and to 0 where the bound reaches it."""
+    return (x, x - b, x + b, np.where(np.abs(x) <= b, 0.0, x))
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+@pytest.mark.parametrize("ride", RIDES)
+def test_strategy_matches_its_float_law(traces, ride, strategy):
+    offsets, recorded = traces
+    codes = recorded[ride]
+    params = params_for(ride)
+    _, got = fixed_run(codes, offsets, strategy, params)
+    s = ref.pipeline(codes, offsets)
+    b = bounds(s)
+    b["v_rel"] = b["v_saddle"] + b["v_rear"]
+    law = ref.LAWS[strategy]
+    uses = USES[strategy]
+    outs = []
+    for choice in itertools.product(*(variants(s[k], b[k]) for k in uses)):
+        moved = dict(s)
+        moved.update(zip(uses, choice))
+        outs.append(law(moved, params.values))
+    lo, hi = np.min(outs, axis=0), np.max(outs, axis=0)
+    outside = (got < lo - 1) | (got > hi + 1)
+    assert not outside.any(), f"{outside.sum()} ticks outside, first at {np.argmax(outside)}"
