@@ -54,7 +54,7 @@ class SensorMonitor:
             d = c - self.zero[ch]
             if c == self.last[ch] and -IN_RANGE < d < IN_RANGE:
                 self.same[ch] += 1
-                if self.same[ch] >= STUCK_TICKS:
+                if self.same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
                     faults |= FAULT_STUCK | (1 << ch)
             else:
                 self.same[ch] = 0

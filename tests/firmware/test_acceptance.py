@@ -1,0 +1,125 @@
+"""The firmware on the emulated board: boots, calibrates, runs every strategy on a bump, a
+random road and seated pedalling, repeats bit for bit, and fails safe on a sensor fault."""
+import shutil
+
+import numpy as np
+import pytest
+
+import hal
+from emulator.board import EmulatedBoard
+from emulator.plant import layout as L
+from emulator.plant.ride import Ride
+from emulator.plant.rider import Pedalling
+from emulator.plant.road import HalfSineBump, Iso8608
+from emulator.sensors.memsic import GAIN, OFFSET
+from firmware import calibration
+from firmware.app import main
+from firmware.params import STRATEGIES
+
+RIDES = {
+    "bump": Ride(road=HalfSineBump(0.05, 0.3, 2.0), speed_ms=5.0),
+    "iso-d": Ride(road=Iso8608("D", seed=8), speed_ms=5.0),
+    "pedalling": Ride(speed_ms=4.0, rider=Pedalling(cadence_rpm=90)),
+}
+
+
+def app_of(board):
+    return board.main_loop.__self__
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    """A board folder whose user block holds a calibration made at rest."""
+    folder = tmp_path_factory.mktemp("calibrated")
+    board = EmulatedBoard(folder, seed=21)
+    board.boot(main)
+    app = app_of(board)
+    assert not app.calibrated
+    app.request_calibration()
+    board.run(0.6)
+    board.close()
+    return folder, board, app
+
+
+def test_calibration_measures_the_sensor_offsets_and_keeps_them(calibrated):
+    folder, board, app = calibrated
+    assert app.calibrated and calibration.load(board.nvm) == app.offsets
+    sens = board.sensors.sens
+    phi = board.plant.S[0, L.PHI]
+    at_rest_g = np.array([np.cos(phi) if ch % 2 == 0 else np.sin(phi) for ch in range(8)])
+    reading = (at_rest_g * sens[GAIN] + sens[OFFSET]) * hal.ACCEL_CODES_PER_G
+    expected = reading - np.array(calibration.EXPECTED)
+    assert np.abs(np.array(app.offsets) - expected).max() <= 6
+
+
+def ride_board(folder, tmp_path, ride, seed=21):
+    here = tmp_path / "board"
+    here.mkdir(exist_ok=True)
+    shutil.copy(folder / "userblock.bin", here / "userblock.bin")
+    board = EmulatedBoard(here, ride=ride, seed=seed)
+    board.boot(main)
+    return board
+
+
+@pytest.mark.parametrize("ride", RIDES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_every_strategy_rides(calibrated, tmp_path, strategy, ride):
+    board = ride_board(calibrated[0], tmp_path, RIDES[ride])
+    app = app_of(board)
+    app.params.set("strategy", STRATEGIES.index(strategy))
+    board.frame()                                    # the main loop switches strategy
+    codes = set()
+    for _ in range(1500):
+        board.frame()
+        codes.add(app.code)
+    assert app.strategy_name == strategy and app.calibrated
+    assert app.faults == 0 and board.watchdog_resets == 0
+    assert all(0 <= c <= 4095 for c in codes)
+    assert board.dac_chip.code == app.code
+    if strategy.startswith("passive"):
+        assert len(codes) == 1
+
+
+def dac_sequence(calibrated, tmp_path, seed):
+    board = ride_board(calibrated[0], tmp_path, RIDES["iso-d"], seed=seed)
+    app = app_of(board)
+    seq = []
+    for _ in range(1500):
+        board.frame()
+        seq.append(app.code)
+    return seq, board.plant.S.copy()
+
+
+def test_runs_repeat_bit_for_bit(calibrated, tmp_path_factory):
+    a, sa = dac_sequence(calibrated, tmp_path_factory.mktemp("a"), 21)
+    b, sb = dac_sequence(calibrated, tmp_path_factory.mktemp("b"), 21)
+    c, _ = dac_sequence(calibrated, tmp_path_factory.mktemp("c"), 22)
+    assert a == b and np.array_equal(sa, sb)
+    assert len(set(a)) >= 2 and a != c           # skyhook switches; another seed differs
+
+
+@pytest.mark.parametrize("kind", ["stuck", "disconnected"])
+@pytest.mark.parametrize("channel", [hal.CH_SADDLE_Z, hal.CH_REAR_Z])
+def test_a_sensor_fault_reaches_fail_safe_within_20_ms(calibrated, tmp_path, kind, channel):
+    board = ride_board(calibrated[0], tmp_path, RIDES["iso-d"])
+    app = app_of(board)
+    board.run(0.5)
+    assert app.faults == 0
+    board.inject_fault(channel, kind)
+    t0 = board.now()
+    while app.faults == 0 and board.now() - t0 < 0.1:
+        board.frame()
+    assert board.now() - t0 <= 0.020
+    assert app.faults & (1 << channel)
+    board.run(0.2)                                   # and it keeps running, fail-safe
+    assert app.ma == app.params["failsafe_ma"] and board.watchdog_resets == 0
+    assert board.plant.S[0, L.DRV] == pytest.approx(app.ma / 1000, rel=0.02)
+
+
+def test_strategy_is_a_run_time_parameter(calibrated, tmp_path):
+    board = ride_board(calibrated[0], tmp_path, RIDES["bump"])
+    app = app_of(board)
+    board.run(0.1)
+    app.params.set("strategy", STRATEGIES.index("passive-firm"))
+    board.run(0.01)
+    assert app.strategy_name == "passive-firm" and app.ma == app.params["firm_ma"]

@@ -1,0 +1,102 @@
+"""Sensor-fault monitor, coil limiter, parameters and calibration records."""
+import pytest
+
+import hal
+from firmware import calibration
+from firmware.params import BY_NAME, COPY_OFFSETS, OutOfRange, Params
+from firmware.safety import (CONFIRM_TICKS, FAULT_IMPLAUSIBLE, FAULT_RAILED, FAULT_STUCK,
+                             STUCK_TICKS, CoilLimiter, SensorMonitor)
+
+
+class RamNvm:
+    def __init__(self):
+        self.data = bytearray(b"\xff" * hal.NVM_SIZE)
+
+    def read(self, offset, length):
+        return bytes(self.data[offset:offset + length])
+
+    def write(self, offset, data):
+        self.data[offset:offset + len(data)] = data
+
+
+def live(k):
+    """Codes of healthy sensors: 1 g on Z, 0 on X, a little noise."""
+    return [(4089 if ch % 2 == 0 else 0) + (k * 7 + ch * 3) % 11 for ch in range(8)]
+
+
+def test_healthy_sensors_raise_no_fault():
+    m = SensorMonitor([0] * 8)
+    assert all(m.check(live(k)) for k in range(200)) and m.faults == 0
+
+
+@pytest.mark.parametrize("value,kind", [(-32768, FAULT_RAILED), (32767, FAULT_RAILED),
+                                        (15000, FAULT_IMPLAUSIBLE)])
+def test_railed_and_implausible_after_confirmation(value, kind):
+    m = SensorMonitor([0] * 8)
+    for k in range(CONFIRM_TICKS):
+        codes = live(k)
+        codes[4] = value
+        healthy = m.check(codes)
+    assert not healthy and m.faults == kind | (1 << 4)
+
+
+def test_stuck_within_range_but_not_a_saturated_sensor():
+    m = SensorMonitor([0] * 8)
+    for k in range(STUCK_TICKS):
+        codes = live(k)
+        codes[2] = 4100                 # frozen at a plausible value
+        codes[6] = 10222                # a rear-axle sensor held at its +2.5 g saturation
+        m.check(codes)
+    assert m.faults == FAULT_STUCK | (1 << 2)
+
+
+def test_faults_latch():
+    m = SensorMonitor([0] * 8)
+    bad = live(0)
+    bad[0] = -32768
+    m.check(bad), m.check(bad)
+    assert not m.check(live(5))
+
+
+def test_coil_limits():
+    lim = CoilLimiter()
+    assert lim.limit(2500) == 2000 and lim.limit(-5) == 0
+    lim = CoilLimiter()
+    out = [lim.limit(2000) for _ in range(20000)]
+    # 2 A is allowed until the running mean of I² passes (1 A)², then 1 A
+    first_limited = out.index(1000)
+    assert 1500 < first_limited < 5000 and out[-1] == 1000
+    recovered = [lim.limit(0) for _ in range(30000)]
+    assert lim.limit(2000) == 2000 and recovered[-1] == 0
+
+
+def test_params_bounds_and_two_copy_record():
+    nvm = RamNvm()
+    p = Params()
+    with pytest.raises(OutOfRange):
+        p.set("tick_hz", 5000)
+    assert p["tick_hz"] == BY_NAME["tick_hz"].default
+    p.set("strategy", 2)
+    p.save(nvm)
+    nvm.data[COPY_OFFSETS[0] + 9] ^= 0xFF          # a power cut mangled the first copy
+    q = Params()
+    assert q.load(nvm) and q["strategy"] == 2
+    nvm.data[COPY_OFFSETS[1] + 9] ^= 0xFF
+    r = Params()
+    assert not r.load(nvm) and r["strategy"] == BY_NAME["strategy"].default
+
+
+def test_calibration_record_round_trip_and_corruption():
+    nvm = RamNvm()
+    assert calibration.load(nvm) is None
+    calibration.save(nvm, [1, -2, 3, -4, 5, -6, 7, -8])
+    assert calibration.load(nvm) == [1, -2, 3, -4, 5, -6, 7, -8]
+    nvm.data[calibration.NVM_OFFSET + 6] ^= 1
+    assert calibration.load(nvm) is None
+
+
+def test_calibration_offsets_from_rest_samples():
+    cal = calibration.Calibration()
+    for k in range(calibration.SAMPLES):
+        cal.add([4089 + 30 + (k % 3) - 1 if ch % 2 == 0 else -12 for ch in range(8)])
+    assert cal.done and cal.offsets() == [30, -12] * 4
