@@ -268,13 +268,29 @@ class EmulatedBoard:
             self.frame()
 
     def frame(self):
-        """One Timer B period: interrupt, main loop, outputs to the plant, inputs sampled."""
+        """One interrupt: the handler, one pass of the main loop, then the analog side for
+        as many Timer B periods as they took — a handler that spends more than a period
+        on its buses makes the next interrupts late (``timer_ticks`` counts them, as the
+        hardware would raise them), and the DAC holds meanwhile."""
         self._bus_s = 0.0
         if self.tick_handler is not None:
             self.timer_ticks += 1
             self.tick_handler()
         if self.main_loop is not None:
             self.main_loop()
+        late = int(self._bus_s / self.period.seconds)
+        if self.tick_handler is not None:
+            self.timer_ticks += late
+        self._bus_s = 0.0
+        for _ in range(1 + late):
+            self._analog_period()
+        self.frames += 1
+        if self.wdt_chip.expired(self.now()):
+            self.watchdog_resets += 1
+            self.last_reset = "watchdog"
+            self._reset_cpu()
+
+    def _analog_period(self):
         plant, sensors = self.plant, self.sensors
         chunk, k = self._frame_inputs()
         noise, row = sensors.noise_block()
@@ -286,11 +302,6 @@ class EmulatedBoard:
         self.ads.vin = vin
         self.uart.advance(self.period.seconds)
         self.cycles += self.period.cycles
-        self.frames += 1
-        if self.wdt_chip.expired(self.now()):
-            self.watchdog_resets += 1
-            self.last_reset = "watchdog"
-            self._reset_cpu()
 
     def _frame_inputs(self):
         """This frame's plant inputs, computed a chunk of frames at a time."""

@@ -34,8 +34,8 @@ TABLE = (
     Param(11, "hybrid_alpha", U16, 0, 1000, 700, "1/1000", -3, doc="hybrid: share of skyhook"),
     Param(12, "speed", U16, 0, 20000, 0, "mm/s", doc="preview: riding speed, 0 = estimate it"),
     Param(13, "wheelbase", U16, 500, 1500, 1070, "mm", doc="preview: front to rear axle"),
-    Param(14, "preview_mm_s", U16, 0, 5000, 250, "mm/s", doc="preview: front wheel speed that means a hit"),
-    Param(15, "bob_mg", U16, 0, 2000, 40, "mg", doc="anti-bob: pedalling amplitude that firms up"),
+    Param(14, "preview_mg", U16, 100, 5000, 1200, "mg", doc="preview: axle acceleration that means a hit"),
+    Param(15, "bob_mg", U16, 0, 2000, 6, "mg", doc="anti-bob: pedalling amplitude that firms up"),
     Param(16, "watchdog", U16, 0, 3, 1, "", doc="watchdog timeout index: 0.25/0.5/1/2 s"),
 )
 BY_NAME = {p.name: p for p in TABLE}

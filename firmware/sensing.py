@@ -5,7 +5,7 @@ Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
 1. code → acceleration: a = (code − offset)·K / 2^12 with K = 9807·2^12 / 4089 (mm/s² per
    code, Q12: 4089 codes per g, hal.ACCEL_CODES_PER_G); gravity removed from the vertical
    axes by subtracting 9807 mm/s² (calibration made them read exactly 1 g at rest).
-2. thermal-lag compensation on the unsprung sites (front and rear axle), where the wheel
+2. thermal-lag compensation on the unsprung sites (the uncompensated values are kept too) (front and rear axle), where the wheel
    hop (~30 Hz) is as fast as the sensor: the lead-lag (1 + s/ωs)/(1 + s/ωp), ωs = 2π·30 Hz
    (the sensor's pole), ωp = 2π·150 Hz, by the bilinear transform, as a first-order
    section of the DF-I biquad in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
@@ -54,8 +54,8 @@ def lead_lag(tick_hz):
 
 class Signals:
     """This tick's estimates, updated in place by ``Pipeline.step``."""
-    __slots__ = ("a_saddle", "a_front", "a_rear", "a_bars", "v_saddle", "v_front", "v_rear",
-                 "v_rel")
+    __slots__ = ("a_saddle", "a_front", "a_rear", "a_bars", "a_front_raw", "a_rear_raw",
+                 "v_saddle", "v_front", "v_rear", "v_rel")
 
     def __init__(self):
         for name in self.__slots__:
@@ -84,8 +84,10 @@ class Pipeline:
     def step(self, codes):
         s = self.signals
         a_s = self.accel(codes, hal.CH_SADDLE_Z)
-        a_f = self._lead(self.lead_front, self.accel(codes, hal.CH_FRONT_Z))
-        a_r = self._lead(self.lead_rear, self.accel(codes, hal.CH_REAR_Z))
+        s.a_front_raw = self.accel(codes, hal.CH_FRONT_Z)
+        s.a_rear_raw = self.accel(codes, hal.CH_REAR_Z)
+        a_f = self._lead(self.lead_front, s.a_front_raw)
+        a_r = self._lead(self.lead_rear, s.a_rear_raw)
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
         s.a_bars = self.accel(codes, hal.CH_BARS_Z)
         hp, vel = self.hp, self.vel

@@ -4,13 +4,17 @@ strut. Otherwise it runs on-off skyhook.
 
 Pedalling is detected from two envelopes (first-order filters, shifts): the saddle's
 vertical acceleration band-passed to ~0.6-10 Hz and rectified, above ``bob_mg``, and the
-rear axle's high-frequency content (above ~20 Hz, the road) below three times that level
-— so a rough road is not mistaken for pedalling.
+rear axle's high-frequency content (above ~20 Hz, the road) below ``ROAD_FACTOR`` times
+that level — so a rough road is not mistaken for pedalling. (On the emulated G-Zero at
+90 rpm the bob envelope is ~10 mg and the rear axle's ~16 mg; standing still, 2 and 8 mg
+of sensor noise; an ISO 8608 class B road at 3 m/s, 116 and 233 mg.)
 """
 from firmware.control.skyhook import Skyhook
 from firmware.dsp.first_order import HighPass, LowPass
 from firmware.fixed import div_pos
 from firmware.sensing import G_MM
+
+ROAD_FACTOR = 5
 
 
 class AntiBob:
@@ -27,10 +31,10 @@ class AntiBob:
         bob = self.env.step(b if b > 0 else -b)
         r = self.road_hp.step(s.a_rear)
         road = self.road_env.step(r if r > 0 else -r)
-        if bob > self.threshold and road < 3 * self.threshold:
+        if bob > self.threshold and road < ROAD_FACTOR * self.threshold:
             return self.firm
         return self.sky.command(s)
 
     @property
     def pedalling(self):
-        return self.env.value > self.threshold and self.road_env.value < 3 * self.threshold
+        return self.env.value > self.threshold and self.road_env.value < ROAD_FACTOR * self.threshold

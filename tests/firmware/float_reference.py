@@ -35,7 +35,9 @@ def pipeline(codes, offsets, period_s=1.000434e-3, tick_hz=1000):
     a_f = signal.lfilter(b, a, accel(hal.CH_FRONT_Z))
     a_r = signal.lfilter(b, a, accel(hal.CH_REAR_Z))
     v_s, v_f, v_r = velocity(a_s), velocity(a_f), velocity(a_r)
-    return {"a_saddle": a_s, "a_front": a_f, "a_rear": a_r, "v_saddle": v_s, "v_front": v_f,
+    return {"a_saddle": a_s, "a_front": a_f, "a_rear": a_r, "a_bars": accel(hal.CH_BARS_Z),
+            "a_front_raw": accel(hal.CH_FRONT_Z), "a_rear_raw": accel(hal.CH_REAR_Z),
+            "v_saddle": v_s, "v_front": v_f,
             "v_rear": v_r, "v_rel": v_s - v_r}
 
 
@@ -77,10 +79,10 @@ def passive(level):
 
 
 def preview(s, p, period_s=1.000434e-3, hold_s=0.060):
-    """Rear soft for hold_s once a front hit (|v_front| > threshold) is τ old, τ set by the
+    """Rear soft for hold_s once a front hit (|a_front| > threshold) is τ old, τ set by the
     speed parameter (the estimate is tested separately); skyhook otherwise."""
     tau = int(p["wheelbase"] / 1000 / (p["speed"] / 1000) / period_s)
-    hit = np.abs(s["v_front"]) > p["preview_mm_s"]
+    hit = np.abs(s["a_front"]) > p["preview_mg"] * G / 1000
     hold = int(hold_s * 1e9) // int(period_s * 1e9)
     sky = skyhook(s, p)
     out, soft_until = [], -1
@@ -91,12 +93,18 @@ def preview(s, p, period_s=1.000434e-3, hold_s=0.060):
     return np.array(out)
 
 
-def antibob(s, p):
+def antibob_envelopes(s):
+    """The pedalling detector's two envelopes (mm/s²): saddle band 0.6-10 Hz, rear axle
+    above ~20 Hz."""
     band = ema(s["a_saddle"] - ema(s["a_saddle"], 8), 4)
-    bob = ema(np.abs(band), 8)
-    road = ema(np.abs(s["a_rear"] - ema(s["a_rear"], 3)), 8)
+    return {"env_bob": ema(np.abs(band), 8),
+            "env_road": ema(np.abs(s["a_rear"] - ema(s["a_rear"], 3)), 8)}
+
+
+def antibob(s, p):
+    env = s if "env_bob" in s else antibob_envelopes(s)
     th = p["bob_mg"] * G / 1000
-    return np.where((bob > th) & (road < 3 * th), p["firm_ma"], skyhook(s, p))
+    return np.where((env["env_bob"] > th) & (env["env_road"] < 5 * th), p["firm_ma"], skyhook(s, p))
 
 
 LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),

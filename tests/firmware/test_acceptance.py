@@ -123,3 +123,70 @@ def test_strategy_is_a_run_time_parameter(calibrated, tmp_path):
     app.params.set("strategy", STRATEGIES.index("passive-firm"))
     board.run(0.01)
     assert app.strategy_name == "passive-firm" and app.ma == app.params["firm_ma"]
+
+
+class Slow:
+    """A strategy that keeps the CPU busy for 2.5 periods on some ticks (say, a blocking
+    LCD update), to make the timer interrupts late."""
+
+    def __init__(self, board, slow_ticks):
+        self.board, self.slow_ticks, self.n = board, slow_ticks, 0
+
+    def command(self, s):
+        self.n += 1
+        if self.n in self.slow_ticks:
+            self.board.bus_time(2.5e-3)
+        return 0
+
+
+def test_overruns_are_counted_and_a_burst_stops_the_watchdog(calibrated, tmp_path):
+    board = ride_board(calibrated[0], tmp_path, RIDES["bump"])
+    app = app_of(board)
+    app.strategy = Slow(board, {10})
+    board.run(0.1)
+    assert app.overruns == 2 and app.faults == 0 and board.watchdog_resets == 0
+    app.strategy = Slow(board, set(range(1, 400)))     # late on every tick from now on
+    board.run(0.8)                                       # watchdog 0.5 s: not kicked any more
+    assert board.watchdog_resets == 1
+    assert app_of(board) is not app                      # rebooted
+
+
+def test_tick_rate_parameter(calibrated, tmp_path):
+    here = tmp_path / "rate"
+    here.mkdir()
+    shutil.copy(calibrated[0] / "userblock.bin", here)
+    board = EmulatedBoard(here, seed=21)
+    board.boot(main)
+    app = app_of(board)
+    app.params.set("tick_hz", 500)
+    app.params.save(board.nvm)
+    board.boot(main)                                     # the rate takes effect at boot
+    assert app_of(board).period_ns == 2_000_868
+    board.run(0.2)
+    assert board.timer.ticks() == 100
+
+
+@pytest.mark.parametrize("speed", [3.0, 4.0, 6.0])
+def test_preview_estimates_the_speed_from_the_wheel_delay(calibrated, tmp_path, speed):
+    ride = Ride(road=HalfSineBump(0.05, 0.3, 1.0), speed_ms=speed)
+    board = ride_board(calibrated[0], tmp_path, ride)
+    app = app_of(board)
+    app.params.set("strategy", STRATEGIES.index("preview"))
+    board.run(1.0 + 1.07 / speed + 0.8)
+    assert app.strategy.estimating and app.strategy.estimated
+    assert app.strategy.speed_mm_s == pytest.approx(speed * 1000, rel=0.05)
+
+
+def test_antibob_detects_pedalling_but_not_a_rough_road(calibrated, tmp_path_factory):
+    shares = {}
+    for name in ("pedalling", "iso-d"):
+        board = ride_board(calibrated[0], tmp_path_factory.mktemp(name), RIDES[name])
+        app = app_of(board)
+        app.params.set("strategy", STRATEGIES.index("antibob"))
+        board.run(1.0)
+        hits = 0
+        for _ in range(2000):
+            board.frame()
+            hits += app.strategy.pedalling
+        shares[name] = hits / 2000
+    assert shares["pedalling"] > 0.8 and shares["iso-d"] < 0.2

@@ -8,7 +8,8 @@ trace's peak + 6 mm/s of the float pipeline's, the saddle's acceleration within 
 its Q12 coefficients); 2^−8 filter states and dt in 2^−19 s stay below that. A strategy's fixed-point current must then lie within the
 range its float law gives over signals moved by ± that bound (every sign combination),
 ± 1 mA for the integer gains' rounding: switching laws may switch differently only
-where a signal is within the bound of its threshold.
+where a signal is within the bound of its threshold. (Anti-bob's detector envelopes are
+held to 3 % of their peak + 15 mm/s² the same way.)
 """
 import itertools
 
@@ -104,8 +105,8 @@ def params_for(ride):
 USES = {"passive-soft": (), "passive-medium": (), "passive-firm": (), "onoff": ("a_saddle",),
         "skyhook": ("v_saddle", "v_rel"), "skyhook-cont": ("v_saddle", "v_rel"),
         "groundhook": ("v_rear", "v_rel"), "hybrid": ("v_saddle", "v_rear", "v_rel"),
-        "preview": ("v_front", "v_saddle", "v_rel"),
-        "antibob": ("a_saddle", "a_rear", "v_saddle", "v_rel")}
+        "preview": ("a_front", "v_saddle", "v_rel"),
+        "antibob": ("env_bob", "env_road", "v_saddle", "v_rel")}
 
 
 def variants(x, b):
@@ -123,6 +124,10 @@ def test_strategy_matches_its_float_law(traces, ride, strategy):
     s = ref.pipeline(codes, offsets)
     b = bounds(s)
     b["v_rel"] = b["v_saddle"] + b["v_rear"]
+    if strategy == "antibob":
+        env = ref.antibob_envelopes(s)
+        s.update(env)
+        b.update({k: 0.03 * np.abs(v).max() + 15 for k, v in env.items()})
     law = ref.LAWS[strategy]
     uses = USES[strategy]
     outs = []
@@ -133,3 +138,19 @@ def test_strategy_matches_its_float_law(traces, ride, strategy):
     lo, hi = np.min(outs, axis=0), np.max(outs, axis=0)
     outside = (got < lo - 1) | (got > hi + 1)
     assert not outside.any(), f"{outside.sum()} ticks outside, first at {np.argmax(outside)}"
+
+
+@pytest.mark.parametrize("ride", RIDES)
+def test_antibob_envelopes_within_their_bound(traces, ride):
+    offsets, recorded = traces
+    codes = recorded[ride]
+    pipe = Pipeline(offsets, PERIOD_NS, 1000)
+    law = control.make("antibob", params_for(ride), PERIOD_NS)
+    got = {"env_bob": [], "env_road": []}
+    for c in codes.tolist():
+        law.command(pipe.step(c))
+        got["env_bob"].append(law.env.value)
+        got["env_road"].append(law.road_env.value)
+    want = ref.antibob_envelopes(ref.pipeline(codes, offsets))
+    for k, v in want.items():
+        assert np.abs(np.array(got[k]) - v).max() <= 0.03 * np.abs(v).max() + 15, k
