@@ -13,8 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 bench: $(STAMP)
-	$(VENV)/bin/python benchmarks/plant.py
-	$(VENV)/bin/mrs dyno --damper rd1005 --freq 1.59 --amplitude 0.005 --volts 0 1.25 2.5 5 --plot out/dyno-rd1005.png
+	$(VENV)/bin/mrs bench --jobs 2 --out out/bench
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

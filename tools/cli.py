@@ -8,10 +8,10 @@ import argparse
 import sys
 
 from emulator.plant.params import ParamError
-from tools import dyno
+from tools import bench, dyno
 from tools.errors import UserError
 
-COMMANDS = (dyno,)
+COMMANDS = (bench, dyno)
 
 
 def parser():

@@ -1,0 +1,99 @@
+"""``mrs bench``: scenarios, JSON shape, identical results whatever --jobs, the report,
+--profile, and one-line errors for bad input."""
+import json
+
+import pytest
+
+from tools import scenarios
+from tools.cli import main
+
+SHORT = ["--scenario", "bump-50", "--strategy", "passive-soft", "skyhook", "--duration", "1.2"]
+
+
+def bench_json(capsys, *extra):
+    assert main(["bench", *SHORT, "--json", *extra]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_shape(capsys):
+    doc = bench_json(capsys)
+    assert list(doc) == ["results"] and len(doc["results"]) == 2
+    for r in doc["results"]:
+        assert list(r) == ["scenario", "strategy", "metrics"]
+        assert list(r["metrics"]) == ["wk_rms_saddle_ms2", "vdv_saddle", "peak_saddle_ms2",
+                                      "rear_travel_max_m", "bottom_outs", "contact_loss_s",
+                                      "tyre_load_rms_n", "bob_energy_j", "coil_energy_j"]
+    assert [r["strategy"] for r in doc["results"]] == ["passive-soft", "skyhook"]
+    assert doc["results"][0]["metrics"]["wk_rms_saddle_ms2"] > 0
+
+
+def test_results_are_identical_whatever_the_jobs(capsys):
+    assert bench_json(capsys, "--jobs", "1") == bench_json(capsys, "--jobs", "2")
+
+
+def test_report_with_plots(tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["bench", *SHORT, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "bump-50" in text and "best semi-active skyhook vs best passive passive-soft" in text
+    md = (out / "report.md").read_text()
+    assert "| passive-soft |" in md and "![bump-50](bump-50.png)" in md
+    assert (out / "bump-50.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_every_scenario_builds_a_ride():
+    assert len(scenarios.SCENARIOS) >= 14
+    for s in scenarios.SCENARIOS.values():
+        ride = s.ride()
+        assert ride.inputs([0.0, 1.0], 1.07).shape == (2, 7)
+
+
+def test_the_drop_throws_the_wheels_in_the_air(capsys):
+    assert main(["bench", "--scenario", "drop-150", "--strategy", "passive-medium", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["results"][0]["metrics"]
+    assert m["contact_loss_s"] > 0.05
+
+
+def test_road_file(tmp_path, capsys):
+    road = tmp_path / "trail.csv"
+    road.write_text("x_m,z_m\n0,0\n3,0\n3.2,0.04\n3.4,0\n10,0\n")
+    assert main(["bench", "--road", str(road), "--speed", "4", "--strategy", "passive-soft",
+                 "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)["results"][0]
+    assert r["scenario"] == "trail" and r["metrics"]["peak_saddle_ms2"] > 1.0
+
+
+@pytest.mark.parametrize("content,message", [
+    ("x,z\n0,0\n1,0\n", ":1: the header must be x_m,z_m"),
+    ("x_m,z_m\n0,0\n1,zero\n", ":3: not a number: 1,zero"),
+    ("x_m,z_m\n0,0\n2,0\n1,0\n", ":4: x_m must increase"),
+    ("x_m,z_m\n0,0\n1,0,3\n", ":3: expected 2 values"),
+])
+def test_malformed_road_files_name_the_line(tmp_path, capsys, content, message):
+    road = tmp_path / "bad.csv"
+    road.write_text(content)
+    assert main(["bench", "--road", str(road), "--speed", "4"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--scenario", "moon"], "unknown scenario 'moon'; valid: iso-b-3"),
+    (["--strategy", "magic"], "unknown strategy 'magic'; valid: passive-soft"),
+    (["--jobs", "0"], "--jobs 0 is out of range"),
+    (["--duration", "0.1"], "--duration 0.1 s is out of range"),
+    (["--speed", "3"], "--speed goes with --road"),
+    (["--road", "/no/such.csv", "--speed", "3"], "cannot read"),
+])
+def test_bad_input(capsys, args, message):
+    assert main(["bench", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_profile_json(capsys):
+    assert main(["bench", "--profile", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["realtime_factor"] > 1
+    assert set(doc["breakdown_share"]) == {"plant", "board", "firmware"}
+    assert sum(doc["breakdown_share"].values()) == pytest.approx(1.0)

@@ -1,0 +1,46 @@
+"""ISO 2631-1 Wk against its check values; the indices against hand-computed ones."""
+import numpy as np
+import pytest
+from scipy import signal
+
+from emulator.plant import layout as L
+from tools import metrics
+
+CHECK = {1.0: 0.482, 6.3: 1.054, 31.5: 0.405}    # DESIGN.md §6 / ISO 2631-1 Table 3
+
+
+@pytest.mark.parametrize("f,gain", CHECK.items())
+def test_wk_check_values(f, gain):
+    num, den = metrics.wk_analog()
+    _, h = signal.freqs(num, den, worN=[2 * np.pi * f])
+    assert abs(h[0]) == pytest.approx(gain, abs=0.002)
+    _, hd = signal.sosfreqz(metrics.wk_digital(1000.0), worN=[f], fs=1000.0)
+    assert abs(hd[0]) == pytest.approx(gain, rel=0.01)
+
+
+def test_weighted_rms_of_a_sine_is_its_weight_times_its_rms():
+    fs = 1000.0
+    t = np.arange(int(20 * fs)) / fs
+    a = 2.0 * np.sin(2 * np.pi * 6.3 * t)
+    aw = metrics.wk_filter(a, fs)[int(5 * fs):]
+    assert np.sqrt(np.mean(aw ** 2)) == pytest.approx(1.054 * 2 / np.sqrt(2), rel=0.01)
+
+
+def test_indices_of_a_made_up_run():
+    fs, n = 1000.0, 3000
+    obs = np.zeros((n, L.NOUTPUT))
+    states = np.zeros((n, L.NSTATE))
+    obs[:, L.O_TYRE_F] = 400.0
+    obs[:, L.O_TYRE_R] = 500.0
+    obs[1000:1100, L.O_TYRE_R] = 0.0                     # 0.1 s in the air
+    obs[2000:2050, L.O_TRAVEL_R] = 0.105                 # one bottom-out, 50 ms
+    obs[:, L.O_TRAVEL_F] = 0.02
+    states[-1, L.E_MR] = 12.5
+    states[-1, L.E_COIL] = 3.0
+    m = metrics.indices(obs, states, fs, 0.100, 0.110, 0.010, pedalling=True)
+    assert m["contact_loss_s"] == pytest.approx(0.1)
+    assert m["bottom_outs"] == 1 and m["bottom_out_s"] == pytest.approx(0.05)
+    assert m["rear_travel_max_m"] == pytest.approx(0.105) and m["front_travel_rms_m"] == pytest.approx(0.02)
+    assert m["bob_energy_j"] == 12.5 and m["coil_energy_j"] == 3.0
+    assert m["tyre_load_rms_n"] == pytest.approx(np.sqrt(np.std(obs[:, L.O_TYRE_R]) ** 2 / 2))
+    assert set(m) == set(metrics.KEYS)

@@ -1,0 +1,135 @@
+"""The bench's scenarios (tools/scenarios.toml) and roads from CSV files, as plant Rides."""
+import csv
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from emulator.plant.ride import Ride
+from emulator.plant.rider import Braking, Pedalling, Still
+from emulator.plant.road import Flat, HalfSineBump, Iso8608, Profile
+from tools.errors import UserError
+
+FILE = Path(__file__).with_name("scenarios.toml")
+
+
+class Roots:
+    """A root garden: seeded half-sine roots of 30-80 mm, 0.1-0.2 m long, 0.3-1.2 m apart."""
+
+    def __init__(self, seed, count, start_m):
+        rng = np.random.default_rng(seed)
+        x = start_m
+        self.bumps = []
+        for _ in range(count):
+            length = rng.uniform(0.1, 0.2)
+            self.bumps.append(HalfSineBump(rng.uniform(0.03, 0.08), length, x))
+            x += length + rng.uniform(0.3, 1.2)
+
+    def profile(self, x):
+        parts = [b.profile(x) for b in self.bumps]
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)
+
+    def height(self, x):
+        return self.profile(x)[0]
+
+    def slope(self, x):
+        return self.profile(x)[1]
+
+
+def drop(height_m, start_m):
+    """A ledge: flat, then down by height_m over 1 cm, then flat."""
+    return Profile([-1e3, start_m, start_m + 0.01, 1e4], [0.0, 0.0, -height_m, -height_m])
+
+
+ROADS = {
+    "flat": lambda: Flat(),
+    "iso8608": lambda **k: Iso8608(k["class"], seed=k["seed"]),
+    "bump": lambda **k: HalfSineBump(k["height_m"], k["length_m"], k["start_m"]),
+    "drop": lambda **k: drop(k["height_m"], k["start_m"]),
+    "roots": lambda **k: Roots(k["seed"], k["count"], k["start_m"]),
+}
+RIDERS = {
+    "still": lambda: Still(),
+    "pedalling": lambda **k: Pedalling(**k),
+    "braking": lambda **k: Braking(**k),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    road: dict
+    speed_ms: float
+    duration_s: float
+    rider: dict
+
+    @property
+    def pedalling(self):
+        return self.rider.get("kind") == "pedalling"
+
+    def ride(self):
+        road = dict(self.road)
+        rider = dict(self.rider)
+        return Ride(road=ROADS[road.pop("kind")](**road), speed_ms=self.speed_ms,
+                    rider=RIDERS[rider.pop("kind")](**rider))
+
+
+def load():
+    doc = tomllib.loads(FILE.read_text())
+    return {name: Scenario(name, s["road"], float(s["speed_ms"]), float(s["duration_s"]),
+                           s.get("rider", {"kind": "still"}))
+            for name, s in doc.items()}
+
+
+SCENARIOS = load()
+
+
+def pick(names):
+    unknown = [n for n in names if n not in SCENARIOS]
+    if unknown:
+        raise UserError(f"unknown scenario '{unknown[0]}'; valid: {', '.join(SCENARIOS)}")
+    return [SCENARIOS[n] for n in names]
+
+
+def from_csv(path, speed_ms, duration_s=None):
+    """A scenario from a road file: header ``x_m,z_m``, then distance and height in metres,
+    distance increasing. Every mistake names the file and the line."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise UserError(f"--road {path}: cannot read ({e.strerror})") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows or [c.strip() for c in rows[0]] != ["x_m", "z_m"]:
+        raise UserError(f"{path}:1: the header must be x_m,z_m")
+    xs, zs = [], []
+    for line, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise UserError(f"{path}:{line}: expected 2 values (x_m,z_m), got {len(row)}")
+        try:
+            x, z = float(row[0]), float(row[1])
+        except ValueError:
+            raise UserError(f"{path}:{line}: not a number: {','.join(row)}") from None
+        if not (np.isfinite(x) and np.isfinite(z)):
+            raise UserError(f"{path}:{line}: not a finite number: {','.join(row)}")
+        if xs and x <= xs[-1]:
+            raise UserError(f"{path}:{line}: x_m must increase ({x} after {xs[-1]})")
+        xs.append(x)
+        zs.append(z)
+    if len(xs) < 2:
+        raise UserError(f"{path}: needs at least two points")
+    if not (0.5 <= speed_ms <= 20.0):
+        raise UserError(f"--speed {speed_ms} m/s is out of range (0.5 to 20)")
+    length = xs[-1] - xs[0]
+    duration = duration_s or max(1.0, length / speed_ms)
+    road = {"kind": "profile", "x": xs, "z": zs}
+    return CsvScenario(path.stem, road, speed_ms, duration, {"kind": "still"})
+
+
+class CsvScenario(Scenario):
+    def ride(self):
+        return Ride(road=Profile(self.road["x"], self.road["z"]), speed_ms=self.speed_ms,
+                    start_m=self.road["x"][0])
