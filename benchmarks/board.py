@@ -57,6 +57,8 @@ def main(argv=None):
         ticks = int(a.seconds * 1000)
         u = ride_inputs(plant, RIDE, ticks)
         cmd = np.full(1, 2.0)
+        plant.tick(u[:, :3], cmd)             # compile or load the kernel
+        plant.rest()
         t1 = time.perf_counter()
         for k in range(ticks):
             plant.tick(u[:, 2 * k:2 * k + 3], cmd)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import hal
+from emulator.chips import ads8345
 from emulator.chips.ads8345 import ADS8345, CONTROL, decode
 from emulator.chips.at45db642d import AT45DB642D
 from emulator.chips.dac7513 import DAC7513, word
@@ -41,11 +42,13 @@ INPUT_CHUNK_TICKS = 1000
 
 
 @kernel
-def _analog(S, P, chunk, k, sub, cmd, h, work, obs, sens, noise, row):
+def _analog(S, P, chunk, k, sub, cmd, h, work, obs, sens, noise, row, codes):
     """The analog side of one frame, in one compiled call: the plant over the frame's
-    steps (inputs chunk[0, k·sub … (k+1)·sub]), then the accelerometers."""
+    steps (inputs chunk[0, k·sub … (k+1)·sub]), the accelerometers, and the ADS8345's
+    single-ended results of their volts."""
     integrator.bike_tick(S[0], P[0], chunk[0, k * sub:(k + 1) * sub + 1], cmd, h, work, obs[0])
     memsic.sense(sens, obs[0], S[0, L.PHI], P[0, L.P_G], noise[row])
+    ads8345.convert(sens[memsic.VOLTS], hal.ADC_VREF_V, hal.ADC_COM_V, codes)
 
 
 class _Adc:
@@ -78,7 +81,7 @@ class _Timer:
 
     def start(self, rate_hz, callback):
         b = self._b
-        b.period = TimerB.configure(rate_hz)
+        b.set_period(TimerB.configure(rate_hz))
         b.tick_handler = callback
         b.timer_ticks = 0
         return b.period.ns
@@ -214,13 +217,13 @@ class EmulatedBoard:
         self.uart = Uart()
         self.cycles = 0
         self._bus_s = 0.0
-        self.period = TimerB.configure(IDLE_RATE_HZ)
+        self.set_period(TimerB.configure(IDLE_RATE_HZ))
         self.plant = Plant(bike, tick_s=self.period.seconds)
         self.sensors = Accelerometers(self.period.seconds, seed=seed)
         self._g = self.plant.P[0, L.P_G]
         obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
         self.sensors.settle(obs[0], self.plant.S[0, L.PHI], self._g)
-        self.ads.vin = self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g).tolist()
+        self.ads.set_inputs(self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g).tolist())
         self.nvm = _Nvm(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
         self.dataflash = _DataFlash(self)
@@ -236,8 +239,14 @@ class EmulatedBoard:
         self.sensor_faults = {}
         self._entry = None
         self._work = integrator.scratch()
+        self._codes = np.zeros(8, dtype=np.int64)
 
     # --- time -------------------------------------------------------------------------
+    def set_period(self, period):
+        """The Timer B period frames advance by (a rabbit.TickPeriod)."""
+        self.period = period
+        self._period_s, self._period_cycles = period.seconds, period.cycles
+
     def now(self):
         """Simulated time (s): the current frame's start plus bus time spent in it."""
         return self.cycles / PERCLK_HZ + self._bus_s
@@ -278,7 +287,7 @@ class EmulatedBoard:
             self.tick_handler()
         if self.main_loop is not None:
             self.main_loop()
-        late = int(self._bus_s / self.period.seconds)
+        late = int(self._bus_s / self._period_s)
         if self.tick_handler is not None:
             self.timer_ticks += late
         self._bus_s = 0.0
@@ -295,13 +304,16 @@ class EmulatedBoard:
         chunk, k = self._frame_inputs()
         noise, row = sensors.noise_block()
         _analog(plant.S, plant.P, chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
-                self._work, plant.obs, sensors.sens, noise, row)
+                self._work, plant.obs, sensors.sens, noise, row, self._codes)
         vin = sensors.sens[memsic.VOLTS].tolist()
-        for ch, fault in self.sensor_faults.items():
-            vin[ch] = fault if fault is not None else self.ads.vin[ch]
-        self.ads.vin = vin
-        self.uart.advance(self.period.seconds)
-        self.cycles += self.period.cycles
+        if self.sensor_faults:
+            for ch, fault in self.sensor_faults.items():
+                vin[ch] = fault if fault is not None else self.ads.vin[ch]
+            self.ads.set_inputs(vin)
+        else:
+            self.ads.set_inputs(vin, self._codes.tolist())
+        self.uart.advance(self._period_s)
+        self.cycles += self._period_cycles
 
     def _frame_inputs(self):
         """This frame's plant inputs, computed a chunk of frames at a time."""

@@ -22,6 +22,9 @@ Never raises.
 """
 import math
 
+import numpy as np
+from numba.extending import register_jitable
+
 SINGLE_ENDED = (0, 2, 4, 6, 1, 3, 5, 7)      # A2A1A0 → channel: ch = A2 | A0<<1 | A1<<2
 CONTROL = tuple(0x87 | (a << 4) for a in (0b000, 0b100, 0b001, 0b101, 0b010, 0b110, 0b011, 0b111))
 DIFFERENTIAL = ((0, 1), (2, 3), (4, 5), (6, 7), (1, 0), (3, 2), (5, 4), (7, 6))
@@ -41,9 +44,15 @@ class ADS8345:
     def __init__(self, vref=2.5, com=2.5, dclk_hz=MAX_DCLK_HZ):
         self.vref, self.com, self.dclk_hz = vref, com, dclk_hz
         self.vin = [com] * 8            # the analog inputs, volts, set by the front end
+        self._codes = None              # their single-ended results, when the front end has them
         self.conversions = 0
         self.unsupported = 0
         self._plans = {}
+
+    def set_inputs(self, vin, codes=None):
+        """New input volts, and optionally their single-ended results already converted
+        (by ``convert`` in a compiled front end: the same rounding, done once per sample)."""
+        self.vin, self._codes = vin, codes
 
     def code(self, control):
         """The conversion result (signed) of a control byte at the present inputs."""
@@ -76,12 +85,16 @@ class ADS8345:
         n = len(tx)
         out = bytearray(n)
         vin, com, scale, floor = self.vin, self.com, 32768.0 / self.vref, math.floor
+        codes = self._codes
         for i, pos, neg, supported in plan:
             if n < i + 2:
                 continue
-            if supported:   # _convert, inlined: this runs 8 times every control tick
-                c = floor((vin[pos] - (com if neg < 0 else vin[neg])) * scale + 0.5)
-                r = (-32768 if c < -32768 else 32767 if c > 32767 else c) & 0xFFFF
+            if supported:
+                if neg < 0 and codes is not None:
+                    r = codes[pos] & 0xFFFF
+                else:       # _convert, inlined: this runs 8 times every control tick
+                    c = floor((vin[pos] - (com if neg < 0 else vin[neg])) * scale + 0.5)
+                    r = (-32768 if c < -32768 else 32767 if c > 32767 else c) & 0xFFFF
                 self.conversions += 1
             else:
                 r = 0
@@ -96,6 +109,14 @@ class ADS8345:
     def frame_time_s(self, nbytes):
         """How long a transaction of nbytes keeps the bus (8 DCLKs a byte)."""
         return 8 * nbytes / self.dclk_hz
+
+
+@register_jitable
+def convert(volts, vref, com, codes):
+    """Single-ended results of 8 inputs, as ``ADS8345.code`` rounds them (compiled)."""
+    for ch in range(8):
+        c = np.floor((volts[ch] - com) * (32768.0 / vref) + 0.5)
+        codes[ch] = -32768 if c < -32768 else 32767 if c > 32767 else int(c)
 
 
 def decode(rx, frame_starts):
