@@ -97,3 +97,17 @@ def test_any_bytes_never_raise(tx):
 
 def test_frame_time_is_within_100_ksps():
     assert ADS8345().frame_time_s(3) <= 1 / 100e3 + 1e-12
+
+
+@given(st.lists(st.floats(-1.0, 6.0, allow_nan=False), min_size=8, max_size=8))
+def test_front_end_conversion_matches_the_chip(volts):
+    import numpy as np
+    from emulator.chips.ads8345 import convert
+    adc = ADS8345()
+    adc.vin = list(volts)
+    codes = np.zeros(8, dtype=np.int64)
+    convert(np.array(volts), adc.vref, adc.com, codes)
+    assert codes.tolist() == [adc.code(c) for c in CONTROL]
+    fast = ADS8345()
+    fast.set_inputs(list(volts), codes.tolist())
+    assert fast.transaction(bytes((0x87, 0, 0, 0xC7, 0, 0, 0))) == adc.transaction(bytes((0x87, 0, 0, 0xC7, 0, 0, 0)))
