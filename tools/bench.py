@@ -12,7 +12,6 @@ bike starts at static equilibrium, the road does not start flat under the rear w
 Runs are deterministic for a seed, so ``--jobs`` (processes) changes nothing but the time.
 """
 import json
-import math
 import sys
 import tempfile
 import time
@@ -21,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from emulator.board import EmulatedBoard
 from emulator.plant import layout as L
@@ -134,7 +134,6 @@ def choose(args):
 def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True):
     blocks = {s: user_block(seed, s) for s in strategies}
     pairs = [(sc, st, seed, duration or sc.duration_s, blocks[st]) for sc in chosen for st in strategies]
-    from tqdm import tqdm
     bar = tqdm(total=len(pairs), desc="bench", unit="run", disable=not progress, file=sys.stderr)
     results = []
     if jobs == 1:
