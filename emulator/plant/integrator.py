@@ -7,7 +7,7 @@ Consecutive half flows at the same state merge into one flow of h, so n steps co
 steps and n + 1 flows. The splitting is second order and unconditionally stable in z; what is left (tyres, bump stops, wheel hop at ~30 Hz) is
 resolved by h = 0.5 ms (2 steps per 1 ms control tick): against ``scipy.integrate.solve_ivp``
 (Radau, rtol 1e-9) the ride figures differ by < 0.1 % on a bump, on a random road and on a
-bottoming drop, 1 ms gives up to 0.4 %, 0.25 ms < 0.01 % (tests/plant/test_reference.py).
+bottoming drop, 1 ms gives up to 0.43 %, 0.25 ms < 0.02 % (tests/plant/test_reference.py).
 
 ``stepper(evaluate, relative_velocity)`` builds that step for a system (the bicycle, the
 shock dyno) given its rate function and the velocity across its Bouc-Wen element with its
