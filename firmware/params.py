@@ -29,7 +29,7 @@ TABLE = (
     Param(6, "failsafe_ma", U16, 0, 1000, 400, "mA", doc="coil current on a sensor fault"),
     Param(7, "onoff_on_mg", U16, 0, 2000, 150, "mg", doc="on-off: saddle acceleration to go firm"),
     Param(8, "onoff_off_mg", U16, 0, 2000, 80, "mg", doc="on-off: acceleration to go soft again"),
-    Param(9, "sky_gain", U16, 0, 20000, 4000, "uA/mm/s", doc="skyhook-cont: mA per m/s of frame velocity"),
+    Param(9, "sky_gain", U16, 0, 20000, 500, "uA/mm/s", doc="skyhook-cont: mA per m/s of frame velocity"),
     Param(10, "ground_gain", U16, 0, 20000, 1500, "uA/mm/s", doc="groundhook: mA per m/s of wheel velocity"),
     Param(11, "hybrid_alpha", U16, 0, 1000, 700, "1/1000", -3, doc="hybrid: share of skyhook"),
     Param(12, "speed", U16, 0, 20000, 0, "mm/s", doc="preview: riding speed, 0 = estimate it"),

@@ -1,6 +1,6 @@
 """Anti-bob: seated pedalling rocks the frame at twice the cadence (1-4 Hz) while the
 road stays smooth; then the damper goes firm, so pedalling energy is not burnt in the
-strut. Otherwise it runs on-off skyhook.
+strut. Otherwise it runs the continuous skyhook.
 
 Pedalling is detected from two envelopes (first-order filters, shifts): the saddle's
 vertical acceleration band-passed to ~0.6-10 Hz and rectified, above ``bob_mg``, and the
@@ -9,7 +9,7 @@ that level — so a rough road is not mistaken for pedalling. (On the emulated G
 90 rpm the bob envelope is ~10 mg and the rear axle's ~16 mg; standing still, 2 and 8 mg
 of sensor noise; an ISO 8608 class B road at 3 m/s, 116 and 233 mg.)
 """
-from firmware.control.skyhook import Skyhook
+from firmware.control.skyhook_cont import SkyhookCont
 from firmware.dsp.first_order import HighPass, LowPass
 from firmware.fixed import div_pos
 from firmware.sensing import G_MM
@@ -19,7 +19,7 @@ ROAD_FACTOR = 5
 
 class AntiBob:
     def __init__(self, params, period_ns):
-        self.sky = Skyhook(params, period_ns)
+        self.sky = SkyhookCont(params, period_ns)
         self.firm = params["firm_ma"]
         self.threshold = div_pos(params["bob_mg"] * G_MM, 1000)
         self.band_hp, self.band_lp = HighPass(8), LowPass(4)

@@ -1,7 +1,7 @@
 """Disturbance compensation from the front axle (seed §4.5): what hits the front wheel
 reaches the rear wheel τ = wheelbase / speed later, so the rear is set *soft* in advance
 for the ``HOLD_MS`` the hit lasts and the rear wheel swallows it instead of passing it
-to the frame; the rest of the time the rear runs on-off skyhook.
+to the frame; the rest of the time the rear runs the continuous skyhook.
 
 A hit is an axle's vertical acceleration beyond ``preview_mg`` (the wheel's velocity would
 keep the band-limited integrator's memory of a bump for far longer than the bump). The
@@ -13,7 +13,7 @@ that would also boost the shaking), which only the obstacle itself drives beyond
 ``ESTIMATE_MG``: the delay from such a front onset to the next such rear onset, within
 the delays of 15 down to 1.5 m/s, sets τ the first time and smooths it after.
 """
-from firmware.control.skyhook import Skyhook
+from firmware.control.skyhook_cont import SkyhookCont
 from firmware.fixed import div_pos
 from firmware.sensing import G_MM
 
@@ -30,7 +30,7 @@ def reciprocal(wheelbase_mm, x, period_ns):
 
 class Preview:
     def __init__(self, params, period_ns):
-        self.sky = Skyhook(params, period_ns)
+        self.sky = SkyhookCont(params, period_ns)
         self.soft = params["soft_ma"]
         self.threshold = div_pos(params["preview_mg"] * G_MM, 1000)
         self.wheelbase, self.period_ns = params["wheelbase"], period_ns

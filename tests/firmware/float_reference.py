@@ -80,11 +80,11 @@ def passive(level):
 
 def preview(s, p, period_s=1.000434e-3, hold_s=0.060):
     """Rear soft for hold_s once a front hit (|a_front| > threshold) is τ old, τ set by the
-    speed parameter (the estimate is tested separately); skyhook otherwise."""
+    speed parameter (the estimate is tested separately); continuous skyhook otherwise."""
     tau = int(p["wheelbase"] / 1000 / (p["speed"] / 1000) / period_s)
     hit = np.abs(s["a_front"]) > p["preview_mg"] * G / 1000
     hold = int(hold_s * 1e9) // int(period_s * 1e9)
-    sky = skyhook(s, p)
+    sky = skyhook_cont(s, p)
     out, soft_until = [], -1
     for n in range(len(hit)):
         if n >= tau and hit[n - tau]:
@@ -104,7 +104,8 @@ def antibob_envelopes(s):
 def antibob(s, p):
     env = s if "env_bob" in s else antibob_envelopes(s)
     th = p["bob_mg"] * G / 1000
-    return np.where((env["env_bob"] > th) & (env["env_road"] < 5 * th), p["firm_ma"], skyhook(s, p))
+    return np.where((env["env_bob"] > th) & (env["env_road"] < 5 * th), p["firm_ma"],
+                    skyhook_cont(s, p))
 
 
 LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),
