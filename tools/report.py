@@ -42,19 +42,21 @@ def write(results, out, seed):
 
 def plot(rows, path):
     fig, ax = plt.subplots(2, 2, figsize=(13, 8), constrained_layout=True)
+    top = 0.0
     for r in rows:
         fs = 1.0 / (r.t[1] - r.t[0])
         ax[0, 0].plot(r.t, r.acc, lw=0.7, label=r.strategy)
         ax[0, 1].plot(r.t, r.travel * 1000, lw=0.7, label=r.strategy)
         aw = metrics.wk_filter(r.acc, fs)
         f, pxx = signal.welch(aw, fs=fs, nperseg=min(len(aw), 2048))
-        ax[1, 0].semilogy(f, pxx, lw=0.8, label=r.strategy)
+        ax[1, 0].loglog(f[1:], pxx[1:], lw=0.8, label=r.strategy)
+        top = max(top, pxx.max())
         ax[1, 1].plot(r.stroke_vel, r.force, ".", ms=1, label=r.strategy)
     ax[0, 0].set(xlabel="t (s)", ylabel="saddle acceleration (m/s²)", title="saddle")
     ax[0, 1].set(xlabel="t (s)", ylabel="rear wheel travel (mm)", title="rear travel")
     ax[1, 0].set(xlabel="f (Hz)", ylabel="PSD ((m/s²)²/Hz)", title="Wk-weighted saddle acceleration",
-                 xlim=(0.3, 80))
-    ax[1, 1].set(xlabel="shock compression rate (m/s)", ylabel="damper force (N)",
+                 xlim=(0.5, 100), ylim=(top * 1e-5, top * 3))
+    ax[1, 1].set(xlabel="shock compression rate (m/s)", ylabel="damper force f (N, eq 9: + extends)",
                  title="damper force – velocity")
     for a in ax.flat:
         a.grid(True, alpha=0.3)
