@@ -81,18 +81,30 @@ class ADS8345:
         if plan is None:
             if len(self._plans) > 64:
                 self._plans.clear()
-            plan = self._plans[tx] = self._plan(bytes(tx))
+            frames = self._plan(bytes(tx))
+            whole = all(neg < 0 and ok and i + 3 < len(tx) for i, _, neg, ok in frames)
+            plan = self._plans[tx] = (frames, tuple((8 * (len(tx) - i - 4) + 7, pos)
+                                                    for i, pos, _, _ in frames) if whole else None)
+        frames, shifts = plan
         n = len(tx)
+        codes = self._codes
+        if shifts is not None and codes is not None:
+            # every frame single-ended and whole, results at hand: the 16 result bits of a
+            # frame start at bit 6 of its second byte, so DOUT is one integer
+            out = 0
+            for shift, pos in shifts:
+                out |= (codes[pos] & 0xFFFF) << shift
+            self.conversions += len(shifts)
+            return out.to_bytes(n, "big")
         out = bytearray(n)
         vin, com, scale, floor = self.vin, self.com, 32768.0 / self.vref, math.floor
-        codes = self._codes
-        for i, pos, neg, supported in plan:
+        for i, pos, neg, supported in frames:
             if n < i + 2:
                 continue
             if supported:
                 if neg < 0 and codes is not None:
                     r = codes[pos] & 0xFFFF
-                else:       # _convert, inlined: this runs 8 times every control tick
+                else:       # _convert, inlined
                     c = floor((vin[pos] - (com if neg < 0 else vin[neg])) * scale + 0.5)
                     r = (-32768 if c < -32768 else 32767 if c > 32767 else c) & 0xFFFF
                 self.conversions += 1
