@@ -26,6 +26,7 @@ FAULT_STUCK, FAULT_RAILED, FAULT_IMPLAUSIBLE, FAULT_OVERRUN = 0x100, 0x200, 0x40
 MAX_MA = 2000
 CONTINUOUS_MA = 1000
 DUTY_SHIFT = 13
+_CLEAR = [0] * 8
 
 
 class SensorMonitor:
@@ -41,6 +42,31 @@ class SensorMonitor:
 
     def check(self, codes):
         faults = self.faults
+        if -IMPLAUSIBLE < min(codes) and max(codes) < IMPLAUSIBLE:
+            # the usual tick: every reading plausible, nothing to count
+            if self.bad != _CLEAR:
+                self.bad = list(_CLEAR)
+        else:
+            faults |= self._out_of_range(codes)
+        last, same = self.last, self.same
+        for ch in range(8):
+            c = codes[ch]
+            if c == last[ch]:          # rare while the sensor lives: its noise moves the code
+                d = c - self.zero[ch]
+                if -IN_RANGE < d < IN_RANGE:
+                    same[ch] += 1
+                    if same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
+                        faults |= FAULT_STUCK | (1 << ch)
+                else:
+                    same[ch] = 0
+            elif same[ch]:
+                same[ch] = 0
+        self.last = codes            # a fresh list every tick (the ADC driver makes it)
+        self.faults = faults
+        return faults == 0
+
+    def _out_of_range(self, codes):
+        faults = 0
         for ch in range(8):
             c = codes[ch]
             kind = 0
@@ -51,16 +77,7 @@ class SensorMonitor:
             self.bad[ch] = self.bad[ch] + 1 if kind else 0
             if self.bad[ch] >= CONFIRM_TICKS:
                 faults |= kind | (1 << ch)
-            d = c - self.zero[ch]
-            if c == self.last[ch] and -IN_RANGE < d < IN_RANGE:
-                self.same[ch] += 1
-                if self.same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
-                    faults |= FAULT_STUCK | (1 << ch)
-            else:
-                self.same[ch] = 0
-            self.last[ch] = c
-        self.faults = faults
-        return faults == 0
+        return faults
 
 
 class CoilLimiter:

@@ -54,7 +54,7 @@ class HalfSineBump:
 class Iso8608:
     """ISO 8608 random road of class ``road_class`` between n_min and n_max cycles/m."""
 
-    def __init__(self, road_class="C", seed=0, n_min=0.05, n_max=10.0, harmonics=400):
+    def __init__(self, road_class="C", seed=0, n_min=0.05, n_max=10.0, harmonics=200):
         if road_class not in ISO8608_GD_N0:
             raise ValueError(f"unknown ISO 8608 class {road_class!r}; valid: A-H")
         edges = np.geomspace(n_min, n_max, harmonics + 1)
