@@ -10,38 +10,17 @@ whether any amount of controllable force lowers the index below the softest sett
 """
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from emulator.board import EmulatedBoard  # noqa: E402
-from firmware.app import main as firmware  # noqa: E402
-from firmware.params import STRATEGIES, Params  # noqa: E402
-from tools import bench, metrics, scenarios  # noqa: E402
-from emulator.plant import layout as L  # noqa: E402
-
-
-def block(seed, strategy, **params):
-    with tempfile.TemporaryDirectory() as folder:
-        b = EmulatedBoard(folder, seed=seed)
-        b.boot(firmware)
-        b.main_loop.__self__.request_calibration()
-        b.run(0.6)
-        p = Params()
-        p.set("strategy", STRATEGIES.index(strategy))
-        for k, v in params.items():
-            p.set(k, v)
-        p.save(b.nvm)
-        return b.nvm.read(0, 4096)
+from tools import bench, scenarios  # noqa: E402
 
 
 def index(name, strategy, seed, **params):
     sc = scenarios.SCENARIOS[name]
-    board, obs, states = bench.ride(sc, strategy, seed, sc.duration_s, block(seed, strategy, **params))
-    p = board.plant.P[0]
-    return metrics.indices(obs, states, 1 / board.period.seconds, p[L.P_TRAVEL_F], p[L.P_TRAVEL_R],
-                           p[L.P_BS_ENGAGE], sc.pedalling)
+    block = bench.user_block(seed, strategy, **params)
+    return bench.run_pair((sc, strategy, seed, sc.duration_s, block)).metrics
 
 
 def main(argv=None):

@@ -64,8 +64,9 @@ class Result:
     stroke_vel: np.ndarray
 
 
-def user_block(seed, strategy):
-    """The user block of a calibrated board with ``strategy`` saved in its parameters."""
+def user_block(seed, strategy, **values):
+    """The user block of a calibrated board with ``strategy`` (and any other parameter
+    values) saved in its parameters."""
     with tempfile.TemporaryDirectory() as folder:
         board = EmulatedBoard(folder, seed=seed)
         board.boot(firmware)
@@ -73,6 +74,8 @@ def user_block(seed, strategy):
         board.run(0.6)
         params = Params()
         params.set("strategy", STRATEGIES.index(strategy))
+        for name, value in values.items():
+            params.set(name, value)
         params.save(board.nvm)
         return board.nvm.read(0, 4096)
 
