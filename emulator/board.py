@@ -319,9 +319,9 @@ class EmulatedBoard:
         """This frame's plant inputs, computed a chunk of frames at a time."""
         sub = self.plant.substeps
         if self._chunk is None or self._chunk_k == INPUT_CHUNK_TICKS or \
-                self.plant.tick_s != self.period.seconds:
-            self.plant.tick_s = self.period.seconds
-            self.plant.h = self.period.seconds / sub
+                self.plant.tick_s != self._period_s:
+            self.plant.tick_s = self._period_s
+            self.plant.h = self._period_s / sub
             self._chunk = ride_inputs(self.plant, _Shifted(self.ride, self.cycles / PERCLK_HZ),
                                       INPUT_CHUNK_TICKS)
             self._chunk_k = 0

@@ -97,16 +97,11 @@ class ADS8345:
             self.conversions += len(shifts)
             return out.to_bytes(n, "big")
         out = bytearray(n)
-        vin, com, scale, floor = self.vin, self.com, 32768.0 / self.vref, math.floor
         for i, pos, neg, supported in frames:
             if n < i + 2:
                 continue
             if supported:
-                if neg < 0 and codes is not None:
-                    r = codes[pos] & 0xFFFF
-                else:       # _convert, inlined
-                    c = floor((vin[pos] - (com if neg < 0 else vin[neg])) * scale + 0.5)
-                    r = (-32768 if c < -32768 else 32767 if c > 32767 else c) & 0xFFFF
+                r = (codes[pos] if neg < 0 and codes is not None else self._convert(pos, neg)) & 0xFFFF
                 self.conversions += 1
             else:
                 r = 0

@@ -86,23 +86,21 @@ class Iso8608:
         flat = x.reshape(-1)
         coef = np.stack([self.amp * np.exp(1j * self.phase),
                          1j * self.k * self.amp * np.exp(1j * self.phase)])
-        if flat.size > GRID_BLOCK:
-            dx = flat[1] - flat[0]
-            grid = flat[0] + dx * np.arange(flat.size)
-            if dx != 0 and np.allclose(flat, grid, rtol=0, atol=1e-9 * max(1.0, abs(flat[-1]))):
-                key = round(dx, 12)   # front and rear grids differ in the last bits
-                if self._grid_key != key:
-                    self._grid_key = key
-                    self._grid = np.exp(1j * np.outer(self.k, dx * np.arange(GRID_BLOCK)))
-                    self._block_step = np.exp(1j * self.k * dx * GRID_BLOCK)
-                blocks = -(-flat.size // GRID_BLOCK)
-                phases = np.empty((blocks, self.k.size), dtype=complex)
-                phases[0] = np.exp(1j * self.k * flat[0])
-                phases[1:] = self._block_step
-                np.cumprod(phases, axis=0, out=phases)
-                out = np.stack([((phases * c) @ self._grid).reshape(-1)[:flat.size] for c in coef])
-            else:
-                out = coef @ np.exp(1j * np.multiply.outer(self.k, flat))
+        dx = flat[1] - flat[0] if flat.size > GRID_BLOCK else 0.0
+        uniform = dx != 0 and np.allclose(flat, flat[0] + dx * np.arange(flat.size), rtol=0,
+                                          atol=1e-9 * max(1.0, abs(flat[-1])))
+        if uniform:
+            key = round(dx, 12)   # front and rear grids differ in the last bits
+            if self._grid_key != key:
+                self._grid_key = key
+                self._grid = np.exp(1j * np.outer(self.k, dx * np.arange(GRID_BLOCK)))
+                self._block_step = np.exp(1j * self.k * dx * GRID_BLOCK)
+            blocks = -(-flat.size // GRID_BLOCK)
+            phases = np.empty((blocks, self.k.size), dtype=complex)
+            phases[0] = np.exp(1j * self.k * flat[0])
+            phases[1:] = self._block_step
+            np.cumprod(phases, axis=0, out=phases)
+            out = np.stack([((phases * c) @ self._grid).reshape(-1)[:flat.size] for c in coef])
         else:
             out = coef @ np.exp(1j * np.multiply.outer(self.k, flat))
         return (out[0].real - self.offset).reshape(x.shape), out[1].real.reshape(x.shape)
