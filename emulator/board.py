@@ -257,7 +257,8 @@ class EmulatedBoard:
 
     # --- boot and run -------------------------------------------------------------------
     def boot(self, entry):
-        """Power on (or reset): the firmware's entry point sets up and returns its main loop."""
+        """Power on (or reset): the firmware's entry point sets up and returns its main loop.
+        ``None`` powers the board on without one (the agent: the firmware is elsewhere)."""
         self._entry = entry
         self._reset_cpu()
 
@@ -268,7 +269,7 @@ class EmulatedBoard:
         self.watchdog = _Watchdog(self)
         self.lcd = _Lcd(self)
         self.boots += 1
-        self.main_loop = self._entry(self)
+        self.main_loop = self._entry(self) if self._entry is not None else None
 
     def run(self, seconds):
         """Advance ``seconds`` of simulated time, frame by frame."""
@@ -281,12 +282,21 @@ class EmulatedBoard:
         as many Timer B periods as they took — a handler that spends more than a period
         on its buses makes the next interrupts late (``timer_ticks`` counts them, as the
         hardware would raise them), and the DAC holds meanwhile."""
-        self._bus_s = 0.0
+        self.begin_frame()
         if self.tick_handler is not None:
-            self.timer_ticks += 1
             self.tick_handler()
         if self.main_loop is not None:
             self.main_loop()
+        self.end_frame()
+
+    def begin_frame(self):
+        """The interrupt: a new frame's bus time starts, Timer B counts it."""
+        self._bus_s = 0.0
+        if self.tick_handler is not None:
+            self.timer_ticks += 1
+
+    def end_frame(self):
+        """The analog side of the frame and the watchdog; returns the late periods."""
         late = int(self._bus_s / self._period_s)
         if self.tick_handler is not None:
             self.timer_ticks += late
@@ -298,6 +308,7 @@ class EmulatedBoard:
             self.watchdog_resets += 1
             self.last_reset = "watchdog"
             self._reset_cpu()
+        return late
 
     def _analog_period(self):
         plant, sensors = self.plant, self.sensors

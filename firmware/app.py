@@ -7,14 +7,15 @@ watchdog, and returns the main loop. Every tick:
     ADC scan → sensor monitor → pipeline (accelerations, velocities) → strategy → coil
     limits (or the fail-safe current on a fault) → DAC code for the W-Box (0-5 V = 0-2 A)
 
-The main loop kicks the watchdog only while ticks keep coming and none was missed in a
-burst (overrun), and switches the strategy when its parameter changes. Calibration runs on
+The main loop serves the serial link (``firmware.link``), kicks the watchdog only while
+ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and switches the strategy when its parameter changes. Calibration runs on
 request (``request_calibration``): SAMPLES ticks at rest, then the offsets go to Nvm.
 """
 import hal
 from firmware import calibration, control
 from firmware.calibration import Calibration
 from firmware.fixed import div_pos
+from firmware.link import Link
 from firmware.params import STRATEGIES, Params
 from firmware.safety import FAULT_OVERRUN, CoilLimiter, SensorMonitor
 from firmware.sensing import Pipeline
@@ -49,6 +50,7 @@ class App:
         self.kicked_at = 0
         self.ma = 0
         self.code = 0
+        self.link = Link(board.uart, self.period_ns)
         board.watchdog.start(self.params["watchdog"])
 
     @property
@@ -94,7 +96,9 @@ class App:
             self.monitor = SensorMonitor(self.offsets)
 
     def main_loop(self):
-        if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST:
+        self.link.poll(self.ticks)
+        if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST and \
+                not self.link.resetting:
             self.kicked_at = self.ticks
             self.board.watchdog.kick()
         if self.params["strategy"] != self.strategy_index:

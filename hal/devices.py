@@ -95,6 +95,9 @@ class Uart(Protocol):
     def write(self, data: bytes) -> int:
         """Queue bytes; returns how many were accepted (the FIFO may be full)."""
 
+    def set_baud(self, baud: int) -> None:
+        """Change the rate after the bytes already queued have been sent."""
+
 
 class Board(Protocol):
     timer: Timer

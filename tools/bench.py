@@ -80,36 +80,78 @@ def user_block(seed, strategy, **values):
         return board.nvm.read(0, 4096)
 
 
-def ride(scenario, strategy, seed, duration, block, instrument=None):
-    with tempfile.TemporaryDirectory() as folder:
+class Recording:
+    """The plant sampled after every frame of a ride, and its state when the indices
+    start (``SETTLE_S``) and at the end: what the indices are taken from. The same for
+    an in-process ride and for the agent's board behind a serial link."""
+
+    def __init__(self, board, scenario, duration):
+        self.board, self.scenario = board, scenario
+        self.ticks = int(round(duration / board.period.seconds))
+        self.settle = int(SETTLE_S / board.period.seconds)
+        self.obs = np.empty((self.ticks, L.NOUTPUT))
+        self.states = np.empty((2, L.NSTATE))
+        self.frames = 0
+        if self.settle == 0:
+            self.states[0] = board.plant.S[0]
+
+    @property
+    def complete(self):
+        return self.frames >= self.ticks
+
+    def after_frame(self):
+        k = self.frames
+        if k >= self.ticks:
+            return
+        plant = self.board.plant
+        self.obs[k] = plant.obs[0]
+        self.frames = k + 1
+        if self.frames == self.settle:
+            self.states[0] = plant.S[0]
+        if self.frames == self.ticks:
+            self.states[1] = plant.S[0]
+
+    def indices(self):
+        p = self.board.plant.P[0]
+        return metrics.indices(self.obs[self.settle:], self.states, 1.0 / self.board.period.seconds,
+                               p[L.P_TRAVEL_F], p[L.P_TRAVEL_R], p[L.P_BS_ENGAGE],
+                               self.scenario.pedalling)
+
+
+def board_for(folder, scenario, seed, block=None):
+    """A fresh emulated board riding ``scenario``, its user block ``block`` (if given)."""
+    if block is not None:
         (Path(folder) / "userblock.bin").write_bytes(block)
-        board = EmulatedBoard(folder, ride=scenario.ride(), seed=seed)
+    return EmulatedBoard(folder, ride=scenario.ride(), seed=seed)
+
+
+def ride(scenario, strategy, seed, duration, block, instrument=None):
+    """Boot the firmware on a board riding ``scenario``; returns the Recording."""
+    with tempfile.TemporaryDirectory() as folder:
+        board = board_for(folder, scenario, seed, block)
         if instrument:
             instrument(board)
         board.boot(firmware)
-        ticks = int(round(duration / board.period.seconds))
-        obs = np.empty((ticks, L.NOUTPUT))
-        states = np.empty((2, L.NSTATE))
-        settle = int(SETTLE_S / board.period.seconds)
-        plant = board.plant
-        for k in range(ticks):
-            if k == settle:
-                states[0] = plant.S[0]
+        rec = Recording(board, scenario, duration)
+        while not rec.complete:
             board.frame()
-            obs[k] = plant.obs[0]
-        states[1] = plant.S[0]
-        return board, obs[settle:], states
+            rec.after_frame()
+        board.close()
+        return rec
 
 
 def run_pair(pair):
     scenario, strategy, seed, duration, block = pair
-    board, obs, states = ride(scenario, strategy, seed, duration, block)
-    p = board.plant.P[0]
-    m = metrics.indices(obs, states, 1.0 / board.period.seconds, p[L.P_TRAVEL_F],
-                        p[L.P_TRAVEL_R], p[L.P_BS_ENGAGE], scenario.pedalling)
-    t = SETTLE_S + np.arange(len(obs)) * board.period.seconds
-    return Result(scenario.name, strategy, m, t, obs[:, L.O_ACC_SADDLE], obs[:, L.O_TRAVEL_R],
-                  obs[:, L.O_DAMPER_F], obs[:, L.O_STROKE_VEL])
+    return result(ride(scenario, strategy, seed, duration, block), strategy)
+
+
+def result(rec, strategy, indices=None):
+    """A Result from a Recording (with its indices, or indices computed elsewhere)."""
+    period = rec.board.period.seconds
+    obs = rec.obs[rec.settle:]
+    t = rec.settle * period + np.arange(len(obs)) * period
+    return Result(rec.scenario.name, strategy, indices or rec.indices(), t, obs[:, L.O_ACC_SADDLE],
+                  obs[:, L.O_TRAVEL_R], obs[:, L.O_DAMPER_F], obs[:, L.O_STROKE_VEL])
 
 
 # --- the suite ---------------------------------------------------------------------------------
@@ -123,15 +165,24 @@ def choose(args):
         if args.speed is not None:
             raise UserError("--speed goes with --road")
         chosen = scenarios.pick(args.scenario or list(scenarios.SCENARIOS))
-    strategies = args.strategy or list(STRATEGIES)
-    for s in strategies:
-        if s not in STRATEGIES:
-            raise UserError(f"unknown strategy '{s}'; valid: {', '.join(STRATEGIES)}")
-    if args.duration is not None and not (SETTLE_S + 0.5 <= args.duration <= 600):
-        raise UserError(f"--duration {args.duration} s is out of range ({SETTLE_S + 0.5} to 600)")
+    strategies = pick_strategies(args.strategy)
+    check_duration(args.duration)
     if not 1 <= args.jobs <= 64:
         raise UserError(f"--jobs {args.jobs} is out of range (1 to 64)")
     return chosen, strategies
+
+
+def pick_strategies(names):
+    """The named strategies (all of them for None); an unknown name lists the valid ones."""
+    for s in names or ():
+        if s not in STRATEGIES:
+            raise UserError(f"unknown strategy '{s}'; valid: {', '.join(STRATEGIES)}")
+    return list(names or STRATEGIES)
+
+
+def check_duration(duration):
+    if duration is not None and not (SETTLE_S + 0.5 <= duration <= 600):
+        raise UserError(f"--duration {duration} s is out of range ({SETTLE_S + 0.5} to 600)")
 
 
 def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True):

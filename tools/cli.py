@@ -8,10 +8,10 @@ import argparse
 import sys
 
 from emulator.plant.params import ParamError
-from tools import bench, dyno
+from tools import bench, dyno, run, serve
 from tools.errors import UserError
 
-COMMANDS = (bench, dyno)
+COMMANDS = (bench, dyno, serve, run)
 
 
 def parser():

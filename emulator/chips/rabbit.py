@@ -74,6 +74,7 @@ class Uart:
         self.wire_out = bytearray()  # on the wire towards the host
         self._in_flight = bytearray()
         self._credit = 0.0
+        self._next_baud = baud
         self.overruns = 0
 
     # firmware side (hal.Uart)
@@ -87,6 +88,13 @@ class Uart:
         n = min(len(data), self.tx_size - len(self.tx))
         self.tx += data[:n]
         return n
+
+    def set_baud(self, baud):
+        """Change the rate once the bytes already queued have gone out (the driver waits
+        for the transmitter to empty, as the Rabbit's serial port needs)."""
+        self._next_baud = baud
+        if not self.tx:
+            self.baud = baud
 
     # host side
     def host_send(self, data):
@@ -112,3 +120,5 @@ class Uart:
         self.overruns += max(0, len(incoming) - room)
         self.wire_out += self.tx[:n]
         del self.tx[:n]
+        if not self.tx and self._next_baud != self.baud:
+            self.baud = self._next_baud

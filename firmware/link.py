@@ -1,0 +1,62 @@
+"""The board's end of the serial link in the application (PROTOCOL.md §3-§4).
+
+Bytes from ``hal.Uart`` go into the protocol's sans-IO ``Responder``; its responses wait
+in a queue that is fed to the UART's FIFO as room allows (a frame is up to 1036 bytes,
+the FIFO 255). The common commands:
+
+- PING, LINK_STATS, SET_BAUD: the responder's own (SET_BAUD's new rate is set on the
+  UART once its response has left the queue; the 2 s fallback runs on tick time);
+- INFO: this board and firmware;
+- RESET target 0 reboots: the firmware stops kicking the watchdog, which resets the CPU
+  within its timeout (the response has gone out by then). Targets 1 (bootloader) and 2
+  (agent) answer NOT_ALLOWED: this image has neither.
+
+The other services answer UNKNOWN_COMMAND until they land.
+"""
+import hal
+from firmware import version
+from protocol import commands as C
+from protocol.commands import Cmd, Mode, Status
+from protocol.device import Responder
+
+QUEUE_LIMIT = 4096          # bytes of responses waiting for the FIFO; beyond, new ones wait
+
+
+class Link:
+    def __init__(self, uart, period_ns):
+        self.uart = uart
+        self.period_ns = period_ns
+        self.responder = Responder({Cmd.INFO: self._info, Cmd.RESET: self._reset})
+        self.out = bytearray()
+        self.baud = self.responder.baud
+        self.resetting = False
+
+    def poll(self, ticks):
+        """One pass: read, answer, send what fits; ``ticks`` is the control-tick count."""
+        now_ms = ticks * self.period_ns // 1_000_000
+        if len(self.out) < QUEUE_LIMIT:
+            data = self.uart.read()
+            if data:
+                self.out += self.responder.receive(data, now_ms)
+        if self.out:
+            n = self.uart.write(bytes(self.out[:255]))
+            del self.out[:n]
+        self.responder.poll(now_ms)
+        if not self.out and self.responder.baud != self.baud:
+            self.baud = self.responder.baud
+            self.uart.set_baud(self.baud)
+
+    def _info(self, payload):
+        C.EMPTY.unpack(payload)
+        return Status.OK, C.INFO.pack(
+            proto=C.PROTO_VERSION, mode=Mode.APP, board_id=C.BOARD_ID, hw_rev=1,
+            fw_major=version.MAJOR, fw_minor=version.MINOR, fw_patch=version.PATCH, serial=0,
+            df_pages=hal.DF_PAGES, df_page_size=hal.DF_PAGE_SIZE, max_payload=1024,
+            name=version.NAME.encode())
+
+    def _reset(self, payload):
+        target = C.RESET.unpack(payload)["target"]
+        if target != C.RESET_BOOT:
+            return Status.NOT_ALLOWED, b""
+        self.resetting = True
+        return Status.OK, b""

@@ -1,0 +1,162 @@
+"""Command, kind and status codes of protocol v1, and every payload layout, declared once.
+
+A ``Layout`` is a little-endian struct of named fields, optionally followed by a ``tail``
+of free bytes (PING's data, LCD text, flash data). ``pack`` builds a payload from field
+values, ``unpack`` checks the length and returns a dict; a wrong length raises
+``LayoutError``, which a board answers with BAD_LENGTH.
+
+Commands 0x58-0x5F are this project's extension for emulated boards (PROTOCOL.md leaves
+the choice to the project, docs/protocol.md records it): ``SIM_RIDE`` chooses what the
+emulated bike rides and ``SIM_RESULT`` reads the ride's indices back, so a host-side
+firmware run over the agent link can be scored like an in-process one. Real hardware
+answers UNKNOWN_COMMAND.
+"""
+import struct
+from enum import IntEnum
+
+
+class Kind(IntEnum):
+    REQUEST = 0
+    RESPONSE = 1
+    EVENT = 2
+
+
+class Status(IntEnum):
+    OK = 0
+    UNKNOWN_COMMAND = 1
+    BAD_LENGTH = 2
+    BAD_ARGUMENT = 3
+    OUT_OF_RANGE = 4
+    NOT_ALLOWED = 5
+    BUSY = 6
+    NOT_FOUND = 7
+    VERIFY_FAILED = 8
+    AUTH_FAILED = 9
+    IO_ERROR = 10
+    INTERNAL = 11
+
+
+class Cmd(IntEnum):
+    PING = 0x00
+    INFO = 0x01
+    RESET = 0x02
+    SET_BAUD = 0x03
+    LINK_STATS = 0x04
+    PARAM_COUNT = 0x10
+    PARAM_DESC = 0x11
+    PARAM_GET = 0x12
+    PARAM_SET = 0x13
+    PARAM_SAVE = 0x14
+    PARAM_DEFAULTS = 0x15
+    LCD_READ = 0x20
+    BUTTON = 0x21
+    TELEMETRY = 0x22
+    LOG_LIST = 0x30
+    LOG_READ = 0x31
+    LOG_CHECK = 0x32
+    LOG_ERASE = 0x33
+    LOG_CONTROL = 0x34
+    BL_STATUS = 0x40
+    BL_BEGIN = 0x41
+    BL_DATA = 0x42
+    BL_END = 0x43
+    BL_ACTIVATE = 0x44
+    CONFIRM = 0x48
+    AG_START = 0x50
+    AG_STEP = 0x51
+    AG_LCD = 0x52
+    AG_FLASH = 0x53
+    AG_NVM = 0x54
+    SIM_RIDE = 0x58
+    SIM_RESULT = 0x59
+
+
+class Mode(IntEnum):
+    BOOT = 0
+    APP = 1
+    AGENT = 2
+
+
+# RESET targets, AG_STEP flags and AG_FLASH operations
+RESET_BOOT, RESET_BOOTLOADER, RESET_AGENT = 0, 1, 2
+STEP_LATE, STEP_WATCHDOG_RESET = 0x01, 0x02
+FLASH_STATUS, FLASH_READ, FLASH_WRITE_BUFFER, FLASH_PROGRAM, FLASH_ERASE, FLASH_ID = range(6)
+NVM_READ, NVM_WRITE = 0, 1
+# wdt_kick of AG_STEP: 0 no kick, 1 kick; 2 + i starts the watchdog with timeout index i
+# (hal.WATCHDOG_TIMEOUTS_S) and kicks it — a board that only knows 0/1 sees a kick
+WDT_NONE, WDT_KICK, WDT_START = 0, 1, 2
+
+BOARD_ID = 0x4D52
+PROTO_VERSION = 1
+DEFAULT_BAUD = 115200
+BAUD_FALLBACK_MS = 2000
+WINDOW = 8
+
+
+class LayoutError(ValueError):
+    pass
+
+
+class Layout:
+    """Fields are (name, struct code); a count before a numeric code ("8h") makes the field
+    a tuple of that many values (a count before "s" is a fixed-size byte string)."""
+
+    def __init__(self, *fields, tail=None):
+        self.names = tuple(name for name, _ in fields)
+        self.struct = struct.Struct("<" + "".join(fmt for _, fmt in fields))
+        self.counts = tuple(int(fmt[:-1]) if fmt[:-1] and fmt[-1] != "s" else 0
+                            for _, fmt in fields)
+        self.tail = tail
+
+    @property
+    def size(self):
+        return self.struct.size
+
+    def pack(self, **values):
+        flat = []
+        for name, count in zip(self.names, self.counts):
+            if count:
+                flat.extend(values[name])
+            else:
+                flat.append(values[name])
+        data = self.struct.pack(*flat)
+        if self.tail is not None:
+            data += bytes(values.get(self.tail, b""))
+        return data
+
+    def unpack(self, payload):
+        n = self.struct.size
+        if len(payload) < n or (self.tail is None and len(payload) != n):
+            raise LayoutError(f"payload of {len(payload)} bytes, expected "
+                              f"{n}{' or more' if self.tail else ''}")
+        flat = self.struct.unpack_from(payload)
+        out, i = {}, 0
+        for name, count in zip(self.names, self.counts):
+            out[name] = flat[i:i + count] if count else flat[i]
+            i += count or 1
+        if self.tail is not None:
+            out[self.tail] = bytes(payload[n:])
+        return out
+
+
+EMPTY = Layout()
+PING = Layout(tail="data")
+INFO = Layout(("proto", "B"), ("mode", "B"), ("board_id", "H"), ("hw_rev", "B"),
+              ("fw_major", "B"), ("fw_minor", "B"), ("fw_patch", "H"), ("serial", "I"),
+              ("df_pages", "H"), ("df_page_size", "H"), ("max_payload", "H"), ("name", "16s"))
+RESET = Layout(("target", "B"))
+SET_BAUD = Layout(("baud", "I"))
+LINK_STATS = Layout(("rx_frames", "I"), ("rx_dropped", "I"), ("tx_frames", "I"),
+                    ("duplicates", "I"))
+AG_START = Layout(("tick_hz", "H"))
+AG_STARTED = Layout(("period_ns", "I"))
+AG_STEP = Layout(("tick", "I"), ("dac", "H"), ("dac_pd", "B"), ("wdt_kick", "B"))
+AG_STEPPED = Layout(("tick", "I"), ("adc", "8h"), ("buttons", "B"), ("flags", "B"),
+                    ("missed", "H"))
+AG_LCD = Layout(("op", "B"), ("row", "B"), ("col", "B"), tail="text")
+AG_FLASH = Layout(("op", "B"), ("buffer", "B"), ("page", "H"), ("offset", "H"), tail="data")
+AG_FLASHED = Layout(("status", "B"), tail="data")
+AG_NVM = Layout(("op", "B"), ("offset", "H"), ("length", "H"), tail="data")
+SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
+SIM_RESULT = Layout(("offset", "I"))
+SIM_RESULTED = Layout(("total", "I"), tail="data")

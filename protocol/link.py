@@ -1,0 +1,128 @@
+"""The host's side of the link (PROTOCOL.md §3), sans-IO: requests in, bytes out;
+bytes in, completed requests out. Time (seconds, any monotonic origin) is passed in.
+
+- every new request takes the next ``seq`` (mod 256); up to ``window`` (≤ 8) are in
+  flight at once and their responses complete them in order;
+- a request unanswered ``timeout_s`` after it was sent is sent again with the *same*
+  ``seq`` (the board answers a repeat from its memory), at most ``retries`` times; then
+  ``send`` raises ``LinkTimeout``. Responses come in order, so when a later request is
+  answered, an older one still waiting is re-sent at once rather than at its timeout;
+- RESET and SET_BAUD are not idempotent: each waits until nothing is in flight, and
+  nothing is sent after it until it completes;
+- responses to a request no longer in flight (a late answer to a retry) are counted in
+  ``stale`` and dropped; events go to ``events``.
+"""
+from collections import deque
+from dataclasses import dataclass, field
+
+from protocol.commands import WINDOW, Cmd, Kind
+from protocol.frame import Decoder, Frame, encode
+
+EXCLUSIVE = (Cmd.RESET, Cmd.SET_BAUD)
+
+
+class LinkTimeout(Exception):
+    def __init__(self, request):
+        super().__init__(f"no response to {_name(request.cmd)} after {request.sends} tries")
+        self.request = request
+
+
+def _name(cmd):
+    try:
+        return Cmd(cmd).name
+    except ValueError:
+        return f"command 0x{cmd:02X}"
+
+
+@dataclass
+class Request:
+    cmd: int
+    payload: bytes
+    seq: int = -1
+    sends: int = 0
+    sent_at: float = 0.0
+    response: Frame = None
+    done: bool = False
+    tag: object = field(default=None, repr=False)
+
+
+class Link:
+    def __init__(self, window=WINDOW, timeout_s=0.25, retries=5):
+        if not 1 <= window <= WINDOW:
+            raise ValueError(f"window must be 1..{WINDOW}")
+        self.window, self.timeout_s, self.retries = window, timeout_s, retries
+        self.decoder = Decoder()
+        self.queue = deque()
+        self.in_flight = deque()
+        self.events = deque()
+        self._seq = 0
+        self.sent_frames = 0
+        self.resent_frames = 0
+        self.stale = 0
+
+    def request(self, cmd, payload=b"", tag=None):
+        """Queue a request; it goes out on a later ``send``."""
+        r = Request(int(cmd), bytes(payload), tag=tag)
+        self.queue.append(r)
+        return r
+
+    @property
+    def idle(self):
+        return not self.queue and not self.in_flight
+
+    def send(self, now):
+        """Bytes to write now: retries of timed-out requests, then new ones the window allows."""
+        out = bytearray()
+        for r in self.in_flight:
+            if now - r.sent_at >= self.timeout_s:
+                if r.sends > self.retries:
+                    raise LinkTimeout(r)
+                out += self._emit(r, now)
+                self.resent_frames += 1
+        while self.queue and len(self.in_flight) < self.window:
+            r = self.queue[0]
+            exclusive = r.cmd in EXCLUSIVE
+            if self.in_flight and (exclusive or self.in_flight[-1].cmd in EXCLUSIVE):
+                break
+            self.queue.popleft()
+            r.seq = self._seq
+            self._seq = (self._seq + 1) & 0xFF
+            self.in_flight.append(r)
+            out += self._emit(r, now)
+        return bytes(out)
+
+    def deadline(self):
+        """When the oldest request in flight times out (None when none is)."""
+        return min((r.sent_at + self.timeout_s for r in self.in_flight), default=None)
+
+    def receive(self, data):
+        """The requests ``data`` completes, in order."""
+        done = []
+        for frame in self.decoder.feed(data):
+            if frame.kind == Kind.EVENT:
+                self.events.append(frame)
+                continue
+            if frame.kind != Kind.RESPONSE:
+                continue
+            match = next((r for r in self.in_flight
+                          if r.seq == frame.seq and r.cmd == frame.cmd), None)
+            if match is None:
+                self.stale += 1
+                continue
+            # responses come in order: an older request sent before this one and still
+            # waiting lost its request or its answer, so it goes again at the next send
+            for r in self.in_flight:
+                if r is match:
+                    break
+                if r.sent_at <= match.sent_at:
+                    r.sent_at = float("-inf")
+            self.in_flight.remove(match)
+            match.response, match.done = frame, True
+            done.append(match)
+        return done
+
+    def _emit(self, r, now):
+        r.sends += 1
+        r.sent_at = now
+        self.sent_frames += 1
+        return encode(Frame(r.seq, r.cmd, Kind.REQUEST, 0, r.payload))

@@ -1,0 +1,115 @@
+"""The I/O shell of the host's link: a pyserial port (any pyserial URL: a device, a pty,
+``socket://127.0.0.1:PORT``, ``loop://``, ``rfc2217://…``) driving a ``Link``.
+
+``Client.call`` is one request and its response; ``Client.pipeline`` keeps up to the
+window's requests in flight over an iterable of them and yields responses in order.
+A non-OK status raises ``StatusError``; an unopenable or busy port, and a board that
+does not answer after its retries, raise ``LinkError`` with the reason in one line.
+"""
+import time
+
+import serial
+
+from protocol.commands import DEFAULT_BAUD, WINDOW, Cmd, Status
+from protocol.link import Link, LinkTimeout
+
+
+POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
+
+
+class LinkError(Exception):
+    pass
+
+
+class StatusError(Exception):
+    def __init__(self, cmd, status):
+        try:
+            name = Status(status).name
+        except ValueError:
+            name = f"status {status}"
+        super().__init__(f"{Cmd(cmd).name if cmd in Cmd._value2member_map_ else hex(cmd)} "
+                         f"answered {name}")
+        self.cmd, self.status = cmd, status
+
+
+def open_port(url, baud=DEFAULT_BAUD):
+    """A pyserial port for ``url``; a local device is locked for us (a second user gets 'busy')."""
+    is_device = "://" not in url
+    try:
+        port = serial.serial_for_url(url, baudrate=baud, timeout=POLL_S, do_not_open=True)
+        if is_device:
+            port.exclusive = True
+        port.open()
+    except (serial.SerialException, OSError, ValueError) as e:
+        reason = str(e)
+        if "exclusively lock" in reason or "Resource temporarily unavailable" in reason:
+            reason = "the port is busy (another program has it open)"
+        elif "No such file" in reason or "could not open port" in reason:
+            reason = "no such port"
+        elif "Connection refused" in reason:
+            reason = "connection refused (is the emulator running?)"
+        raise LinkError(f"cannot open {url}: {reason}") from None
+    return port
+
+
+class Client:
+    def __init__(self, url, baud=DEFAULT_BAUD, timeout_s=0.25, retries=5, window=WINDOW,
+                 port=None):
+        self.url = url
+        self.port = port or open_port(url, baud)
+        self.link = Link(window=window, timeout_s=timeout_s, retries=retries)
+
+    def close(self):
+        self.port.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def call(self, cmd, payload=b""):
+        """Send one request, wait for its response; returns the response payload."""
+        return next(self.pipeline([(cmd, payload)]))
+
+    def pipeline(self, requests):
+        """Responses (payloads) to an iterable of (cmd, payload), in order, up to the
+        window in flight."""
+        link = self.link
+        pending = iter(requests)
+        exhausted = False
+        waiting = []
+        while True:
+            while not exhausted and len(link.queue) + len(link.in_flight) < link.window:
+                try:
+                    cmd, payload = next(pending)
+                except StopIteration:
+                    exhausted = True
+                    break
+                waiting.append(link.request(cmd, payload))
+            while waiting and waiting[0].done:
+                r = waiting.pop(0)
+                if r.response.status != Status.OK:
+                    raise StatusError(r.cmd, r.response.status)
+                yield r.response.payload
+            if exhausted and not waiting:
+                return
+            self._pump()
+
+    def _pump(self):
+        """Write what the link wants sent, then read what has arrived (waiting at most
+        POLL_S for the first byte)."""
+        link = self.link
+        try:
+            out = link.send(time.monotonic())
+        except LinkTimeout as e:
+            raise LinkError(f"{self.url}: {e} (is a board attached, at this baud rate?)") from None
+        try:
+            if out:
+                self.port.write(out)
+            data = self.port.read(1)
+            if data:
+                data += self.port.read(self.port.in_waiting)
+                link.receive(data)
+        except (serial.SerialException, OSError) as e:
+            raise LinkError(f"{self.url}: the link failed ({e})") from None

@@ -1,0 +1,105 @@
+"""``mrs run``: the firmware on a board — in process, or on the host with the board behind
+a serial link in agent mode (PROTOCOL.md §6).
+
+    mrs run [--hal emulated|serial] [--port URL] [--scenario NAME ...] [--strategy NAME ...]
+            [--duration S] [--seed N] [--json]
+
+``--hal serial`` runs ``firmware.app.main`` unchanged on a ``SerialBoard``: the user block
+(calibration and strategy, made as the bench makes it) goes to the board over AG_NVM, the
+board rides the scenario (SIM_RIDE, emulated boards), one AG_STEP per tick, and the
+indices come back with SIM_RESULT. For the same scenario, strategy and seed the DAC codes
+and the indices equal the in-process run (``--hal emulated``) bit for bit.
+"""
+import json
+import sys
+
+from tqdm import tqdm
+
+from firmware.app import main as firmware
+from protocol import commands as C
+from protocol.commands import Cmd, Status
+from protocol.transport import Client, LinkError, StatusError
+from tools import bench, scenarios
+from tools.errors import UserError
+from tools.serial_board import SerialBoard
+
+
+def register(sub):
+    p = sub.add_parser("run", help="run the firmware in process or over a serial link",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("--hal", choices=("emulated", "serial"), default="emulated")
+    p.add_argument("--port", metavar="URL", help="pyserial URL of a board in agent mode")
+    p.add_argument("--scenario", nargs="+", metavar="NAME", default=["iso-c-5"])
+    p.add_argument("--strategy", nargs="+", metavar="NAME", default=["skyhook-cont"])
+    p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--timeout", type=float, default=0.25, metavar="S", help="link retry timeout")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=run)
+
+
+def serial_ride(client, scenario, strategy, seed, duration, progress=False):
+    """One ride over the link; returns (indices, DAC writes)."""
+    block = bench.user_block(seed, strategy)
+    duration = duration or scenario.duration_s
+    try:
+        client.call(Cmd.SIM_RIDE, C.SIM_RIDE.pack(seed=seed, duration_ms=round(duration * 1000),
+                                                 scenario=scenario.name.encode()))
+    except StatusError as e:
+        if e.status == Status.UNKNOWN_COMMAND:
+            raise UserError(f"{client.url}: the board cannot ride scenarios (SIM_RIDE is for "
+                            "emulated boards)") from None
+        raise UserError(f"{client.url}: the board does not know scenario '{scenario.name}'") from None
+    board = SerialBoard(client)
+    board.nvm.write(0, block)
+    board.boot(firmware)
+    ticks = round(duration * 1e9 / board.period_ns)
+    for _ in tqdm(range(ticks), desc=f"{scenario.name} {strategy}", unit="tick",
+                  disable=not progress, file=sys.stderr, mininterval=0.5):
+        board.frame()
+    board.finish()
+    return fetch_result(client)["metrics"], board.dac_log
+
+
+def fetch_result(client):
+    data = b""
+    total = None
+    while total is None or len(data) < total:
+        reply = C.SIM_RESULTED.unpack(client.call(Cmd.SIM_RESULT, C.SIM_RESULT.pack(offset=len(data))))
+        total = reply["total"]
+        if not reply["data"] and len(data) < total:
+            raise UserError(f"{client.url}: SIM_RESULT stopped short")
+        data += reply["data"]
+    return json.loads(data)
+
+
+def run(args):
+    chosen = scenarios.pick(args.scenario)
+    strategies = bench.pick_strategies(args.strategy)
+    bench.check_duration(args.duration)
+    results = []
+    if args.hal == "serial":
+        if not args.port:
+            raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
+        try:
+            with Client(args.port, timeout_s=args.timeout) as client:
+                for sc in chosen:
+                    for st in strategies:
+                        m, _ = serial_ride(client, sc, st, args.seed, args.duration,
+                                           progress=not args.json)
+                        results.append((sc.name, st, m))
+        except (LinkError, StatusError) as e:
+            raise UserError(str(e)) from None
+    else:
+        for sc in chosen:
+            for st in strategies:
+                rec = bench.ride(sc, st, args.seed, args.duration or sc.duration_s,
+                                 bench.user_block(args.seed, st))
+                results.append((sc.name, st, rec.indices()))
+    if args.json:
+        print(json.dumps({"hal": args.hal, "results": [
+            {"scenario": n, "strategy": s, "metrics": {k: m[k] for k in bench.JSON_KEYS}}
+            for n, s, m in results]}))
+    else:
+        print(bench.table([bench.Result(n, s, m, None, None, None, None, None) for n, s, m in results]))
+    return 0

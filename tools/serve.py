@@ -1,0 +1,107 @@
+"""``mrs emulator``: an emulated MTB MRS board on a serial line, for the host tools.
+
+    mrs emulator [--pty | --tcp PORT] [--mode app|agent] [--board-dir DIR] [--baud B]
+                 [--latency-ms L] [--drop P] [--corrupt P] [--seed N]
+
+It prints where it listens (a pty path, or ``socket://127.0.0.1:PORT``) and serves until
+Ctrl-C. ``app``: the firmware runs on the board in real time and answers the protocol
+itself. ``agent``: the board runs only its peripherals and the bike; the firmware runs on
+the host (``mrs run --hal serial``). The board's DataFlash and user block are files in
+``--board-dir`` and survive restarts. ``--baud`` caps the line's throughput (in app mode:
+the UART's starting rate), ``--latency-ms`` delays every byte one way, ``--drop`` and
+``--corrupt`` lose or bit-flip bytes with that probability, each way, seeded by ``--seed``.
+"""
+from pathlib import Path
+
+import hal
+from emulator.agent import Agent
+from emulator.board import EmulatedBoard
+from emulator.serve import Line, Server
+from emulator.wire import Wire
+from firmware import version
+from firmware.app import main as firmware
+from protocol.commands import BOARD_ID, PROTO_VERSION
+from protocol.device import SUPPORTED_BAUDS
+from tools import bench, scenarios
+from tools.errors import UserError
+
+
+def register(sub):
+    p = sub.add_parser("emulator", help="an emulated board on a pty or TCP port",
+                       description=__doc__.splitlines()[0])
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
+    where.add_argument("--tcp", type=int, metavar="PORT", help="serve on 127.0.0.1:PORT (0: any free)")
+    p.add_argument("--mode", choices=("app", "agent"), default="app")
+    p.add_argument("--board-dir", default="mrs-board", metavar="DIR",
+                   help="DataFlash and user block files (default ./mrs-board)")
+    p.add_argument("--baud", type=int, metavar="B", help="cap the line at B baud")
+    p.add_argument("--latency-ms", type=float, default=0.0, metavar="L", help="one-way latency")
+    p.add_argument("--drop", type=float, default=0.0, metavar="P", help="byte drop probability")
+    p.add_argument("--corrupt", type=float, default=0.0, metavar="P", help="byte corruption probability")
+    p.add_argument("--seed", type=int, default=1, help="board and impairment seed (default 1)")
+    p.set_defaults(run=run)
+
+
+def agent_info(seed):
+    return dict(proto=PROTO_VERSION, board_id=BOARD_ID, hw_rev=1, fw_major=version.MAJOR,
+                fw_minor=version.MINOR, fw_patch=version.PATCH, serial=seed & 0xFFFFFFFF,
+                df_pages=hal.DF_PAGES, df_page_size=hal.DF_PAGE_SIZE, max_payload=1024,
+                name=b"MTB MRS emulator")
+
+
+def agent(folder, seed):
+    """An agent whose SIM_RIDE rides the bench's scenarios and whose SIM_RESULT gives
+    the bench's indices."""
+    def make_board(name, ride_seed, duration_ms):
+        scenario = scenarios.SCENARIOS[name]
+        board = bench.board_for(folder, scenario, ride_seed)
+        duration = duration_ms / 1000 if duration_ms else scenario.duration_s
+        return board, bench.Recording(board, scenario, duration)
+
+    def score(board, recording):
+        return {"scenario": recording.scenario.name, "metrics": recording.indices()}
+
+    return Agent(EmulatedBoard(folder, seed=seed), agent_info(seed), make_board, score)
+
+
+def check(args):
+    if args.baud is not None and args.baud not in SUPPORTED_BAUDS:
+        raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
+    for name in ("drop", "corrupt"):
+        p = getattr(args, name)
+        if not 0.0 <= p < 1.0:
+            raise UserError(f"--{name} {p}: a probability from 0 up to (not including) 1")
+    if args.latency_ms < 0:
+        raise UserError(f"--latency-ms {args.latency_ms}: must not be negative")
+    folder = Path(args.board_dir)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"--board-dir {folder}: cannot create ({e.strerror})") from None
+    return folder
+
+
+def run(args):
+    folder = check(args)
+    line_baud = args.baud if args.mode == "agent" else None
+    wires = [Wire(line_baud, args.latency_ms / 1000, args.drop, args.corrupt, seed=args.seed * 2 + i)
+             for i in range(2)]
+    try:
+        line = Line(tcp_port=args.tcp)
+    except OSError as e:
+        raise UserError(f"--tcp {args.tcp}: cannot listen ({e.strerror})") from None
+    if args.mode == "agent":
+        a = agent(folder, args.seed)
+        if args.baud:
+            a.responder.baud = args.baud
+        server = Server(line, *wires, agent=a)
+    else:
+        board = EmulatedBoard(folder, seed=args.seed)
+        if args.baud:
+            board.uart.set_baud(args.baud)
+        board.boot(firmware)
+        server = Server(line, *wires, board=board)
+    print(f"mrs emulator: {args.mode} mode on {line.name}", flush=True)
+    server.serve()
+    return 0
