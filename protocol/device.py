@@ -7,10 +7,10 @@ A handler takes the payload and returns ``(status, payload)``; a ``LayoutError``
 raises becomes BAD_LENGTH, any other exception INTERNAL (kept in ``internal_errors``:
 a board answers, it does not crash), a command without a handler UNKNOWN_COMMAND.
 
-Retries: the responder remembers its last ``WINDOW`` responses by (seq, cmd), so a
+Retries: the responder remembers its last ``MEMORY`` (16) responses by (seq, cmd), so a
 request the host re-sends because its response was lost — possibly one of 8 in flight —
-is answered from memory, not executed again (§3 asks for the last one; remembering one
-per request in flight is what makes a window of 8 safe). ``duplicates`` counts them.
+is answered from memory, not executed again (§3 asks for the last one; with 8 in flight
+one is not enough, see MEMORY). ``duplicates`` counts them.
 
 SET_BAUD: the response goes out at the old rate, then ``baud`` changes (the owner's I/O
 shell applies it after writing the response). If no valid frame arrives within
@@ -26,6 +26,10 @@ from protocol import commands as C
 from protocol.commands import Cmd, Kind, LayoutError, Status
 from protocol.frame import Decoder, Frame, encode
 
+# With the host's sliding window of 8 seqs, between a request's first execution and the
+# arrival of its last retry (the line keeps order) the board can execute at most 14 other
+# requests: the older ones of its window arriving late, and the 7 after it.
+MEMORY = 2 * C.WINDOW
 SUPPORTED_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)
 
 
@@ -55,7 +59,7 @@ class Responder:
             else:
                 reply = self._execute(frame, now_ms)
                 self.memory[key] = reply
-                if len(self.memory) > C.WINDOW:
+                if len(self.memory) > MEMORY:
                     self.memory.popitem(last=False)
             out += reply
             self.tx_frames += 1

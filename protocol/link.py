@@ -2,7 +2,9 @@
 bytes in, completed requests out. Time (seconds, any monotonic origin) is passed in.
 
 - every new request takes the next ``seq`` (mod 256); up to ``window`` (≤ 8) are in
-  flight at once and their responses complete them in order;
+  flight at once, all within ``window`` consecutive seqs of the oldest unanswered one (a
+  sliding window: so the board's memory of its last 8 responses always holds the answer
+  to any retry — over an in-order line a retry cannot arrive after 8 newer requests);
 - a request unanswered ``timeout_s`` after it was sent is sent again with the *same*
   ``seq`` (the board answers a repeat from its memory), at most ``retries`` times; then
   ``send`` raises ``LinkTimeout``. Responses come in order, so when a later request is
@@ -79,7 +81,8 @@ class Link:
                     raise LinkTimeout(r)
                 out += self._emit(r, now)
                 self.resent_frames += 1
-        while self.queue and len(self.in_flight) < self.window:
+        while self.queue and (not self.in_flight or
+                              (self._seq - self.in_flight[0].seq) & 0xFF < self.window):
             r = self.queue[0]
             exclusive = r.cmd in EXCLUSIVE
             if self.in_flight and (exclusive or self.in_flight[-1].cmd in EXCLUSIVE):

@@ -1,0 +1,173 @@
+"""The link's state machines, host and board, over impaired wires in virtual time:
+deterministic, no threads, no sleeps."""
+import random
+from collections import Counter
+
+import pytest
+
+from emulator.wire import Wire
+from protocol import commands as C
+from protocol.commands import Cmd, Status
+from protocol.device import Responder
+from protocol.frame import Frame, encode
+from protocol.link import Link, LinkTimeout
+
+
+class Bench:
+    """A host Link and a board Responder joined by two wires; ``executed`` counts every
+    request the board actually executed (not answered from memory)."""
+
+    def __init__(self, drop=0.0, corrupt=0.0, baud=115200, latency_s=0.001, seed=0,
+                 window=8, timeout_s=0.1, retries=60, handlers=None):
+        self.link = Link(window=window, timeout_s=timeout_s, retries=retries)
+        self.board = Responder(handlers)
+        self.up = Wire(baud, latency_s, drop, corrupt, seed=seed)
+        self.down = Wire(baud, latency_s, drop, corrupt, seed=seed + 1)
+        self.executed = Counter()
+        execute = self.board._execute
+
+        def counting(frame, now_ms):
+            self.executed[(frame.cmd, frame.payload)] += 1
+            return execute(frame, now_ms)
+        self.board._execute = counting
+        self.t = 0.0
+
+    def run(self, done, dt=2e-4, limit_s=600.0):
+        while not done():
+            self.up.put(self.link.send(self.t), self.t)
+            arrived = self.up.take(self.t)
+            if arrived:
+                self.down.put(self.board.receive(arrived, int(self.t * 1000)), self.t)
+            self.board.poll(int(self.t * 1000))
+            back = self.down.take(self.t)
+            if back:
+                self.link.receive(back)
+            self.t += dt
+            assert self.t < limit_s, "the link stalled"
+
+
+def test_thousand_pings_through_one_percent_drop_and_corruption_each_way():
+    rng = random.Random(5)
+    b = Bench(drop=0.01, corrupt=0.01, seed=11)
+    payloads = [rng.randbytes(rng.randint(0, 30)) + i.to_bytes(2, "little") for i in range(1000)]
+    requests = []
+    pending = iter(payloads)
+
+    def done():
+        while len(b.link.queue) < 8:
+            p = next(pending, None)
+            if p is None:
+                break
+            requests.append(b.link.request(Cmd.PING, p))
+        return len(requests) == 1000 and all(r.done for r in requests)
+    b.run(done)
+    assert [r.response.payload for r in requests] == payloads
+    assert all(r.response.status == Status.OK for r in requests)
+    assert set(b.executed.values()) == {1} and len(b.executed) == 1000     # none twice
+    assert b.up.dropped > 100 and b.up.corrupted > 100 and b.down.dropped > 100
+    assert b.link.resent_frames > 0 and b.board.duplicates > 0          # retries happened
+    assert b.board.decoder.dropped_total > 0
+
+
+def test_a_retry_keeps_its_seq_and_is_answered_from_memory():
+    b = Bench()
+    r = b.link.request(Cmd.PING, b"once")
+    wire = b.link.send(0.0)
+    reply = b.board.receive(wire)                   # executed; the answer is "lost"
+    assert b.link.send(0.01) == b""                 # not yet timed out
+    again = b.link.send(0.15)                       # timed out: the same frame again
+    assert again == wire
+    assert b.board.receive(again) == reply and b.board.duplicates == 1
+    assert b.executed[(Cmd.PING, b"once")] == 1
+    assert b.link.receive(reply) == [r] and r.response.payload == b"once"
+
+
+def test_window_of_eight_and_in_order_completion():
+    b = Bench()
+    reqs = [b.link.request(Cmd.PING, bytes([i])) for i in range(12)]
+    wire = b.link.send(0.0)
+    assert len(b.link.in_flight) == 8 and len(b.link.queue) == 4
+    assert [r.seq for r in reqs[:8]] == list(range(8))
+    done = b.link.receive(b.board.receive(wire))
+    assert done == reqs[:8]
+    b.link.receive(b.board.receive(b.link.send(0.001)))
+    assert all(r.done for r in reqs) and reqs[11].seq == 11
+
+
+def test_seq_wraps_mod_256():
+    b = Bench(window=1)
+    seqs = []
+    for i in range(300):
+        r = b.link.request(Cmd.PING, b"")
+        b.link.receive(b.board.receive(b.link.send(i * 1.0)))
+        seqs.append(r.seq)
+    assert seqs[255] == 255 and seqs[256] == 0 and seqs[299] == 43
+
+
+def test_reset_and_set_baud_go_alone():
+    b = Bench(handlers={Cmd.RESET: lambda p: (Status.OK, b"")})
+    b.link.request(Cmd.PING, b"a")
+    reset = b.link.request(Cmd.RESET, C.RESET.pack(target=0))
+    b.link.request(Cmd.PING, b"b")
+    b.link.send(0.0)
+    assert [r.cmd for r in b.link.in_flight] == [Cmd.PING]     # RESET waits for the ping
+    b.link.in_flight[0].done = True
+    b.link.in_flight.clear()
+    b.link.send(0.001)
+    assert list(b.link.in_flight) == [reset]                  # and nothing goes with it
+
+
+def test_timeout_after_the_retries():
+    link = Link(timeout_s=0.01, retries=3)
+    link.request(Cmd.PING, b"")
+    t = 0.0
+    with pytest.raises(LinkTimeout, match="PING after 4 tries"):
+        while True:
+            link.send(t)
+            t += 0.011
+
+
+def test_board_answers_bad_length_unknown_and_internal():
+    def broken(payload):
+        raise RuntimeError("boom")
+    board = Responder({0x60: broken})
+    wire = b"".join(encode(Frame(i, cmd, 0, 0, p)) for i, (cmd, p) in enumerate(
+        [(Cmd.SET_BAUD, b"\x01"), (0x7E, b""), (0x60, b""), (Cmd.SET_BAUD, C.SET_BAUD.pack(baud=12345))]))
+    link = Link()
+    for r in [(Cmd.SET_BAUD, b"\x01"), (0x7E, b""), (0x60, b""), (Cmd.SET_BAUD, b"")]:
+        link.request(*r)
+    link.send(0.0)
+    link.window = 8
+    statuses = [f.status for f in link.decoder.feed(board.receive(wire))]
+    assert statuses == [Status.BAD_LENGTH, Status.UNKNOWN_COMMAND, Status.INTERNAL, Status.OUT_OF_RANGE]
+    assert board.internal_errors == ["RuntimeError: boom"]
+
+
+def test_link_stats_count_frames_drops_and_duplicates():
+    board = Responder()
+    ping = encode(Frame(1, Cmd.PING, 0, 0, b"x"))
+    board.receive(ping + ping + b"\x13\x37\x00")
+    reply = board.receive(encode(Frame(2, Cmd.LINK_STATS, 0, 0, b"")))
+    stats = C.LINK_STATS.unpack(reply_payload(reply))
+    assert stats == dict(rx_frames=3, rx_dropped=1, tx_frames=2, duplicates=1)
+
+
+def reply_payload(wire):
+    from protocol.frame import Decoder
+    (frame,) = Decoder().feed(wire)
+    return frame.payload
+
+
+def test_set_baud_falls_back_when_the_host_vanishes():
+    board = Responder()
+    reply = board.receive(encode(Frame(1, Cmd.SET_BAUD, 0, 0, C.SET_BAUD.pack(baud=921600))), now_ms=100)
+    assert reply and board.baud == 921600
+    assert not board.poll(2099) and board.baud == 921600
+    assert board.poll(2100) and board.baud == 115200                 # nobody came back
+
+
+def test_set_baud_holds_when_the_host_follows():
+    board = Responder()
+    board.receive(encode(Frame(1, Cmd.SET_BAUD, 0, 0, C.SET_BAUD.pack(baud=460800))), now_ms=0)
+    board.receive(encode(Frame(2, Cmd.PING, 0, 0, b"")), now_ms=1500)
+    assert not board.poll(5000) and board.baud == 460800
