@@ -176,7 +176,8 @@ class Agent:
     def _result(self, payload):
         if self.score is None:
             return Status.UNKNOWN_COMMAND, b""
-        offset = C.SIM_RESULT.unpack(payload)["offset"]
+        req = C.SIM_RESULT.unpack(payload)
+        offset = req["offset"]
         if self.recorder is None or not self.recorder.complete:
             return Status.NOT_ALLOWED, b""
         if offset == 0:
@@ -184,7 +185,7 @@ class Agent:
         total = len(self._result_json)
         if offset > total:
             return Status.OUT_OF_RANGE, b""
-        chunk = self._result_json[offset:offset + MAX_DATA - 4]
+        chunk = self._result_json[offset:offset + min(req["length"], MAX_DATA - 4)]
         return Status.OK, C.SIM_RESULTED.pack(total=total, data=chunk)
 
 

@@ -158,5 +158,5 @@ AG_FLASH = Layout(("op", "B"), ("buffer", "B"), ("page", "H"), ("offset", "H"), 
 AG_FLASHED = Layout(("status", "B"), tail="data")
 AG_NVM = Layout(("op", "B"), ("offset", "H"), ("length", "H"), tail="data")
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
-SIM_RESULT = Layout(("offset", "I"))
+SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")

@@ -21,7 +21,7 @@ from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
 from tools import bench, scenarios
 from tools.errors import UserError
-from tools.serial_board import SerialBoard
+from tools.serial_board import NVM_CHUNK, SerialBoard
 
 
 def register(sub):
@@ -33,13 +33,17 @@ def register(sub):
     p.add_argument("--strategy", nargs="+", metavar="NAME", default=["skyhook-cont"])
     p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--timeout", type=float, default=0.25, metavar="S", help="link retry timeout")
+    p.add_argument("--timeout", type=float, default=0.25, metavar="S",
+                   help="seconds before a request is sent again (default 0.25)")
+    p.add_argument("--retries", type=int, default=5, metavar="N",
+                   help="times a request is sent again before giving up (default 5)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(run=run)
 
 
 def serial_ride(client, scenario, strategy, seed, duration, progress=False):
     """One ride over the link; returns (indices, DAC writes)."""
+    board = SerialBoard(client)
     block = bench.user_block(seed, strategy)
     duration = duration or scenario.duration_s
     try:
@@ -50,7 +54,6 @@ def serial_ride(client, scenario, strategy, seed, duration, progress=False):
             raise UserError(f"{client.url}: the board cannot ride scenarios (SIM_RIDE is for "
                             "emulated boards)") from None
         raise UserError(f"{client.url}: the board does not know scenario '{scenario.name}'") from None
-    board = SerialBoard(client)
     board.nvm.write(0, block)
     board.boot(firmware)
     ticks = round(duration * 1e9 / board.period_ns)
@@ -65,7 +68,8 @@ def fetch_result(client):
     data = b""
     total = None
     while total is None or len(data) < total:
-        reply = C.SIM_RESULTED.unpack(client.call(Cmd.SIM_RESULT, C.SIM_RESULT.pack(offset=len(data))))
+        reply = C.SIM_RESULTED.unpack(client.call(Cmd.SIM_RESULT, C.SIM_RESULT.pack(
+            offset=len(data), length=NVM_CHUNK)))
         total = reply["total"]
         if not reply["data"] and len(data) < total:
             raise UserError(f"{client.url}: SIM_RESULT stopped short")
@@ -77,12 +81,14 @@ def run(args):
     chosen = scenarios.pick(args.scenario)
     strategies = bench.pick_strategies(args.strategy)
     bench.check_duration(args.duration)
+    if not (0.001 <= args.timeout <= 10 and 0 <= args.retries <= 1000):
+        raise UserError("--timeout must be 0.001..10 s and --retries 0..1000")
     results = []
     if args.hal == "serial":
         if not args.port:
             raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
         try:
-            with Client(args.port, timeout_s=args.timeout) as client:
+            with Client(args.port, timeout_s=args.timeout, retries=args.retries) as client:
                 for sc in chosen:
                     for st in strategies:
                         m, _ = serial_ride(client, sc, st, args.seed, args.duration,

@@ -13,7 +13,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Mode
 from tools.errors import UserError
 
-NVM_CHUNK = 512          # AG_NVM: 5 header bytes + data within the 1024-byte payload
+NVM_CHUNK = 128          # small frames get through a noisy line; the block moves once a run
 FLASH_CHUNK = 1000
 
 

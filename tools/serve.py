@@ -11,6 +11,7 @@ the host (``mrs run --hal serial``). The board's DataFlash and user block are fi
 the UART's starting rate), ``--latency-ms`` delays every byte one way, ``--drop`` and
 ``--corrupt`` lose or bit-flip bytes with that probability, each way, seeded by ``--seed``.
 """
+import tempfile
 from pathlib import Path
 
 import hal
@@ -65,6 +66,16 @@ def agent(folder, seed):
     return Agent(EmulatedBoard(folder, seed=seed), agent_info(seed), make_board, score)
 
 
+def warm_up():
+    """Run one frame on a scratch board: on a fresh cache the compiled kernels take
+    seconds to build, which a host must not mistake for a board that does not answer."""
+    with tempfile.TemporaryDirectory() as folder:
+        board = EmulatedBoard(folder)
+        board.boot(None)
+        board.frame()
+        board.close()
+
+
 def check(args):
     if args.baud is not None and args.baud not in SUPPORTED_BAUDS:
         raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
@@ -84,6 +95,7 @@ def check(args):
 
 def run(args):
     folder = check(args)
+    warm_up()
     line_baud = args.baud if args.mode == "agent" else None
     wires = [Wire(line_baud, args.latency_ms / 1000, args.drop, args.corrupt, seed=args.seed * 2 + i)
              for i in range(2)]

@@ -15,8 +15,11 @@ import numba
 from numba.core import config
 
 # Division by zero gives inf (numpy's rule) instead of a Python exception check on every
-# divide, and contraction/reassociation let LLVM fuse the RK sums; no NaN/inf assumptions.
-FLAGS = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "reassoc"})
+# divide, and contraction lets LLVM fuse multiply-adds; no NaN/inf assumptions. No
+# reassociation: with it, a kernel compiled fresh and the same kernel loaded from the
+# cache gave results differing in the last bits, and runs must be bit-identical across
+# processes (the serial agent against the in-process board).
+FLAGS = dict(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract"})
 
 
 def _cache_dir():

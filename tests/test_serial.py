@@ -1,0 +1,174 @@
+"""The link end to end over real pseudo-terminals: an ``mrs emulator`` process serving
+the board, host tools on pyserial. The firmware run through the agent equals the
+in-process run bit for bit, for every strategy; a noisy line changes nothing."""
+import functools
+import os
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import serial
+
+from firmware.params import STRATEGIES
+from protocol import commands as C
+from protocol.commands import Cmd, Mode, Status
+from protocol.transport import Client, LinkError, StatusError
+from tools import bench, scenarios
+from tools.cli import main as mrs
+from tools.run import serial_ride
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Emulator:
+    def __init__(self, tmp, *args):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "tools.cli", "emulator", "--board-dir", str(tmp), *args],
+            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        assert " on " in line, line + self.proc.stderr.read()
+        self.url = line.split(" on ")[1].strip()
+
+    def stop(self):
+        self.proc.terminate()
+        _, err = self.proc.communicate(timeout=20)
+        assert self.proc.returncode == 0, err
+        assert "Traceback" not in err, err
+
+
+@pytest.fixture
+def emulator(tmp_path):
+    started = []
+
+    def start(*args):
+        e = Emulator(tmp_path / f"board{len(started)}", *args)
+        started.append(e)
+        return e
+    yield start
+    for e in started:
+        e.stop()
+
+
+@functools.lru_cache(maxsize=None)
+def in_process(name, strategy, seed, duration):
+    writes = []
+
+    def instrument(board):
+        write = board.dac.write
+
+        def logged(code, power_down=0):
+            writes.append((code, power_down))
+            write(code, power_down)
+        board.dac.write = logged
+    rec = bench.ride(scenarios.SCENARIOS[name], strategy, seed, duration,
+                     bench.user_block(seed, strategy), instrument)
+    return rec.indices(), writes
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_agent_run_is_bit_identical_to_in_process(emulator, strategy):
+    e = emulator("--mode", "agent", "--seed", "3")
+    name, seed, duration = "iso-d-5", 2, 1.0
+    with Client(e.url) as client:
+        metrics, writes = serial_ride(client, scenarios.SCENARIOS[name], strategy, seed, duration)
+    ref_metrics, ref_writes = in_process(name, strategy, seed, duration)
+    assert len(writes) == 1000 and writes == ref_writes
+    assert metrics == ref_metrics
+    assert len(set(writes)) > 1 or strategy.startswith("passive")
+
+
+def test_noisy_line_changes_nothing_and_executes_nothing_twice(emulator):
+    e = emulator("--mode", "agent", "--drop", "0.01", "--corrupt", "0.01", "--seed", "7")
+    rng = random.Random(1)
+    payloads = [rng.randbytes(rng.randint(0, 24)) for _ in range(1000)]
+    with Client(e.url, timeout_s=0.008, retries=200) as client:
+        assert list(client.pipeline((Cmd.PING, p) for p in payloads)) == payloads
+        metrics, writes = serial_ride(client, scenarios.SCENARIOS["bump-50"], "skyhook-cont", 4, 0.6)
+        stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
+        resent = client.link.resent_frames
+    ref_metrics, ref_writes = in_process("bump-50", "skyhook-cont", 4, 0.6)
+    # a step executed twice would have moved the bike twice: the ride would differ
+    assert writes == ref_writes and metrics == ref_metrics
+    assert stats["rx_dropped"] > 50 and stats["duplicates"] > 0 and resent > 100
+
+
+def test_app_mode_answers_the_common_commands(emulator):
+    e = emulator("--mode", "app")
+    with Client(e.url) as client:
+        info = C.INFO.unpack(client.call(Cmd.INFO))
+        assert info["mode"] == Mode.APP and info["board_id"] == 0x4D52 and info["proto"] == 1
+        assert info["name"].rstrip(b"\0") == b"MTB MRS"
+        data = bytes(range(256)) * 4
+        assert client.call(Cmd.PING, data) == data
+        with pytest.raises(StatusError) as err:
+            client.call(Cmd.PARAM_COUNT)
+        assert err.value.status == Status.UNKNOWN_COMMAND
+        stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
+        assert stats["rx_frames"] == 4 and stats["tx_frames"] == 3
+
+
+def run_cli(capsys, *argv):
+    code = mrs(list(argv))
+    err = capsys.readouterr().err.strip()
+    return code, err
+
+
+def test_wrong_mode_is_one_line(emulator, capsys):
+    e = emulator("--mode", "app")
+    code, err = run_cli(capsys, "run", "--hal", "serial", "--port", e.url)
+    assert code == 2 and "app mode, not agent" in err and "\n" not in err
+
+
+def test_missing_port_is_one_line(capsys):
+    code, err = run_cli(capsys, "run", "--hal", "serial", "--port", "/dev/nonexistent-mrs")
+    assert code == 2 and "cannot open /dev/nonexistent-mrs: no such port" in err
+
+
+def test_busy_port_is_one_line(emulator, capsys):
+    e = emulator("--mode", "agent")
+    holder = serial.Serial(e.url, exclusive=True)
+    try:
+        code, err = run_cli(capsys, "run", "--hal", "serial", "--port", e.url)
+    finally:
+        holder.close()
+    assert code == 2 and "busy" in err and "\n" not in err
+
+
+def test_silent_board_is_one_line(capsys):
+    master, slave = os.openpty()
+    try:
+        code, err = run_cli(capsys, "run", "--hal", "serial", "--port", os.ttyname(slave),
+                            "--timeout", "0.02", "--retries", "3")
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert code == 2 and "no response to INFO after 4 tries" in err and "\n" not in err
+
+
+def test_unknown_port_url_scheme(capsys):
+    code, err = run_cli(capsys, "run", "--hal", "serial", "--port", "nosuch://x")
+    assert code == 2 and err.startswith("mrs run: error: cannot open nosuch://x")
+
+
+def test_connection_refused(capsys):
+    code, err = run_cli(capsys, "run", "--hal", "serial", "--port", "socket://127.0.0.1:9")
+    assert code == 2 and "cannot open socket://127.0.0.1:9" in err
+
+
+def test_tcp_agent(emulator):
+    e = emulator("--mode", "agent", "--tcp", "0")
+    assert e.url.startswith("socket://127.0.0.1:")
+    with Client(e.url) as client:
+        assert C.INFO.unpack(client.call(Cmd.INFO))["mode"] == Mode.AGENT
+        assert client.call(Cmd.PING, b"tcp") == b"tcp"
+
+
+def test_link_error_for_a_vanished_board(emulator):
+    e = emulator("--mode", "agent")
+    client = Client(e.url, timeout_s=0.02, retries=2)
+    e.stop()
+    with pytest.raises(LinkError):
+        client.call(Cmd.PING, b"anyone?")
+    client.close()
