@@ -85,10 +85,10 @@ def test_noisy_line_changes_nothing_and_executes_nothing_twice(emulator):
     payloads = [rng.randbytes(rng.randint(0, 24)) for _ in range(1000)]
     with Client(e.url, timeout_s=0.008, retries=200) as client:
         assert list(client.pipeline((Cmd.PING, p) for p in payloads)) == payloads
-        metrics, writes = serial_ride(client, scenarios.SCENARIOS["bump-50"], "skyhook-cont", 4, 0.6)
+        metrics, writes = serial_ride(client, scenarios.SCENARIOS["bump-50"], "skyhook-cont", 4, None)
         stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
         resent = client.link.resent_frames
-    ref_metrics, ref_writes = in_process("bump-50", "skyhook-cont", 4, 0.6)
+    ref_metrics, ref_writes = in_process("bump-50", "skyhook-cont", 4, 2.0)
     # a step executed twice would have moved the bike twice: the ride would differ
     assert writes == ref_writes and metrics == ref_metrics
     assert stats["rx_dropped"] > 50 and stats["duplicates"] > 0 and resent > 100
