@@ -104,7 +104,9 @@ class Server:
     def __init__(self, line, to_board, to_host, agent=None, board=None):
         self.line, self.to_board, self.to_host = line, to_board, to_host
         self.agent, self.board = agent, board
-        self._running = False
+        self._running = True
+        for sig in (signal.SIGINT, signal.SIGTERM):     # before anyone learns where we are
+            signal.signal(sig, self.stop)
         self._capped = to_board.baud is not None
         self._baud = self._service_baud()
 
@@ -124,9 +126,6 @@ class Server:
         self._running = False
 
     def serve(self):
-        self._running = True
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self.stop)
         t0 = time.monotonic()
         now = 0.0
         try:

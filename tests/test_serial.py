@@ -172,3 +172,25 @@ def test_link_error_for_a_vanished_board(emulator):
     with pytest.raises(LinkError):
         client.call(Cmd.PING, b"anyone?")
     client.close()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--baud", "1234"], "--baud 1234: valid rates are"),
+    (["--drop", "1.5"], "--drop 1.5: a probability"),
+    (["--corrupt", "-0.1"], "--corrupt -0.1: a probability"),
+    (["--latency-ms", "-1"], "--latency-ms -1.0: must not be negative"),
+])
+def test_emulator_rejects_bad_impairments(tmp_path, capsys, args, message):
+    code, err = run_cli(capsys, "emulator", "--board-dir", str(tmp_path), *args)
+    assert code == 2 and message in err and "\n" not in err
+
+
+def test_emulator_on_a_taken_tcp_port(tmp_path, capsys):
+    import socket
+    taken = socket.create_server(("127.0.0.1", 0))
+    try:
+        port = taken.getsockname()[1]
+        code, err = run_cli(capsys, "emulator", "--board-dir", str(tmp_path), "--tcp", str(port))
+    finally:
+        taken.close()
+    assert code == 2 and f"--tcp {port}: cannot listen" in err
