@@ -34,10 +34,9 @@ class Link:
     def poll(self, ticks):
         """One pass: read, answer, send what fits; ``ticks`` is the control-tick count."""
         now_ms = ticks * self.period_ns // 1_000_000
-        if len(self.out) < QUEUE_LIMIT:
-            data = self.uart.read()
-            if data:
-                self.out += self.responder.receive(data, now_ms)
+        data = self.uart.read() if len(self.out) < QUEUE_LIMIT else b""
+        if data:
+            self.out += self.responder.receive(data, now_ms)
         if self.out:
             n = self.uart.write(bytes(self.out[:255]))
             del self.out[:n]

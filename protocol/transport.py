@@ -103,6 +103,8 @@ class Client:
         try:
             out = link.send(time.monotonic())
         except LinkTimeout as e:
+            link.in_flight.clear()           # the link starts afresh if the caller goes on
+            link.queue.clear()
             raise LinkError(f"{self.url}: {e} (is a board attached, at this baud rate?)") from None
         try:
             if out:

@@ -79,6 +79,8 @@ class Uart:
 
     # firmware side (hal.Uart)
     def read(self, max_bytes=-1):
+        if not self.rx:
+            return b""
         n = len(self.rx) if max_bytes < 0 else min(max_bytes, len(self.rx))
         data = bytes(self.rx[:n])
         del self.rx[:n]
