@@ -1,6 +1,6 @@
 """The ceiling of ride quality on this bike: what a controller with perfect knowledge does.
 
-    .venv/bin/python benchmarks/ceiling.py [--seconds S]
+    .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant]
 
 The bench's figures come from firmware that sees the bike through thermal accelerometers.
 This script asks the question under them: with no sensors, no estimation lag and no
@@ -80,10 +80,17 @@ def constant(amps):
     return lambda plant: np.asarray(amps, dtype=float) / plant.P[0, L.P_DRV_GAIN]
 
 
+INSTANT = False     # --instant: no W-Box current loop, eq (15)'s filter at 0.2 ms
+INSTANT_ETA = 5000.0            # s⁻¹: as fast as RK4 at the plant's 0.5 ms step stays stable
+
+
 def ride(name, n, command, seconds):
     """(observables, states) after the bench's settling time, for n bikes."""
     sc = scenarios.SCENARIOS[name]
     plant = Plant(n=n)
+    if INSTANT:
+        plant.P[:, L.P_DRV_IDEAL] = 1.0
+        plant.P[:, L.P_ETA] = INSTANT_ETA
     _, obs, states = simulate(plant, sc.ride(), seconds or sc.duration_s, cmd=command(plant))
     settle = round(SETTLE_S / plant.tick_s)
     return obs[settle:], states[settle:], 1.0 / plant.tick_s
@@ -103,7 +110,11 @@ def body_share(aw, fs):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=None, help="ride length (default: the scenario's)")
+    ap.add_argument("--instant", action="store_true",
+                    help="an actuator without lag: how much of the gap is the W-Box and MR response")
     a = ap.parse_args(argv)
+    global INSTANT
+    INSTANT = a.instant
     print(f"{'road':<9}{'0 A Wk':>8}{'<6 Hz':>7}{'body-mode ceiling':>19}"
           + "".join(f"{name:>22}" for name in LAWS))
     for name in ROUGH:
