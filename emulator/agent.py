@@ -44,7 +44,6 @@ class Agent:
             Cmd.SIM_RIDE: self._ride, Cmd.SIM_RESULT: self._result,
         })
         self.tick = None
-        self.steps = 0
         self.recorder = None
         self._result_json = b""
 
@@ -99,7 +98,6 @@ class Agent:
         if not flags & C.STEP_WATCHDOG_RESET:
             b.begin_frame()
         codes = b.adc.scan()
-        self.steps += 1
         self.tick = None if flags & C.STEP_WATCHDOG_RESET else self.tick + 1
         return Status.OK, C.AG_STEPPED.pack(tick=(req["tick"] + 1) & 0xFFFFFFFF, adc=codes,
                                             buttons=b.buttons.read(), flags=flags,

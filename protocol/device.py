@@ -86,7 +86,7 @@ class Responder:
             status, payload = self._dispatch(frame, now_ms)
         except LayoutError:
             status, payload = Status.BAD_LENGTH, b""
-        except Exception as e:        # a board answers, whatever went wrong in a handler
+        except Exception as e:  # noqa: BLE001 — a board answers, whatever went wrong in a handler
             self.internal_errors.append(f"{type(e).__name__}: {e}")
             status, payload = Status.INTERNAL, b""
         return encode(Frame(frame.seq, frame.cmd, Kind.RESPONSE, status, payload))

@@ -15,7 +15,7 @@ bytes in, completed requests out. Time (seconds, any monotonic origin) is passed
   ``stale`` and dropped; events go to ``events``.
 """
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from protocol.commands import WINDOW, Cmd, Kind
 from protocol.frame import Decoder, Frame, encode
@@ -45,7 +45,6 @@ class Request:
     sent_at: float = 0.0
     response: Frame = None
     done: bool = False
-    tag: object = field(default=None, repr=False)
 
 
 class Link:
@@ -62,15 +61,11 @@ class Link:
         self.resent_frames = 0
         self.stale = 0
 
-    def request(self, cmd, payload=b"", tag=None):
+    def request(self, cmd, payload=b""):
         """Queue a request; it goes out on a later ``send``."""
-        r = Request(int(cmd), bytes(payload), tag=tag)
+        r = Request(int(cmd), bytes(payload))
         self.queue.append(r)
         return r
-
-    @property
-    def idle(self):
-        return not self.queue and not self.in_flight
 
     def send(self, now):
         """Bytes to write now: retries of timed-out requests, then new ones the window allows."""

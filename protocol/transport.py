@@ -13,7 +13,6 @@ import serial
 from protocol.commands import DEFAULT_BAUD, WINDOW, Cmd, Status
 from protocol.link import Link, LinkTimeout
 
-
 POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
 
 

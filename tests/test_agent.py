@@ -1,6 +1,8 @@
 """The agent, sans-IO: one AG_STEP is one frame boundary of the in-process board, and no
 request — however malformed — makes it fail (an INTERNAL answer would mean a handler
 raised)."""
+import itertools
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -11,10 +13,12 @@ from protocol.commands import Cmd, Kind, Status
 from protocol.frame import Decoder, Frame, encode
 from tools.serve import agent_info
 
+SEQ = itertools.count(1)
 
-def ask(agent, cmd, payload=b"", seq=[0]):
-    seq[0] = (seq[0] + 1) & 0xFF
-    (reply,) = Decoder().feed(agent.receive(encode(Frame(seq[0], cmd, Kind.REQUEST, 0, payload))))
+
+def ask(agent, cmd, payload=b""):
+    seq = next(SEQ) & 0xFF
+    (reply,) = Decoder().feed(agent.receive(encode(Frame(seq, cmd, Kind.REQUEST, 0, payload))))
     return reply
 
 

@@ -51,7 +51,7 @@ def emulator(tmp_path):
         e.stop()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def in_process(name, strategy, seed, duration):
     writes = []
 

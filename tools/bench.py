@@ -87,7 +87,7 @@ class Recording:
 
     def __init__(self, board, scenario, duration):
         self.board, self.scenario = board, scenario
-        self.ticks = int(round(duration / board.period.seconds))
+        self.ticks = round(duration / board.period.seconds)
         self.settle = int(SETTLE_S / board.period.seconds)
         self.obs = np.empty((self.ticks, L.NOUTPUT))
         self.states = np.empty((2, L.NSTATE))

@@ -24,7 +24,6 @@ class SerialBoard:
         if info["mode"] != Mode.AGENT:
             raise UserError(f"{client.url}: the board is in {Mode(info['mode']).name.lower()} "
                             "mode, not agent (start it with: mrs emulator --mode agent)")
-        self.info = info
         self.timer, self.watchdog = _Timer(self), _Watchdog(self)
         self.adc, self.dac = _Adc(self), _Dac(self)
         self.lcd, self.buttons, self.uart = _Lcd(self), _Buttons(self), _QuietUart()
