@@ -2,6 +2,7 @@
 the board, host tools on pyserial. The firmware run through the agent equals the
 in-process run bit for bit, for every strategy; a noisy line changes nothing."""
 import functools
+import json
 import os
 import random
 import subprocess
@@ -194,3 +195,16 @@ def test_emulator_on_a_taken_tcp_port(tmp_path, capsys):
     finally:
         taken.close()
     assert code == 2 and f"--tcp {port}: cannot listen" in err
+
+
+def test_against_hardware_like_board(emulator, capsys, tmp_path):
+    """A board without the SIM commands is real hardware: the firmware runs on the
+    board's own user block for --duration and reports the link's figures."""
+    e = emulator("--mode", "agent", "--no-sim")
+    code, err = run_cli(capsys, "run", "--hal", "serial", "--port", e.url)
+    assert code == 2 and "real hardware: give --duration" in err
+    assert mrs(["run", "--hal", "serial", "--port", e.url, "--duration", "1.0",
+                "--strategy", "onoff", "--json"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)["results"]
+    assert r["strategy"] == "onoff" and r["ticks"] == 1000 and r["watchdog_resets"] == 0
+    assert r["calibrated"] is False          # a fresh board: its user block is blank

@@ -9,6 +9,11 @@ a serial link in agent mode (PROTOCOL.md §6).
 board rides the scenario (SIM_RIDE, emulated boards), one AG_STEP per tick, and the
 indices come back with SIM_RESULT. For the same scenario, strategy and seed the DAC codes
 and the indices equal the in-process run (``--hal emulated``) bit for bit.
+
+A board that does not know SIM_RESULT is real hardware: the firmware then runs for
+``--duration`` on the board's own calibration and parameters (``--strategy`` is set in
+RAM, not saved), and the run reports ticks, missed ticks, late steps, watchdog resets and
+the fault word instead of indices.
 """
 import json
 import sys
@@ -16,6 +21,7 @@ import sys
 from tqdm import tqdm
 
 from firmware.app import main as firmware
+from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
@@ -30,7 +36,8 @@ def register(sub):
     p.add_argument("--hal", choices=("emulated", "serial"), default="emulated")
     p.add_argument("--port", metavar="URL", help="pyserial URL of a board in agent mode")
     p.add_argument("--scenario", nargs="+", metavar="NAME", default=["iso-c-5"])
-    p.add_argument("--strategy", nargs="+", metavar="NAME", default=["skyhook-cont"])
+    p.add_argument("--strategy", nargs="+", metavar="NAME",
+                   help="default: skyhook-cont (on real hardware: the board's saved one)")
     p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--timeout", type=float, default=0.25, metavar="S",
@@ -41,27 +48,52 @@ def register(sub):
     p.set_defaults(run=run)
 
 
+def rides_scenarios(client):
+    """Whether the board is emulated (it answers SIM_RESULT, if only NOT_ALLOWED)."""
+    try:
+        client.call(Cmd.SIM_RESULT, C.SIM_RESULT.pack(offset=0, length=0))
+    except StatusError as e:
+        return e.status != Status.UNKNOWN_COMMAND
+    return True
+
+
 def serial_ride(client, scenario, strategy, seed, duration, progress=False):
-    """One ride over the link; returns (indices, DAC writes)."""
+    """One ride of an emulated board over the link; returns (indices, DAC writes)."""
     board = SerialBoard(client)
     block = bench.user_block(seed, strategy)
     duration = duration or scenario.duration_s
     try:
         client.call(Cmd.SIM_RIDE, C.SIM_RIDE.pack(seed=seed, duration_ms=round(duration * 1000),
                                                  scenario=scenario.name.encode()))
-    except StatusError as e:
-        if e.status == Status.UNKNOWN_COMMAND:
-            raise UserError(f"{client.url}: the board cannot ride scenarios (SIM_RIDE is for "
-                            "emulated boards)") from None
+    except StatusError:
         raise UserError(f"{client.url}: the board does not know scenario '{scenario.name}'") from None
     board.nvm.write(0, block)
     board.boot(firmware)
-    ticks = round(duration * 1e9 / board.period_ns)
-    for _ in tqdm(range(ticks), desc=f"{scenario.name} {strategy}", unit="tick",
-                  disable=not progress, file=sys.stderr, mininterval=0.5):
-        board.frame()
+    ticks(board, duration, f"{scenario.name} {strategy}", progress)
     board.finish()
     return fetch_result(client)["metrics"], board.dac_log
+
+
+def hardware_run(client, strategy, duration, progress=False):
+    """The firmware against a real board (no scenario: the bike is real) for ``duration``:
+    its own calibration and parameters, ``strategy`` set in RAM. Returns the link's figures."""
+    board = SerialBoard(client)
+    board.boot(firmware)
+    app = board.main_loop.__self__
+    if strategy is not None:
+        app.params.set("strategy", STRATEGIES.index(strategy))
+    ticks(board, duration, strategy or app.strategy_name, progress)
+    board.finish()
+    return {"strategy": app.strategy_name, "ticks": app.ticks, "late_steps": board.late_steps,
+            "missed_ticks": app.overruns, "watchdog_resets": board.watchdog_resets,
+            "faults": app.faults, "calibrated": app.calibrated}
+
+
+def ticks(board, duration, label, progress):
+    n = round(duration * 1e9 / board.period_ns)
+    for _ in tqdm(range(n), desc=label, unit="tick", disable=not progress, file=sys.stderr,
+                  mininterval=0.5):
+        board.frame()
 
 
 def fetch_result(client):
@@ -77,9 +109,24 @@ def fetch_result(client):
     return json.loads(data)
 
 
+def hardware(client, args):
+    if args.duration is None:
+        raise UserError(f"{client.url} is real hardware: give --duration S (it rides no scenario)")
+    runs = [hardware_run(client, st, args.duration, progress=not args.json)
+            for st in (args.strategy or [None])]
+    if args.json:
+        print(json.dumps({"hal": "serial", "board": "hardware", "results": runs}))
+    else:
+        for r in runs:
+            print(f"{r['strategy']}: {r['ticks']} ticks, {r['missed_ticks']} missed, "
+                  f"{r['late_steps']} late steps, {r['watchdog_resets']} watchdog resets, "
+                  f"faults 0x{r['faults']:04X}{'' if r['calibrated'] else ', NOT CALIBRATED'}")
+    return 0
+
+
 def run(args):
     chosen = scenarios.pick(args.scenario)
-    strategies = bench.pick_strategies(args.strategy)
+    strategies = bench.pick_strategies(args.strategy or ["skyhook-cont"])
     bench.check_duration(args.duration)
     if not (0.001 <= args.timeout <= 10 and 0 <= args.retries <= 1000):
         raise UserError("--timeout must be 0.001..10 s and --retries 0..1000")
@@ -89,6 +136,8 @@ def run(args):
             raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
         try:
             with Client(args.port, timeout_s=args.timeout, retries=args.retries) as client:
+                if not rides_scenarios(client):
+                    return hardware(client, args)
                 for sc in chosen:
                     for st in strategies:
                         m, _ = serial_ride(client, sc, st, args.seed, args.duration,

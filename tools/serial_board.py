@@ -40,6 +40,7 @@ class SerialBoard:
         self._dac = (0, hal.DAC_PD_NORMAL)
         self._kick = C.WDT_NONE
         self.watchdog_resets = 0
+        self.late_steps = 0
 
     def boot(self, entry):
         self._entry = entry
@@ -55,6 +56,7 @@ class SerialBoard:
         if self._step > 0:                      # tick 0 only fetches the first scan
             self._kick = C.WDT_NONE
         self._ticks += reply["missed"]
+        self.late_steps += bool(reply["flags"] & C.STEP_LATE)
         if reply["flags"] & C.STEP_WATCHDOG_RESET:
             self.watchdog_resets += 1
             self.boot(self._entry)              # RAM lost; it sends AG_START again

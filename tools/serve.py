@@ -10,6 +10,7 @@ the host (``mrs run --hal serial``). The board's DataFlash and user block are fi
 ``--board-dir`` and survive restarts. ``--baud`` caps the line's throughput (in app mode:
 the UART's starting rate), ``--latency-ms`` delays every byte one way, ``--drop`` and
 ``--corrupt`` lose or bit-flip bytes with that probability, each way, seeded by ``--seed``.
+``--no-sim`` makes an agent that answers like real hardware (no scenario rides).
 """
 import tempfile
 from pathlib import Path
@@ -41,6 +42,8 @@ def register(sub):
     p.add_argument("--drop", type=float, default=0.0, metavar="P", help="byte drop probability")
     p.add_argument("--corrupt", type=float, default=0.0, metavar="P", help="byte corruption probability")
     p.add_argument("--seed", type=int, default=1, help="board and impairment seed (default 1)")
+    p.add_argument("--no-sim", action="store_true",
+                   help="agent mode without SIM_RIDE/SIM_RESULT: answer as real hardware does")
     p.set_defaults(run=run)
 
 
@@ -51,9 +54,9 @@ def agent_info(seed):
                 name=b"MTB MRS emulator")
 
 
-def agent(folder, seed):
+def agent(folder, seed, sim=True):
     """An agent whose SIM_RIDE rides the bench's scenarios and whose SIM_RESULT gives
-    the bench's indices."""
+    the bench's indices (without ``sim``: neither, as on real hardware)."""
     def make_board(name, ride_seed, duration_ms):
         scenario = scenarios.SCENARIOS[name]
         board = bench.board_for(folder, scenario, ride_seed)
@@ -63,7 +66,10 @@ def agent(folder, seed):
     def score(board, recording):
         return {"scenario": recording.scenario.name, "metrics": recording.indices()}
 
-    return Agent(EmulatedBoard(folder, seed=seed), agent_info(seed), make_board, score)
+    board = EmulatedBoard(folder, seed=seed)
+    if not sim:
+        return Agent(board, agent_info(seed))
+    return Agent(board, agent_info(seed), make_board, score)
 
 
 def warm_up():
@@ -104,7 +110,7 @@ def run(args):
     except OSError as e:
         raise UserError(f"--tcp {args.tcp}: cannot listen ({e.strerror})") from None
     if args.mode == "agent":
-        a = agent(folder, args.seed)
+        a = agent(folder, args.seed, sim=not args.no_sim)
         if args.baud:
             a.responder.baud = args.baud
         server = Server(line, *wires, agent=a)
