@@ -27,7 +27,7 @@ from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
 from tools import bench, scenarios
 from tools.errors import UserError
-from tools.serial_board import NVM_CHUNK, SerialBoard
+from tools.serial_board import NVM_CHUNK, SerialBoard, require_agent
 
 
 def register(sub):
@@ -136,6 +136,7 @@ def run(args):
             raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
         try:
             with Client(args.port, timeout_s=args.timeout, retries=args.retries) as client:
+                require_agent(client)
                 if not rides_scenarios(client):
                     return hardware(client, args)
                 for sc in chosen:

@@ -17,13 +17,23 @@ NVM_CHUNK = 128          # small frames get through a noisy line; the block move
 FLASH_CHUNK = 1000
 
 
+def require_agent(client):
+    """INFO; a board in another mode is the user's mistake, said in one line."""
+    info = C.INFO.unpack(client.call(Cmd.INFO))
+    if info["mode"] != Mode.AGENT:
+        try:
+            mode = Mode(info["mode"]).name.lower()
+        except ValueError:
+            mode = f"an unknown ({info['mode']})"
+        raise UserError(f"{client.url}: the board is in {mode} mode, not agent "
+                        "(start it with: mrs emulator --mode agent)")
+    return info
+
+
 class SerialBoard:
     def __init__(self, client):
         self.client = client
-        info = C.INFO.unpack(client.call(Cmd.INFO))
-        if info["mode"] != Mode.AGENT:
-            raise UserError(f"{client.url}: the board is in {Mode(info['mode']).name.lower()} "
-                            "mode, not agent (start it with: mrs emulator --mode agent)")
+        require_agent(client)
         self.timer, self.watchdog = _Timer(self), _Watchdog(self)
         self.adc, self.dac = _Adc(self), _Dac(self)
         self.lcd, self.buttons, self.uart = _Lcd(self), _Buttons(self), _QuietUart()
