@@ -1,6 +1,6 @@
 """The ceiling of ride quality on this bike: what a controller with perfect knowledge does.
 
-    .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant]
+    .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant]      (~3 minutes)
 
 The bench's figures come from firmware that sees the bike through thermal accelerometers.
 This script asks the question under them: with no sensors, no estimation lag and no
@@ -18,6 +18,10 @@ seeded scenarios, N bikes at once, one per setting:
    skyhook on-off, i = g·|v4| when v4·(v4 − v3) > 0, its continuous (ratio) form,
    i = g·|v4|/|v4 − v3|, and Rakheja-Sankar balance logic, i = g·|x|/|v| when the damper's
    force opposes the spring's (x·v < 0: it cuts the force the road sends up the strut);
+   and a searched law: a clipped linear feedback of six true states (strut extension and
+   rate, saddle velocity, pitch rate, both axles' velocities), its weights found by a
+   random search per road (800 rides) — the family holds skyhook, groundhook and
+   balance as special cases;
 3. the bob energy of pedalling-90 at every constant current up to the 2 A peak rating.
 """
 import argparse
@@ -42,37 +46,69 @@ BALANCE_GAINS = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0)        # A per (m / m/s)
 CURRENTS = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0)             # A
 
 
+def features(s, p):
+    """(x, v, v4, φ̇, v3, v2) per bike: the strut's extension and its rate at the wheel
+    (frame point minus axle), the saddle point's velocity, the pitch rate, the rear and
+    front axles' velocities."""
+    z4 = s[:, L.ZR] + p[L.P_R_AX] * s[:, L.PHI]
+    v4 = s[:, L.VZR] + p[L.P_R_AX] * s[:, L.VPHI]
+    return np.stack([z4 - s[:, L.Z3], v4 - s[:, L.VZ3], v4, s[:, L.VPHI], s[:, L.VZ3], s[:, L.VZ2]])
+
+
 def oracle(law, gains):
-    """A closed-loop command on the true states: law(x, v, v4, g) → current (A), with x the
-    strut's extension from its static sag and v its rate at the wheel (frame point minus
-    axle), v4 the saddle point's velocity, g the gains (one per bike)."""
+    """A closed-loop command on the true states: law(f, g) → current (A), f the
+    ``features`` with x taken from the static sag, g the gains (one per bike)."""
     def command(plant):
         p = plant.P[0]
         g = np.asarray(gains, dtype=float)
-
-        def strut(s):
-            z4 = s[:, L.ZR] + p[L.P_R_AX] * s[:, L.PHI]
-            v4 = s[:, L.VZR] + p[L.P_R_AX] * s[:, L.VPHI]
-            return z4 - s[:, L.Z3], v4 - s[:, L.VZ3], v4
-
-        sag = strut(plant.S)[0]
+        sag = features(plant.S, p)[0]
 
         def cmd(k, obs):
-            x, v, v4 = strut(plant.S)
-            return np.clip(law(x - sag, v, v4, g), 0.0, p[L.P_DRV_MAX]) / p[L.P_DRV_GAIN]
+            f = features(plant.S, p)
+            f[0] -= sag
+            return np.clip(law(f, g), 0.0, p[L.P_DRV_MAX]) / p[L.P_DRV_GAIN]
         return cmd
     return command
 
 
+def _ratio(a, b):
+    return np.abs(a) / np.maximum(np.abs(b), 1e-3)
+
+
 # Karnopp: firm while the damper's force on the frame opposes the saddle's motion
-ON_OFF = oracle(lambda x, v, v4, g: np.where(v4 * v > 0, g * np.abs(v4), 0.0), ON_OFF_GAINS)
-RATIO = oracle(lambda x, v, v4, g: np.where(v4 * v > 0, g * np.abs(v4) / np.maximum(np.abs(v), 1e-3),
-                                            0.0), RATIO_GAINS)
+ON_OFF = oracle(lambda f, g: np.where(f[2] * f[1] > 0, g * np.abs(f[2]), 0.0), ON_OFF_GAINS)
+RATIO = oracle(lambda f, g: np.where(f[2] * f[1] > 0, g * _ratio(f[2], f[1]), 0.0), RATIO_GAINS)
 # Rakheja-Sankar balance: firm while the damper's force cancels part of the spring's
-BALANCE = oracle(lambda x, v, v4, g: np.where(x * v < 0, g * np.abs(x) / np.maximum(np.abs(v), 1e-3),
-                                              0.0), BALANCE_GAINS)
+BALANCE = oracle(lambda f, g: np.where(f[0] * f[1] < 0, g * _ratio(f[0], f[1]), 0.0), BALANCE_GAINS)
 LAWS = {"oracle on-off": (ON_OFF, ON_OFF_GAINS), "oracle ratio": (RATIO, RATIO_GAINS),
         "oracle balance": (BALANCE, BALANCE_GAINS)}
+
+# the searched law: d = Σ w·scale·f over all six features (the scales bring each term to
+# about 1 A on a rough road), firm at |d| while the damper can push that way (d·v > 0)
+FEATURE_SCALE = np.array([30.0, 1.0, 1.0, 1.0, 0.3, 0.3])[:, None]
+SEARCH_BIKES, SEARCH_ROUNDS = 100, 8
+
+
+def linear_law(f, w):
+    d = np.sum(w.T * FEATURE_SCALE * f, axis=0)
+    return np.where(d * f[1] > 0, np.abs(d), 0.0)
+
+
+def search(name, seconds, fs, seed=0):
+    """Random search over the searched law's weights: Gaussian steps about the best so
+    far, shrinking each round, 100 bikes a round. Returns (best Wk RMS, its weights)."""
+    rng = np.random.default_rng(seed)
+    best_w, best = np.zeros(6), np.inf
+    spread = 0.5
+    for _ in range(SEARCH_ROUNDS):
+        w = best_w + rng.normal(0.0, spread, (SEARCH_BIKES, 6))
+        w[0] = best_w
+        rms = wk(ride(name, SEARCH_BIKES, oracle(linear_law, w), seconds)[0], fs)[1]
+        j = int(np.argmin(rms))
+        if rms[j] < best:
+            best, best_w = rms[j], w[j].copy()
+        spread *= 0.75
+    return best, best_w
 
 
 def constant(amps):
@@ -116,7 +152,7 @@ def main(argv=None):
     global INSTANT
     INSTANT = a.instant
     print(f"{'road':<9}{'0 A Wk':>8}{'<6 Hz':>7}{'body-mode ceiling':>19}"
-          + "".join(f"{name:>22}" for name in LAWS))
+          + "".join(f"{name:>22}" for name in LAWS) + f"{'searched law':>14}  its weights")
     for name in ROUGH:
         obs, _, fs = ride(name, 1, constant([0.0]), a.seconds)
         aw, (base,) = wk(obs, fs)
@@ -127,8 +163,10 @@ def main(argv=None):
             w = wk(ride(name, len(gains), law, a.seconds)[0], fs)[1]
             j = int(np.argmin(w))
             cells.append(f"{w[j] / base - 1:+6.1%} at g={gains[j]:<5g}")
+        found, weights = search(name, a.seconds, fs)
         print(f"{name:<9}{base:8.3f}{share:7.0%}{ceiling:9.3f} ({ceiling / base - 1:+6.1%})"
-              + "".join(f"{c:>22}" for c in cells))
+              + "".join(f"{c:>22}" for c in cells) + f"{found / base - 1:+14.1%}  "
+              + " ".join(f"{x:+.2f}" for x in weights), flush=True)
     _, states, _ = ride("pedalling-90", len(CURRENTS), constant(CURRENTS), a.seconds)
     bob = (states[-1] - states[0])[:, L.E_MR]
     print("pedalling-90, bob energy at a constant current (A: J, change from 0 A):")
