@@ -33,17 +33,21 @@ class Link:
 
     def poll(self, ticks):
         """One pass: read, answer, send what fits; ``ticks`` is the control-tick count."""
-        now_ms = ticks * self.period_ns // 1_000_000
+        responder = self.responder
         data = self.uart.read() if len(self.out) < QUEUE_LIMIT else b""
         if data:
-            self.out += self.responder.receive(data, now_ms)
+            self.out += responder.receive(data, self._ms(ticks))
         if self.out:
             n = self.uart.write(bytes(self.out[:255]))
             del self.out[:n]
-        self.responder.poll(now_ms)
-        if not self.out and self.responder.baud != self.baud:
-            self.baud = self.responder.baud
+        if responder.awaiting_host:
+            responder.poll(self._ms(ticks))
+        if not self.out and responder.baud != self.baud:
+            self.baud = responder.baud
             self.uart.set_baud(self.baud)
+
+    def _ms(self, ticks):
+        return ticks * self.period_ns // 1_000_000
 
     def _info(self, payload):
         C.EMPTY.unpack(payload)

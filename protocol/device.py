@@ -72,6 +72,11 @@ class Responder:
         self.tx_frames += 1
         return encode(frame)
 
+    @property
+    def awaiting_host(self):
+        """A baud change waits for its first valid frame (``poll`` has work to do)."""
+        return self._switched_at is not None
+
     def poll(self, now_ms):
         """Revert a baud change no valid frame followed in time; True when it did."""
         if self._switched_at is not None and now_ms - self._switched_at >= C.BAUD_FALLBACK_MS:

@@ -89,10 +89,6 @@ class Link:
             out += self._emit(r, now)
         return bytes(out)
 
-    def deadline(self):
-        """When the oldest request in flight times out (None when none is)."""
-        return min((r.sent_at + self.timeout_s for r in self.in_flight), default=None)
-
     def receive(self, data):
         """The requests ``data`` completes, in order."""
         done = []

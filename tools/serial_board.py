@@ -60,9 +60,7 @@ class SerialBoard:
     def frame(self):
         if self.tick_handler is None:
             raise UserError("the firmware did not start its timer")
-        code, pd = self._dac
-        reply = C.AG_STEPPED.unpack(self.client.call(Cmd.AG_STEP, C.AG_STEP.pack(
-            tick=self._step, dac=code, dac_pd=pd, wdt_kick=self._kick)))
+        reply = self._exchange(self._step, self._kick)
         if self._step > 0:                      # tick 0 only fetches the first scan
             self._kick = C.WDT_NONE
         self._ticks += reply["missed"]
@@ -70,8 +68,7 @@ class SerialBoard:
         if reply["flags"] & C.STEP_WATCHDOG_RESET:
             self.watchdog_resets += 1
             self.boot(self._entry)              # RAM lost; it sends AG_START again
-            reply = C.AG_STEPPED.unpack(self.client.call(Cmd.AG_STEP, C.AG_STEP.pack(
-                tick=0, dac=code, dac_pd=pd, wdt_kick=C.WDT_NONE)))
+            reply = self._exchange(0, C.WDT_NONE)
         self._step = reply["tick"]
         self._codes, self._buttons = reply["adc"], reply["buttons"]
         self._ticks += 1
@@ -82,10 +79,14 @@ class SerialBoard:
     def finish(self):
         """Send the last tick's outputs: the board ends that frame (its plant moves on
         through the tick the firmware just computed)."""
-        code, pd = self._dac
-        self.client.call(Cmd.AG_STEP, C.AG_STEP.pack(tick=self._step, dac=code, dac_pd=pd,
-                                                     wdt_kick=self._kick))
+        self._exchange(self._step, self._kick)
         self.tick_handler = None
+
+    def _exchange(self, tick, kick):
+        """One AG_STEP with the latched DAC word; the decoded response."""
+        code, pd = self._dac
+        return C.AG_STEPPED.unpack(self.client.call(Cmd.AG_STEP, C.AG_STEP.pack(
+            tick=tick, dac=code, dac_pd=pd, wdt_kick=kick)))
 
     def close(self):
         self.client.close()
