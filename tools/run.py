@@ -32,19 +32,22 @@ from tools.serial_board import NVM_CHUNK, SerialBoard, require_agent
 
 def register(sub):
     p = sub.add_parser("run", help="run the firmware in process or over a serial link",
-                       description=__doc__.splitlines()[0])
-    p.add_argument("--hal", choices=("emulated", "serial"), default="emulated")
+                       description="Run the firmware on a board: in process, or on the host "
+                                   "with a board in agent mode behind a serial link.")
+    p.add_argument("--hal", choices=("emulated", "serial"), default="emulated",
+                   help="emulated: in process (default); serial: through --port")
     p.add_argument("--port", metavar="URL", help="pyserial URL of a board in agent mode")
-    p.add_argument("--scenario", nargs="+", metavar="NAME", default=["iso-c-5"])
+    p.add_argument("--scenario", nargs="+", metavar="NAME", default=["iso-c-5"],
+                   help="bench scenarios to ride (default iso-c-5)")
     p.add_argument("--strategy", nargs="+", metavar="NAME",
                    help="default: skyhook-cont (on real hardware: the board's saved one)")
     p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1, help="board seed (default 1)")
     p.add_argument("--timeout", type=float, default=0.25, metavar="S",
                    help="seconds before a request is sent again (default 0.25)")
     p.add_argument("--retries", type=int, default=5, metavar="N",
                    help="times a request is sent again before giving up (default 5)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(run=run)
 
 

@@ -30,11 +30,14 @@ from tools.errors import UserError
 
 def register(sub):
     p = sub.add_parser("emulator", help="an emulated board on a pty or TCP port",
-                       description=__doc__.splitlines()[0])
+                       description="Serve an emulated MTB MRS board on a pseudo-terminal or a "
+                                   "TCP port until Ctrl-C; it prints where it listens.")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
     where.add_argument("--tcp", type=int, metavar="PORT", help="serve on 127.0.0.1:PORT (0: any free)")
-    p.add_argument("--mode", choices=("app", "agent"), default="app")
+    p.add_argument("--mode", choices=("app", "agent"), default="app",
+                   help="app: the firmware runs on the board (default); agent: only its "
+                        "peripherals and the bike, the firmware runs on the host")
     p.add_argument("--board-dir", default="mrs-board", metavar="DIR",
                    help="DataFlash and user block files (default ./mrs-board)")
     p.add_argument("--baud", type=int, metavar="B", help="cap the line at B baud")
