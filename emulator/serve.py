@@ -120,7 +120,7 @@ class Server:
             self._baud = baud
             if self._capped:
                 for wire in (self.to_board, self.to_host):
-                    wire.baud, wire.byte_s = baud, 10.0 / baud
+                    wire.set_baud(baud)
 
     def stop(self, *_):
         self._running = False

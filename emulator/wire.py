@@ -21,12 +21,17 @@ class Wire:
                 raise ValueError(f"{name} probability {p} is not within 0..1")
         if latency_s < 0:
             raise ValueError(f"latency {latency_s} s is negative")
-        self.baud, self.latency_s, self.drop, self.corrupt = baud, latency_s, drop, corrupt
-        self.byte_s = 10.0 / baud if baud else 0.0
+        self.latency_s, self.drop, self.corrupt = latency_s, drop, corrupt
+        self.set_baud(baud)
         self._rng = np.random.default_rng(seed)
         self._free_at = 0.0
         self._queue = deque()          # (arrival time, bytes)
         self.dropped = self.corrupted = 0
+
+    def set_baud(self, baud):
+        """The line's rate from now on (None: an ideal line)."""
+        self.baud = baud
+        self.byte_s = 10.0 / baud if baud else 0.0
 
     def put(self, data, now):
         if not data:

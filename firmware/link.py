@@ -22,6 +22,14 @@ from protocol.device import Responder
 QUEUE_LIMIT = 4096          # bytes of responses waiting for the FIFO; beyond, new ones wait
 
 
+def info(mode, name=version.NAME, serial=0):
+    """INFO's fields for this board and firmware version."""
+    return dict(proto=C.PROTO_VERSION, mode=mode, board_id=C.BOARD_ID, hw_rev=1,
+                fw_major=version.MAJOR, fw_minor=version.MINOR, fw_patch=version.PATCH,
+                serial=serial, df_pages=hal.DF_PAGES, df_page_size=hal.DF_PAGE_SIZE,
+                max_payload=1024, name=name.encode())
+
+
 class Link:
     def __init__(self, uart, period_ns):
         self.uart = uart
@@ -51,11 +59,7 @@ class Link:
 
     def _info(self, payload):
         C.EMPTY.unpack(payload)
-        return Status.OK, C.INFO.pack(
-            proto=C.PROTO_VERSION, mode=Mode.APP, board_id=C.BOARD_ID, hw_rev=1,
-            fw_major=version.MAJOR, fw_minor=version.MINOR, fw_patch=version.PATCH, serial=0,
-            df_pages=hal.DF_PAGES, df_page_size=hal.DF_PAGE_SIZE, max_payload=1024,
-            name=version.NAME.encode())
+        return Status.OK, C.INFO.pack(**info(Mode.APP))
 
     def _reset(self, payload):
         target = C.RESET.unpack(payload)["target"]

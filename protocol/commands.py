@@ -71,6 +71,14 @@ class Cmd(IntEnum):
     SIM_RESULT = 0x59
 
 
+def command_name(cmd):
+    """A command's name for messages (its hex code when it has none)."""
+    try:
+        return Cmd(cmd).name
+    except ValueError:
+        return f"command 0x{cmd:02X}"
+
+
 class Mode(IntEnum):
     BOOT = 0
     APP = 1

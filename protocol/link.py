@@ -17,7 +17,7 @@ bytes in, completed requests out. Time (seconds, any monotonic origin) is passed
 from collections import deque
 from dataclasses import dataclass
 
-from protocol.commands import WINDOW, Cmd, Kind
+from protocol.commands import WINDOW, Cmd, Kind, command_name
 from protocol.frame import Decoder, Frame, encode
 
 EXCLUSIVE = (Cmd.RESET, Cmd.SET_BAUD)
@@ -25,15 +25,8 @@ EXCLUSIVE = (Cmd.RESET, Cmd.SET_BAUD)
 
 class LinkTimeout(Exception):
     def __init__(self, request):
-        super().__init__(f"no response to {_name(request.cmd)} after {request.sends} tries")
+        super().__init__(f"no response to {command_name(request.cmd)} after {request.sends} tries")
         self.request = request
-
-
-def _name(cmd):
-    try:
-        return Cmd(cmd).name
-    except ValueError:
-        return f"command 0x{cmd:02X}"
 
 
 @dataclass
@@ -88,6 +81,11 @@ class Link:
             self.in_flight.append(r)
             out += self._emit(r, now)
         return bytes(out)
+
+    def abandon(self):
+        """Forget every request, queued or in flight (after a LinkTimeout)."""
+        self.in_flight.clear()
+        self.queue.clear()
 
     def receive(self, data):
         """The requests ``data`` completes, in order."""

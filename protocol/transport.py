@@ -10,7 +10,7 @@ import time
 
 import serial
 
-from protocol.commands import DEFAULT_BAUD, WINDOW, Cmd, Status
+from protocol.commands import DEFAULT_BAUD, WINDOW, Status, command_name
 from protocol.link import Link, LinkTimeout
 
 POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
@@ -26,8 +26,7 @@ class StatusError(Exception):
             name = Status(status).name
         except ValueError:
             name = f"status {status}"
-        super().__init__(f"{Cmd(cmd).name if cmd in Cmd._value2member_map_ else hex(cmd)} "
-                         f"answered {name}")
+        super().__init__(f"{command_name(cmd)} answered {name}")
         self.cmd, self.status = cmd, status
 
 
@@ -102,8 +101,7 @@ class Client:
         try:
             out = link.send(time.monotonic())
         except LinkTimeout as e:
-            link.in_flight.clear()           # the link starts afresh if the caller goes on
-            link.queue.clear()
+            link.abandon()                   # the link starts afresh if the caller goes on
             raise LinkError(f"{self.url}: {e} (is a board attached, at this baud rate?)") from None
         try:
             if out:

@@ -27,7 +27,7 @@ from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
 from tools import bench, scenarios
 from tools.errors import UserError
-from tools.serial_board import NVM_CHUNK, SerialBoard, require_agent
+from tools.serial_board import CHUNK, SerialBoard, require_agent
 
 
 def register(sub):
@@ -104,7 +104,7 @@ def fetch_result(client):
     total = None
     while total is None or len(data) < total:
         reply = C.SIM_RESULTED.unpack(client.call(Cmd.SIM_RESULT, C.SIM_RESULT.pack(
-            offset=len(data), length=NVM_CHUNK)))
+            offset=len(data), length=CHUNK)))
         total = reply["total"]
         if not reply["data"] and len(data) < total:
             raise UserError(f"{client.url}: SIM_RESULT stopped short")

@@ -13,7 +13,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Mode
 from tools.errors import UserError
 
-NVM_CHUNK = 128          # small frames get through a noisy line; the block moves once a run
+CHUNK = 128              # AG_NVM and SIM_RESULT: small frames get through a noisy line
 FLASH_CHUNK = 1000
 
 
@@ -207,8 +207,8 @@ class _Nvm:
     def read(self, offset, length):
         client = self._b.client
         chunks = client.pipeline(
-            (Cmd.AG_NVM, C.AG_NVM.pack(op=C.NVM_READ, offset=o, length=min(NVM_CHUNK, offset + length - o)))
-            for o in range(offset, offset + length, NVM_CHUNK))
+            (Cmd.AG_NVM, C.AG_NVM.pack(op=C.NVM_READ, offset=o, length=min(CHUNK, offset + length - o)))
+            for o in range(offset, offset + length, CHUNK))
         return b"".join(chunks)
 
     def write(self, offset, data):
@@ -216,9 +216,9 @@ class _Nvm:
         client = self._b.client
         for _ in client.pipeline(
                 (Cmd.AG_NVM, C.AG_NVM.pack(op=C.NVM_WRITE, offset=offset + i,
-                                           length=len(data[i:i + NVM_CHUNK]),
-                                           data=data[i:i + NVM_CHUNK]))
-                for i in range(0, len(data), NVM_CHUNK)):
+                                           length=len(data[i:i + CHUNK]),
+                                           data=data[i:i + CHUNK]))
+                for i in range(0, len(data), CHUNK)):
             pass
 
 

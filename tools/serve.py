@@ -15,14 +15,13 @@ the UART's starting rate), ``--latency-ms`` delays every byte one way, ``--drop`
 import tempfile
 from pathlib import Path
 
-import hal
 from emulator.agent import Agent
 from emulator.board import EmulatedBoard
 from emulator.serve import Line, Server
 from emulator.wire import Wire
-from firmware import version
+from firmware import link
 from firmware.app import main as firmware
-from protocol.commands import BOARD_ID, PROTO_VERSION
+from protocol.commands import Mode
 from protocol.device import SUPPORTED_BAUDS
 from tools import bench, scenarios
 from tools.errors import UserError
@@ -51,10 +50,7 @@ def register(sub):
 
 
 def agent_info(seed):
-    return dict(proto=PROTO_VERSION, board_id=BOARD_ID, hw_rev=1, fw_major=version.MAJOR,
-                fw_minor=version.MINOR, fw_patch=version.PATCH, serial=seed & 0xFFFFFFFF,
-                df_pages=hal.DF_PAGES, df_page_size=hal.DF_PAGE_SIZE, max_payload=1024,
-                name=b"MTB MRS emulator")
+    return link.info(Mode.AGENT, "MTB MRS emulator", seed & 0xFFFFFFFF)
 
 
 def agent(folder, seed, sim=True):
