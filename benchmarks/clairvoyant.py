@@ -1,0 +1,252 @@
+"""Clairvoyant control: the current a controller would command if it knew the bike's exact
+state, the damper's exact model and the whole road ahead.
+
+    .venv/bin/python benchmarks/clairvoyant.py [--scenario NAME ...] [--seconds S]
+                                               (~3 minutes per scenario)
+
+``ceiling.py`` bounds what *laws* of the true states can do. This script drops the law:
+receding-horizon optimisation on the plant itself (model-predictive control with a perfect
+model and perfect preview, so more than any causal controller can know). Every 20 ms, from
+the bike's true state, 256 candidate current plans for the next 0.5 s (one level per
+20 ms, 0 to 2 A: the W-Box's whole range, the coil's 1 A continuous rating *not* enforced,
+so that the figure is generous) are ridden on the plant; the cross-entropy method refines
+them for 3 rounds, and the first 20 ms of the best plan is applied. The price of a plan is
+the bench's own index over its horizon — the sum of the squared Wk-weighted saddle
+acceleration, the filter started from its true state — plus a price per entry into a bump
+stop far above any comfort gain, so that no plan buys comfort with bottom-outs; on the
+pedalling scenario it is the energy the damper dissipates (the bob energy).
+
+The chosen currents are then replayed from the start with ``simulate`` (an independent
+run: it must give the same ride) and scored with ``tools.metrics.indices``, beside the
+best constant current of the sweep (the best passive setting, on the same plant).
+What this is not: a proof — an optimiser can miss a better plan — but the strongest
+controller we can build, short of the future being unknown.
+"""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+from scipy.optimize import minimize
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from emulator.plant import integrator, layout as L  # noqa: E402
+from emulator.plant.jit import parallel_kernel  # noqa: E402
+from emulator.plant.simulation import Plant, ride_inputs, simulate  # noqa: E402
+from tools import metrics, scenarios  # noqa: E402
+from tools.bench import SETTLE_S  # noqa: E402
+
+ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
+KNOT_TICKS = 20                 # one current level per 20 ms (the damper answers in < 15 ms)
+HORIZON_KNOTS = 25              # 0.5 s: a body period and a half
+PLANS, ROUNDS, ELITE = 256, 3, 16
+MAX_A = 2.0
+SPREAD_A = 0.6
+STOP_PRICE = 1e4                # (m/s²)²·ticks per bump-stop entry: over any horizon's comfort cost
+DEPTH_PRICE = 1e9               # per m²·tick inside a bump stop: 5 mm for 20 ms costs 5e5
+WINDOW_TICKS = 1500             # 1.5 s: how far a knot's change is followed for its gradient
+STEP_A = 0.05
+POLISH_ITERATIONS = 60
+CURRENTS = (0.0, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0)
+SNAP_COST, SNAP_DEPTH, SNAP_ENTRIES, SNAP_STOP = range(4)
+
+
+@register_jitable
+def _snapshot(into_s, into_z, into_k, s, z, acc, depth, n, was):
+    into_s[:] = s
+    into_z[:] = z
+    into_k[SNAP_COST], into_k[SNAP_DEPTH], into_k[SNAP_ENTRIES], into_k[SNAP_STOP] = acc, depth, n, was
+
+
+@parallel_kernel
+def _ride(start, s0, z0, stop0, p, ug, sub, plans, knot, h, sos, limits, snap_s, snap_z, snap_k):
+    """Row j of ``plans`` (amps, one level per ``knot`` ticks) from tick start[j] and the
+    state s0[j], Wk filter state z0[j], in-stop flag stop0[j]. Snapshots at the start and
+    after every knot i (index i + 1): the state, the filter state, and the running
+    (Σ Wk(a_saddle)², Σ depth² inside a bump stop, bump-stop entries, in-stop flag).
+    ``limits`` = (front travel, rear travel, bump-stop engagement, W-Box A per V)."""
+    for j in numba.prange(plans.shape[0]):
+        s = s0[j].copy()
+        z = z0[j].copy()
+        work = np.empty((integrator.SCRATCH_ROWS, L.NSTATE))
+        out = np.empty(L.NOUTPUT)
+        acc, depth, n, was = 0.0, 0.0, 0, stop0[j]
+        _snapshot(snap_s[j, 0], snap_z[j, 0], snap_k[j, 0], s, z, acc, depth, n, was)
+        for i in range(plans.shape[1]):
+            cmd = plans[j, i] / limits[3]
+            for t in range(knot):
+                a = start[j] + i * knot + t
+                integrator.bike_tick(s, p, ug[a * sub:(a + 1) * sub + 1], cmd, h, work, out)
+                x = out[L.O_ACC_SADDLE]
+                for q in range(sos.shape[0]):       # scipy's sosfilt: transposed direct form II
+                    y = sos[q, 0] * x + z[q, 0]
+                    z[q, 0] = sos[q, 1] * x - sos[q, 4] * y + z[q, 1]
+                    z[q, 1] = sos[q, 2] * x - sos[q, 5] * y
+                    x = y
+                acc += x * x
+                over = max(out[L.O_TRAVEL_F] - limits[0], out[L.O_TRAVEL_R] - limits[1]) + limits[2]
+                if over > 0.0:
+                    depth += over * over
+                    if not was:
+                        n += 1
+                was = over > 0.0
+            _snapshot(snap_s[j, i + 1], snap_z[j, i + 1], snap_k[j, i + 1], s, z, acc, depth, n, was)
+
+
+class Optimiser:
+    """One ride's currents, one level per knot: ``mpc()`` (receding horizon) and
+    ``polish(plan)`` (L-BFGS-B on the whole ride)."""
+
+    def __init__(self, scenario, seconds, bob, plans=PLANS, rounds=ROUNDS, horizon=HORIZON_KNOTS,
+                 knot=KNOT_TICKS, seed=0):
+        self.plans, self.rounds, self.horizon, self.knot = plans, rounds, horizon, knot
+        self.window = WINDOW_TICKS // knot
+        plant = Plant()
+        p = plant.P[0]
+        self.p, self.h, self.sub = p, plant.h, plant.substeps
+        self.knots = int(round(seconds / plant.tick_s)) // knot
+        total = (self.knots + max(horizon, self.window)) * knot
+        self.u = ride_inputs(plant, scenario.ride(), total)[0]
+        self.sos = np.ascontiguousarray(metrics.wk_digital(1.0 / plant.tick_s))
+        self.limits = np.array([p[L.P_TRAVEL_F], p[L.P_TRAVEL_R], p[L.P_BS_ENGAGE], p[L.P_DRV_GAIN]])
+        self.bob = bob
+        self.rng = np.random.default_rng(seed)
+        self.rest = (plant.S[0].copy(), np.zeros((self.sos.shape[0], 2)), False)
+
+    def ride(self, knot0, states, plans):
+        """Snapshots of every plan from knot knot0[j] and state states (s, z, stop) per row."""
+        m, k = plans.shape
+        snap_s, snap_z = np.empty((m, k + 1, L.NSTATE)), np.empty((m, k + 1) + self.sos.shape[:1] + (2,))
+        snap_k = np.empty((m, k + 1, 4))
+        s0, z0, stop0 = states
+        _ride(np.asarray(knot0, dtype=np.int64) * self.knot, s0, z0, np.asarray(stop0, dtype=np.bool_),
+              self.p, self.u, self.sub, np.ascontiguousarray(plans), self.knot, self.h, self.sos,
+              self.limits, snap_s, snap_z, snap_k)
+        return snap_s, snap_z, snap_k
+
+    def price(self, snap_s, snap_k, i, i0=0):
+        """The price between snapshots i0 and i (arrays over rows, or per-row indices)."""
+        rows = np.arange(snap_s.shape[0])
+        d = snap_k[rows, i] - snap_k[rows, i0]
+        comfort = (snap_s[rows, i, L.E_MR] - snap_s[rows, i0, L.E_MR]) if self.bob else d[:, SNAP_COST]
+        return comfort + DEPTH_PRICE * d[:, SNAP_DEPTH]
+
+    def mpc(self):
+        s, z, stop = self.rest
+        best = np.zeros(self.horizon)
+        chosen = np.empty(self.knots)
+        for k in range(self.knots):
+            mean, spread = np.append(best[1:], best[-1]), np.full(self.horizon, SPREAD_A)
+            top, top_price = mean, np.inf
+            for r in range(self.rounds):
+                plans = np.clip(mean + spread * self.rng.standard_normal((self.plans, self.horizon)), 0.0, MAX_A)
+                plans[0] = top
+                if r == 0:          # the obvious ones always compete: soft, firm
+                    plans[1], plans[2] = 0.0, MAX_A
+                m = self.plans
+                snap_s, _, snap_k = self.ride(np.full(m, k), (np.tile(s, (m, 1)), np.tile(z, (m, 1, 1)),
+                                                              np.full(m, stop)), plans)
+                prices = self.price(snap_s, snap_k, self.horizon) + STOP_PRICE * snap_k[:, -1, SNAP_ENTRIES]
+                order = np.argsort(prices)
+                if prices[order[0]] < top_price:
+                    top, top_price = plans[order[0]].copy(), prices[order[0]]
+                elite = plans[order[:ELITE]]
+                mean, spread = elite.mean(axis=0), np.maximum(elite.std(axis=0), 0.05)
+            best = top
+            chosen[k] = top[0]
+            snap_s, snap_z, snap_k = self.ride([k], (s[None], z[None], [stop]), top[None, :1])
+            s, z, stop = snap_s[0, 1], snap_z[0, 1], bool(snap_k[0, 1, SNAP_STOP])
+        return chosen
+
+    def whole(self, plan):
+        """Snapshots of one plan over the whole ride, from rest."""
+        s, z, stop = self.rest
+        return self.ride([0], (s[None], z[None], [stop]), plan[None])
+
+    def polish(self, plan, iterations=POLISH_ITERATIONS):
+        """L-BFGS-B on the whole ride's price, from ``plan``. The gradient by one-sided
+        differences, each knot's change followed for WINDOW_TICKS from its snapshot (the
+        bike forgets a 20 ms change within a second or so)."""
+        n, w = self.knots, self.window
+        rows = np.arange(n)
+        ends = np.minimum(w, n - rows)
+
+        def price_and_gradient(x):
+            snap_s, snap_z, snap_k = self.whole(x)
+            padded = np.append(x, np.full(w, x[-1]))
+            plans = np.stack([padded[k:k + w] for k in rows])
+            step = np.where(x + STEP_A <= MAX_A, STEP_A, -STEP_A)
+            plans[:, 0] += step
+            ps, _, pk = self.ride(rows, (snap_s[0, :-1], snap_z[0, :-1], snap_k[0, :-1, SNAP_STOP]), plans)
+            base = self.price(snap_s[np.zeros(n, dtype=int)], snap_k[np.zeros(n, dtype=int)], rows + ends, rows)
+            return self.price(snap_s, snap_k, n)[0], (self.price(ps, pk, ends) - base) / step
+
+        res = minimize(price_and_gradient, plan, jac=True, method="L-BFGS-B",
+                       bounds=[(0.0, MAX_A)] * n, options={"maxiter": iterations})
+        return res.x
+
+
+def score(scenario, seconds, amps_per_tick):
+    """Replay currents (N bikes × ticks, A) from rest with ``simulate``: the indices per bike."""
+    n = amps_per_tick.shape[0]
+    plant = Plant(n=n)
+    volts = amps_per_tick / plant.P[0, L.P_DRV_GAIN]
+    _, obs, states = simulate(plant, scenario.ride(), seconds,
+                              cmd=lambda k, o: volts[:, min(k, volts.shape[1] - 1)])
+    settle = round(SETTLE_S / plant.tick_s)
+    p = plant.P[0]
+    return [metrics.indices(obs[settle:, j], states[[settle, -1], j], 1.0 / plant.tick_s, p[L.P_TRAVEL_F],
+                            p[L.P_TRAVEL_R], p[L.P_BS_ENGAGE], scenario.pedalling) for j in range(n)]
+
+
+def per_tick(plan, knot, ticks):
+    """A plan (A per knot of ``knot`` ticks) as currents per tick, the last level held."""
+    amps = np.repeat(plan, knot)
+    return np.append(amps, np.full(ticks - amps.size, plan[-1]))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", nargs="+", default=list(ROUGH) + ["pedalling-90"])
+    ap.add_argument("--seconds", type=float, default=None, help="ride length (default: the scenario's)")
+    ap.add_argument("--plans", type=int, default=PLANS, help="candidate plans per round")
+    ap.add_argument("--rounds", type=int, default=ROUNDS, help="cross-entropy rounds per knot")
+    ap.add_argument("--horizon", type=int, default=HORIZON_KNOTS, help="knots (20 ms) looked ahead")
+    ap.add_argument("--knot", type=int, default=KNOT_TICKS, help="ticks (ms) a current level lasts")
+    ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS, help="L-BFGS-B iterations")
+    ap.add_argument("--start", choices=("mpc", "soft"), default="mpc",
+                    help="what the whole-ride polish starts from: the receding-horizon plan or 0 A")
+    a = ap.parse_args(argv)
+    key = {False: "wk_rms_saddle_ms2", True: "bob_energy_j"}
+    for sc in scenarios.pick(a.scenario):
+        seconds = a.seconds or sc.duration_s
+        ticks = int(round(seconds / 1e-3))
+        t0 = time.perf_counter()
+        opt = Optimiser(sc, seconds, sc.pedalling, a.plans, a.rounds, a.horizon, a.knot)
+        start = opt.mpc() if a.start == "mpc" else np.zeros(opt.knots)
+        polished = opt.polish(start, a.iterations)
+        plans = [start, polished]
+        amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1)]
+                         + [per_tick(x, a.knot, ticks) for x in plans])
+        res = score(sc, seconds, amps)
+        k = key[sc.pedalling]
+        passive = res[:len(CURRENTS)]
+        j = min(range(len(passive)), key=lambda i: passive[i][k])
+        best = passive[j]
+        cells = []
+        for name, plan, r in zip((a.start, "polished"), plans, res[len(CURRENTS):]):
+            rms_a = float(np.sqrt(np.mean(per_tick(plan, a.knot, ticks)[round(SETTLE_S / 1e-3):] ** 2)))
+            cells.append(f"{name} {r[k]:.3f} ({r[k] / best[k] - 1:+.1%}, {r['bottom_outs']} bottom-outs, "
+                         f"rms {rms_a:.2f} A)")
+        print(f"{sc.name}: {k} at 0 A {passive[0][k]:.3f}, best passive {CURRENTS[j]:g} A {best[k]:.3f} "
+              f"({best['bottom_outs']} bottom-outs); clairvoyant: " + "; ".join(cells)
+              + f" [{time.perf_counter() - t0:.0f} s]", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
