@@ -1,26 +1,33 @@
-"""Clairvoyant control: the current a controller would command if it knew the bike's exact
+"""Clairvoyant control: the currents a controller would command if it knew the bike's exact
 state, the damper's exact model and the whole road ahead.
 
-    .venv/bin/python benchmarks/clairvoyant.py [--scenario NAME ...] [--seconds S]
-                                               (~3 minutes per scenario)
+    .venv/bin/python benchmarks/clairvoyant.py [--scenario NAME ...] [--knot MS]
+                                               (~4 minutes per scenario on 2 cores)
 
-``ceiling.py`` bounds what *laws* of the true states can do. This script drops the law:
-receding-horizon optimisation on the plant itself (model-predictive control with a perfect
-model and perfect preview, so more than any causal controller can know). Every 20 ms, from
-the bike's true state, 256 candidate current plans for the next 0.5 s (one level per
-20 ms, 0 to 2 A: the W-Box's whole range, the coil's 1 A continuous rating *not* enforced,
-so that the figure is generous) are ridden on the plant; the cross-entropy method refines
-them for 3 rounds, and the first 20 ms of the best plan is applied. The price of a plan is
-the bench's own index over its horizon — the sum of the squared Wk-weighted saddle
-acceleration, the filter started from its true state — plus a price per entry into a bump
-stop far above any comfort gain, so that no plan buys comfort with bottom-outs; on the
-pedalling scenario it is the energy the damper dissipates (the bob energy).
+``ceiling.py`` bounds what *laws* of the true states can do. This script drops the law and
+optimises the current itself, on the plant, for the bench's seeded ride: one level per
+knot (default 5 ms; the W-Box and the damper answer in < 15 ms), 0 to 2 A (the W-Box's
+whole range; the coil's 1 A continuous rating is *not* enforced, so the figure is
+generous). The price of a plan is the bench's own index — Σ Wk(a_saddle)² over the ride —
+plus a price on the depth inside a bump stop far above any comfort gain, so that no plan
+buys comfort with bottom-outs; on the pedalling scenario it is the energy the damper
+dissipates (the bob energy). Two optimisers:
 
-The chosen currents are then replayed from the start with ``simulate`` (an independent
-run: it must give the same ride) and scored with ``tools.metrics.indices``, beside the
-best constant current of the sweep (the best passive setting, on the same plant).
-What this is not: a proof — an optimiser can miss a better plan — but the strongest
-controller we can build, short of the future being unknown.
+- ``polish``: L-BFGS-B on every knot of the whole ride at once (bounds 0-2 A), the gradient
+  by one-sided differences, each knot's change ridden for 1.5 s from its snapshot of the
+  nominal ride (every difference is one bike of a parallel batch);
+- ``mpc``: receding horizon (model-predictive control with a perfect model and preview):
+  every knot, 256 candidate plans for the next 25 knots refined by 3 rounds of the
+  cross-entropy method, the first knot of the best applied; a start for the polish
+  (``--start mpc``) to check that it does not depend on where it starts.
+
+The chosen currents are replayed from rest with ``simulate`` (an independent run) and
+scored with ``tools.metrics.indices``, beside the best constant current of a sweep (the
+best passive setting, on the same plant). What this is not: a proof (an optimiser can miss
+a better plan) but the strongest controller we can build, and more than any causal one can
+know. Measured on iso-c-5: the finer the knot, the better (20, 10, 5, 2 ms: −16.0, −20.3,
+−22.4, −23.3 % Wk RMS against 0 A), and at 20 ms the polish from the MPC's plan lands where
+the polish from 0 A does (−15.4 against −16.0 %).
 """
 import argparse
 import sys
@@ -41,8 +48,8 @@ from tools import metrics, scenarios  # noqa: E402
 from tools.bench import SETTLE_S  # noqa: E402
 
 ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
-KNOT_TICKS = 20                 # one current level per 20 ms (the damper answers in < 15 ms)
-HORIZON_KNOTS = 25              # 0.5 s: a body period and a half
+KNOT_TICKS = 5                  # one current level per 5 ms
+HORIZON_KNOTS = 25              # for --start mpc: 0.5 s at --knot 20, a body period and a half
 PLANS, ROUNDS, ELITE = 256, 3, 16
 MAX_A = 2.0
 SPREAD_A = 0.6
@@ -50,7 +57,7 @@ STOP_PRICE = 1e4                # (m/s²)²·ticks per bump-stop entry: over any
 DEPTH_PRICE = 1e9               # per m²·tick inside a bump stop: 5 mm for 20 ms costs 5e5
 WINDOW_TICKS = 1500             # 1.5 s: how far a knot's change is followed for its gradient
 STEP_A = 0.05
-POLISH_ITERATIONS = 60
+POLISH_ITERATIONS = 150
 CURRENTS = (0.0, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0)
 SNAP_COST, SNAP_DEPTH, SNAP_ENTRIES, SNAP_STOP = range(4)
 
@@ -129,7 +136,8 @@ class Optimiser:
         return snap_s, snap_z, snap_k
 
     def price(self, snap_s, snap_k, i, i0=0):
-        """The price between snapshots i0 and i (arrays over rows, or per-row indices)."""
+        """The price between snapshots i0 and i of each row (i, i0: scalars or per-row
+        indices; one row with index arrays prices windows of that one ride)."""
         rows = np.arange(snap_s.shape[0])
         d = snap_k[rows, i] - snap_k[rows, i0]
         comfort = (snap_s[rows, i, L.E_MR] - snap_s[rows, i0, L.E_MR]) if self.bob else d[:, SNAP_COST]
@@ -170,7 +178,7 @@ class Optimiser:
     def polish(self, plan, iterations=POLISH_ITERATIONS):
         """L-BFGS-B on the whole ride's price, from ``plan``. The gradient by one-sided
         differences, each knot's change followed for WINDOW_TICKS from its snapshot (the
-        bike forgets a 20 ms change within a second or so)."""
+        bike forgets a brief change within a second or so)."""
         n, w = self.knots, self.window
         rows = np.arange(n)
         ends = np.minimum(w, n - rows)
@@ -182,7 +190,7 @@ class Optimiser:
             step = np.where(x + STEP_A <= MAX_A, STEP_A, -STEP_A)
             plans[:, 0] += step
             ps, _, pk = self.ride(rows, (snap_s[0, :-1], snap_z[0, :-1], snap_k[0, :-1, SNAP_STOP]), plans)
-            base = self.price(snap_s[np.zeros(n, dtype=int)], snap_k[np.zeros(n, dtype=int)], rows + ends, rows)
+            base = self.price(snap_s, snap_k, rows + ends, rows)   # the nominal ride over each window
             return self.price(snap_s, snap_k, n)[0], (self.price(ps, pk, ends) - base) / step
 
         res = minimize(price_and_gradient, plan, jac=True, method="L-BFGS-B",
@@ -218,7 +226,7 @@ def main(argv=None):
     ap.add_argument("--horizon", type=int, default=HORIZON_KNOTS, help="knots (20 ms) looked ahead")
     ap.add_argument("--knot", type=int, default=KNOT_TICKS, help="ticks (ms) a current level lasts")
     ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS, help="L-BFGS-B iterations")
-    ap.add_argument("--start", choices=("mpc", "soft"), default="mpc",
+    ap.add_argument("--start", choices=("mpc", "soft"), default="soft",
                     help="what the whole-ride polish starts from: the receding-horizon plan or 0 A")
     a = ap.parse_args(argv)
     key = {False: "wk_rms_saddle_ms2", True: "bob_energy_j"}
