@@ -123,15 +123,18 @@ class Optimiser:
         self.bob = bob
         self.rng = np.random.default_rng(seed)
         self.rest = (plant.S[0].copy(), np.zeros((self.sos.shape[0], 2)), False)
+        self.preview_ticks = int(round(plant.wheelbase_m / scenario.speed_ms / plant.tick_s)) \
+            if scenario.speed_ms > 0 else 0
 
-    def ride(self, knot0, states, plans):
-        """Snapshots of every plan from knot knot0[j] and state states (s, z, stop) per row."""
+    def ride(self, knot0, states, plans, u=None):
+        """Snapshots of every plan from knot knot0[j] and state states (s, z, stop) per row,
+        on the inputs u (default: the ride's own, from its start)."""
         m, k = plans.shape
         snap_s, snap_z = np.empty((m, k + 1, L.NSTATE)), np.empty((m, k + 1) + self.sos.shape[:1] + (2,))
         snap_k = np.empty((m, k + 1, 4))
         s0, z0, stop0 = states
         _ride(np.asarray(knot0, dtype=np.int64) * self.knot, s0, z0, np.asarray(stop0, dtype=np.bool_),
-              self.p, self.u, self.sub, np.ascontiguousarray(plans), self.knot, self.h, self.sos,
+              self.p, self.u if u is None else u, self.sub, np.ascontiguousarray(plans), self.knot, self.h, self.sos,
               self.limits, snap_s, snap_z, snap_k)
         return snap_s, snap_z, snap_k
 
@@ -170,32 +173,59 @@ class Optimiser:
             s, z, stop = snap_s[0, 1], snap_z[0, 1], bool(snap_k[0, 1, SNAP_STOP])
         return chosen
 
-    def whole(self, plan):
-        """Snapshots of one plan over the whole ride, from rest."""
-        s, z, stop = self.rest
-        return self.ride([0], (s[None], z[None], [stop]), plan[None])
-
-    def polish(self, plan, iterations=POLISH_ITERATIONS):
-        """L-BFGS-B on the whole ride's price, from ``plan``. The gradient by one-sided
-        differences, each knot's change followed for WINDOW_TICKS from its snapshot (the
-        bike forgets a brief change within a second or so)."""
-        n, w = self.knots, self.window
+    def polish(self, plan, iterations=POLISH_ITERATIONS, u=None, state=None):
+        """L-BFGS-B on the price of ``plan`` ridden on the inputs u from ``state`` (default:
+        the whole ride from rest). The gradient by one-sided differences, each knot's
+        change followed for WINDOW_TICKS from its snapshot of the nominal ride (the bike
+        forgets a brief change within a second or so)."""
+        s, z, stop = state or self.rest
+        n = plan.size
+        w = min(self.window, n)
         rows = np.arange(n)
         ends = np.minimum(w, n - rows)
 
         def price_and_gradient(x):
-            snap_s, snap_z, snap_k = self.whole(x)
+            snap_s, snap_z, snap_k = self.ride([0], (s[None], z[None], [stop]), x[None], u)
             padded = np.append(x, np.full(w, x[-1]))
             plans = np.stack([padded[k:k + w] for k in rows])
             step = np.where(x + STEP_A <= MAX_A, STEP_A, -STEP_A)
             plans[:, 0] += step
-            ps, _, pk = self.ride(rows, (snap_s[0, :-1], snap_z[0, :-1], snap_k[0, :-1, SNAP_STOP]), plans)
+            ps, _, pk = self.ride(rows, (snap_s[0, :-1], snap_z[0, :-1], snap_k[0, :-1, SNAP_STOP]), plans, u)
             base = self.price(snap_s, snap_k, rows + ends, rows)   # the nominal ride over each window
             return self.price(snap_s, snap_k, n)[0], (self.price(ps, pk, ends) - base) / step
 
         res = minimize(price_and_gradient, plan, jac=True, method="L-BFGS-B",
                        bounds=[(0.0, MAX_A)] * n, options={"maxiter": iterations})
         return res.x
+
+    def foreseen(self, knot, knots):
+        """The inputs a causal controller can foresee at knot ``knot`` for ``knots`` knots:
+        the front road as it is now (its future unknown: height held, rate 0), the rear
+        road up to one wheelbase ahead (the front wheel has been there), then held; the
+        rider's forces as they will be."""
+        sub, t0 = self.sub, knot * self.knot
+        u = self.u[t0 * sub:(t0 + knots * self.knot) * sub + 1].copy()
+        u[1:, L.RF], u[1:, L.RFD] = u[0, L.RF], 0.0
+        seen = min(self.preview_ticks * sub, u.shape[0] - 1)
+        u[seen + 1:, L.RR], u[seen + 1:, L.RRD] = u[seen, L.RR], 0.0
+        return u
+
+    def causal(self, horizon_knots, every_knots=4, iterations=8):
+        """Receding horizon on what a causal controller with perfect sensors can know: the
+        true state and ``foreseen`` inputs. Every ``every_knots`` knots the plan for the next
+        ``horizon_knots`` is polished on the foreseen inputs (from the last plan, shifted),
+        and its first ``every_knots`` levels ride the true road."""
+        state = self.rest
+        plan = np.zeros(horizon_knots)
+        chosen = np.empty(self.knots)
+        for k in range(0, self.knots, every_knots):
+            shifted = np.append(plan[every_knots:], np.full(every_knots, plan[-1]))
+            plan = self.polish(shifted, iterations, self.foreseen(k, 2 * horizon_knots), state)
+            m = min(every_knots, self.knots - k)
+            chosen[k:k + m] = plan[:m]
+            snap_s, snap_z, snap_k = self.ride([k], tuple(np.asarray(x)[None] for x in state), plan[None, :m])
+            state = (snap_s[0, m], snap_z[0, m], bool(snap_k[0, m, SNAP_STOP]))
+        return chosen
 
 
 def score(scenario, seconds, amps_per_tick):
@@ -228,6 +258,10 @@ def main(argv=None):
     ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS, help="L-BFGS-B iterations")
     ap.add_argument("--start", choices=("mpc", "soft"), default="soft",
                     help="what the whole-ride polish starts from: the receding-horizon plan or 0 A")
+    ap.add_argument("--causal", type=int, metavar="KNOTS", default=0,
+                    help="also a causal controller with perfect sensors, its horizon KNOTS long")
+    ap.add_argument("--blind", action="store_true",
+                    help="the causal controller does not see the rear road ahead (no front-wheel preview)")
     a = ap.parse_args(argv)
     key = {False: "wk_rms_saddle_ms2", True: "bob_energy_j"}
     for sc in scenarios.pick(a.scenario):
@@ -235,9 +269,11 @@ def main(argv=None):
         ticks = int(round(seconds / 1e-3))
         t0 = time.perf_counter()
         opt = Optimiser(sc, seconds, sc.pedalling, a.plans, a.rounds, a.horizon, a.knot)
+        if a.blind:
+            opt.preview_ticks = 0
         start = opt.mpc() if a.start == "mpc" else np.zeros(opt.knots)
         polished = opt.polish(start, a.iterations)
-        plans = [start, polished]
+        plans = [start, polished] + ([opt.causal(a.causal)] if a.causal else [])
         amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1)]
                          + [per_tick(x, a.knot, ticks) for x in plans])
         res = score(sc, seconds, amps)
@@ -246,7 +282,7 @@ def main(argv=None):
         j = min(range(len(passive)), key=lambda i: passive[i][k])
         best = passive[j]
         cells = []
-        for name, plan, r in zip((a.start, "polished"), plans, res[len(CURRENTS):]):
+        for name, plan, r in zip((a.start, "polished", "causal"), plans, res[len(CURRENTS):]):
             rms_a = float(np.sqrt(np.mean(per_tick(plan, a.knot, ticks)[round(SETTLE_S / 1e-3):] ** 2)))
             cells.append(f"{name} {r[k]:.3f} ({r[k] / best[k] - 1:+.1%}, {r['bottom_outs']} bottom-outs, "
                          f"rms {rms_a:.2f} A)")
