@@ -1,19 +1,19 @@
-"""The ceiling of ride quality on this bike: what a controller with perfect knowledge does.
+"""What laws of the true states can do for ride quality on this bike.
 
     .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant]      (~3 minutes)
 
 The bench's figures come from firmware that sees the bike through thermal accelerometers.
 This script asks the question under them: with no sensors, no estimation lag and no
-firmware, how far below the softest passive setting can *any* current law take the
-Wk-weighted saddle acceleration, and the bob energy while pedalling? Plant only (the
+firmware, how far below the softest passive setting do classical current laws, and a
+searched family of them, take the Wk-weighted saddle acceleration, and the bob energy
+while pedalling? (``clairvoyant.py`` drops the law.) Plant only (the
 RD-1005-3 behind the W-Box, whose current loop stays: it is hardware), on the bench's own
 seeded scenarios, N bikes at once, one per setting:
 
-1. where the Wk-weighted power sits at 0 A: the share below 6 Hz is the body's heave and
-   pitch modes, which a semi-active damper can calm; above it the road reaches the rider
-   through the strut's force, which no current makes smaller than the 0 A force. The
-   "body-mode ceiling" is the Wk RMS left if a controller removed *all* the power below
-   6 Hz and added none above;
+1. where the Wk-weighted power sits at 0 A: the share below 6 Hz (the body's heave and
+   pitch modes). It is no ceiling: ``clairvoyant.py`` takes iso-d-5 35.6 % below 0 A,
+   past the 29 % that removing all of that share would give, so a current pattern also
+   changes what reaches the rider above 6 Hz;
 2. oracle laws on the true states, swept over the gain, best gain reported: Karnopp's
    skyhook on-off, i = g·|v4| when v4·(v4 − v3) > 0, its continuous (ratio) form,
    i = g·|v4|/|v4 − v3|, and Rakheja-Sankar balance logic, i = g·|x|/|v| when the damper's
@@ -151,20 +151,19 @@ def main(argv=None):
     a = ap.parse_args(argv)
     global INSTANT
     INSTANT = a.instant
-    print(f"{'road':<9}{'0 A Wk':>8}{'<6 Hz':>7}{'body-mode ceiling':>19}"
+    print(f"{'road':<9}{'0 A Wk':>8}{'<6 Hz':>7}"
           + "".join(f"{name:>22}" for name in LAWS) + f"{'searched law':>14}  its weights")
     for name in ROUGH:
         obs, _, fs = ride(name, 1, constant([0.0]), a.seconds)
         aw, (base,) = wk(obs, fs)
         share = body_share(aw[:, 0], fs)
-        ceiling = base * np.sqrt(1.0 - share)
         cells = []
         for law, gains in LAWS.values():
             w = wk(ride(name, len(gains), law, a.seconds)[0], fs)[1]
             j = int(np.argmin(w))
             cells.append(f"{w[j] / base - 1:+6.1%} at g={gains[j]:<5g}")
         found, weights = search(name, a.seconds, fs)
-        print(f"{name:<9}{base:8.3f}{share:7.0%}{ceiling:9.3f} ({ceiling / base - 1:+6.1%})"
+        print(f"{name:<9}{base:8.3f}{share:7.0%}"
               + "".join(f"{c:>22}" for c in cells) + f"{found / base - 1:+14.1%}  "
               + " ".join(f"{x:+.2f}" for x in weights), flush=True)
     _, states, _ = ride("pedalling-90", len(CURRENTS), constant(CURRENTS), a.seconds)

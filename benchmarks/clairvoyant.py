@@ -255,7 +255,8 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=ROUNDS, help="cross-entropy rounds per knot")
     ap.add_argument("--horizon", type=int, default=HORIZON_KNOTS, help="knots (20 ms) looked ahead")
     ap.add_argument("--knot", type=int, default=KNOT_TICKS, help="ticks (ms) a current level lasts")
-    ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS, help="L-BFGS-B iterations")
+    ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS,
+                    help="L-BFGS-B iterations of the whole-ride polish (0: no polish)")
     ap.add_argument("--start", choices=("mpc", "soft"), default="soft",
                     help="what the whole-ride polish starts from: the receding-horizon plan or 0 A")
     ap.add_argument("--causal", type=int, metavar="KNOTS", default=0,
@@ -272,17 +273,20 @@ def main(argv=None):
         if a.blind:
             opt.preview_ticks = 0
         start = opt.mpc() if a.start == "mpc" else np.zeros(opt.knots)
-        polished = opt.polish(start, a.iterations)
-        plans = [start, polished] + ([opt.causal(a.causal)] if a.causal else [])
+        plans = {a.start: start}
+        if a.iterations:
+            plans["polished"] = opt.polish(start, a.iterations)
+        if a.causal:
+            plans["blind" if a.blind else "causal"] = opt.causal(a.causal)
         amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1)]
-                         + [per_tick(x, a.knot, ticks) for x in plans])
+                         + [per_tick(x, a.knot, ticks) for x in plans.values()])
         res = score(sc, seconds, amps)
         k = key[sc.pedalling]
         passive = res[:len(CURRENTS)]
         j = min(range(len(passive)), key=lambda i: passive[i][k])
         best = passive[j]
         cells = []
-        for name, plan, r in zip((a.start, "polished", "causal"), plans, res[len(CURRENTS):]):
+        for (name, plan), r in zip(plans.items(), res[len(CURRENTS):]):
             rms_a = float(np.sqrt(np.mean(per_tick(plan, a.knot, ticks)[round(SETTLE_S / 1e-3):] ** 2)))
             cells.append(f"{name} {r[k]:.3f} ({r[k] / best[k] - 1:+.1%}, {r['bottom_outs']} bottom-outs, "
                          f"rms {rms_a:.2f} A)")
