@@ -19,7 +19,14 @@ dissipates (the bob energy). Two optimisers:
 - ``mpc``: receding horizon (model-predictive control with a perfect model and preview):
   every knot, 256 candidate plans for the next 25 knots refined by 3 rounds of the
   cross-entropy method, the first knot of the best applied; a start for the polish
-  (``--start mpc``) to check that it does not depend on where it starts.
+  (``--start mpc``) to check that it does not depend on where it starts;
+- ``causal`` (``--causal KNOTS``): no future the bike could not sense. Every 20 ms the
+  plan for the next KNOTS is polished on the inputs a controller with perfect sensors
+  could foresee — the true state, the rear road up to one wheelbase ahead (where the front
+  wheel has been), the front road held where it is — and its first 20 ms ride the true
+  road. It is one controller, so what it reaches is achievable, not a bound; without the
+  preview (``--blind``) it is worse than passive (+27.6 % on iso-d-5): planning on a road
+  held still is certainty equivalence, and the road does not hold still.
 
 The chosen currents are replayed from rest with ``simulate`` (an independent run) and
 scored with ``tools.metrics.indices``, beside the best constant current of a sweep (the
