@@ -254,19 +254,34 @@ def per_tick(plan, knot, ticks):
     return np.append(amps, np.full(ticks - amps.size, plan[-1]))
 
 
+def at_least(low, kind=int):
+    """An argparse type: a number of ``kind`` not below ``low``."""
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text}") from None
+        if not value >= low:
+            raise argparse.ArgumentTypeError(f"{text} is below {low}")
+        return value
+    return parse
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", nargs="+", default=list(ROUGH) + ["pedalling-90"])
-    ap.add_argument("--seconds", type=float, default=None, help="ride length (default: the scenario's)")
-    ap.add_argument("--plans", type=int, default=PLANS, help="candidate plans per round")
-    ap.add_argument("--rounds", type=int, default=ROUNDS, help="cross-entropy rounds per knot")
-    ap.add_argument("--horizon", type=int, default=HORIZON_KNOTS, help="knots (20 ms) looked ahead")
-    ap.add_argument("--knot", type=int, default=KNOT_TICKS, help="ticks (ms) a current level lasts")
-    ap.add_argument("--iterations", type=int, default=POLISH_ITERATIONS,
+    ap.add_argument("--scenario", nargs="+", choices=list(scenarios.SCENARIOS), metavar="NAME",
+                    default=list(ROUGH) + ["pedalling-90"])
+    ap.add_argument("--seconds", type=at_least(0.6, float), default=None,
+                    help="ride length (default: the scenario's)")
+    ap.add_argument("--plans", type=at_least(ELITE), default=PLANS, help="candidate plans per round")
+    ap.add_argument("--rounds", type=at_least(1), default=ROUNDS, help="cross-entropy rounds per knot")
+    ap.add_argument("--horizon", type=at_least(1), default=HORIZON_KNOTS, help="knots looked ahead by --start mpc")
+    ap.add_argument("--knot", type=at_least(1), default=KNOT_TICKS, help="ticks (ms) a current level lasts")
+    ap.add_argument("--iterations", type=at_least(0), default=POLISH_ITERATIONS,
                     help="L-BFGS-B iterations of the whole-ride polish (0: no polish)")
     ap.add_argument("--start", choices=("mpc", "soft"), default="soft",
                     help="what the whole-ride polish starts from: the receding-horizon plan or 0 A")
-    ap.add_argument("--causal", type=int, metavar="KNOTS", default=0,
+    ap.add_argument("--causal", type=at_least(0), metavar="KNOTS", default=0,
                     help="also a causal controller with perfect sensors, its horizon KNOTS long")
     ap.add_argument("--blind", action="store_true",
                     help="the causal controller does not see the rear road ahead (no front-wheel preview)")
