@@ -4,14 +4,14 @@ state, the damper's exact model and the whole road ahead.
     .venv/bin/python benchmarks/clairvoyant.py [--scenario NAME ...] [--knot MS]
                                                (~4 minutes per scenario on 2 cores)
 
-``ceiling.py`` bounds what *laws* of the true states can do. This script drops the law and
+``ceiling.py`` tries laws of the true states. This script drops the law and
 optimises the current itself, on the plant, for the bench's seeded ride: one level per
 knot (default 5 ms; the W-Box and the damper answer in < 15 ms), 0 to 2 A (the W-Box's
 whole range; the coil's 1 A continuous rating is *not* enforced, so the figure is
 generous). The price of a plan is the bench's own index — Σ Wk(a_saddle)² over the ride —
 plus a price on the depth inside a bump stop far above any comfort gain, so that no plan
 buys comfort with bottom-outs; on the pedalling scenario it is the energy the damper
-dissipates (the bob energy). Two optimisers:
+dissipates (the bob energy). Three controllers:
 
 - ``polish``: L-BFGS-B on every knot of the whole ride at once (bounds 0-2 A), the gradient
   by one-sided differences, each knot's change ridden for 1.5 s from its snapshot of the
@@ -50,7 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emulator.plant import integrator, layout as L  # noqa: E402
 from emulator.plant.jit import parallel_kernel  # noqa: E402
-from emulator.plant.simulation import Plant, ride_inputs, simulate  # noqa: E402
+from emulator.plant.simulation import TICK_S, Plant, ride_inputs, simulate  # noqa: E402
 from tools import metrics, scenarios  # noqa: E402
 from tools.bench import SETTLE_S  # noqa: E402
 
@@ -67,6 +67,7 @@ STEP_A = 0.05
 POLISH_ITERATIONS = 150
 CURRENTS = (0.0, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0)
 SNAP_COST, SNAP_DEPTH, SNAP_ENTRIES, SNAP_STOP = range(4)
+REPLAN_TICKS = 20              # the causal controller plans afresh every 20 ms
 
 
 @register_jitable
@@ -217,11 +218,12 @@ class Optimiser:
         u[seen + 1:, L.RR], u[seen + 1:, L.RRD] = u[seen, L.RR], 0.0
         return u
 
-    def causal(self, horizon_knots, every_knots=4, iterations=8):
+    def causal(self, horizon_knots, iterations=8):
         """Receding horizon on what a causal controller with perfect sensors can know: the
-        true state and ``foreseen`` inputs. Every ``every_knots`` knots the plan for the next
+        true state and ``foreseen`` inputs. Every REPLAN_TICKS the plan for the next
         ``horizon_knots`` is polished on the foreseen inputs (from the last plan, shifted),
-        and its first ``every_knots`` levels ride the true road."""
+        and its first REPLAN_TICKS ride the true road."""
+        every_knots = max(1, REPLAN_TICKS // self.knot)
         state = self.rest
         plan = np.zeros(horizon_knots)
         chosen = np.empty(self.knots)
@@ -289,7 +291,7 @@ def main(argv=None):
     key = {False: "wk_rms_saddle_ms2", True: "bob_energy_j"}
     for sc in scenarios.pick(a.scenario):
         seconds = a.seconds or sc.duration_s
-        ticks = int(round(seconds / 1e-3))
+        ticks = int(round(seconds / TICK_S))
         t0 = time.perf_counter()
         opt = Optimiser(sc, seconds, sc.pedalling, a.plans, a.rounds, a.horizon, a.knot)
         if a.blind:
@@ -309,7 +311,7 @@ def main(argv=None):
         best = passive[j]
         cells = []
         for (name, plan), r in zip(plans.items(), res[len(CURRENTS):]):
-            rms_a = float(np.sqrt(np.mean(per_tick(plan, a.knot, ticks)[round(SETTLE_S / 1e-3):] ** 2)))
+            rms_a = float(np.sqrt(np.mean(per_tick(plan, a.knot, ticks)[round(SETTLE_S / TICK_S):] ** 2)))
             cells.append(f"{name} {r[k]:.3f} ({r[k] / best[k] - 1:+.1%}, {r['bottom_outs']} bottom-outs, "
                          f"rms {rms_a:.2f} A)")
         print(f"{sc.name}: {k} at 0 A {passive[0][k]:.3f}, best passive {CURRENTS[j]:g} A {best[k]:.3f} "
