@@ -28,8 +28,8 @@ dissipates (the bob energy). Three controllers:
   preview (``--blind``) it is worse than passive (+27.6 % on iso-d-5): planning on a road
   held still is certainty equivalence, and the road does not hold still.
 
-The chosen currents are replayed from rest with ``simulate`` (an independent run) and
-scored with ``tools.metrics.indices``, beside the best constant current of a sweep (the
+The chosen currents are replayed from rest by ``ceiling.ride`` (``simulate``: an independent
+run) and scored with ``tools.metrics.indices``, beside the best constant current of a sweep (the
 best passive setting, on the same plant). What this is not: a proof (an optimiser can miss
 a better plan) but the strongest controller we can build, and more than any causal one can
 know. Measured on iso-c-5: the finer the knot, the better (20, 10, 5, 2 ms: −16.0, −20.3,
@@ -50,7 +50,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emulator.plant import integrator, layout as L  # noqa: E402
 from emulator.plant.jit import parallel_kernel  # noqa: E402
-from emulator.plant.simulation import TICK_S, Plant, ride_inputs, simulate  # noqa: E402
+from benchmarks.ceiling import ride  # noqa: E402
+from emulator.plant.simulation import TICK_S, Plant, ride_inputs  # noqa: E402
 from tools import metrics, scenarios  # noqa: E402
 from tools.bench import SETTLE_S  # noqa: E402
 
@@ -238,16 +239,17 @@ class Optimiser:
 
 
 def score(scenario, seconds, amps_per_tick):
-    """Replay currents (N bikes × ticks, A) from rest with ``simulate``: the indices per bike."""
-    n = amps_per_tick.shape[0]
-    plant = Plant(n=n)
-    volts = amps_per_tick / plant.P[0, L.P_DRV_GAIN]
-    _, obs, states = simulate(plant, scenario.ride(), seconds,
-                              cmd=lambda k, o: volts[:, min(k, volts.shape[1] - 1)])
-    settle = round(SETTLE_S / plant.tick_s)
-    p = plant.P[0]
-    return [metrics.indices(obs[settle:, j], states[[settle, -1], j], 1.0 / plant.tick_s, p[L.P_TRAVEL_F],
-                            p[L.P_TRAVEL_R], p[L.P_BS_ENGAGE], scenario.pedalling) for j in range(n)]
+    """Replay currents (N bikes × ticks, A) from rest (``ceiling.ride``): the indices per bike."""
+    last = amps_per_tick.shape[1] - 1
+
+    def command(plant):
+        volts = amps_per_tick / plant.P[0, L.P_DRV_GAIN]
+        return lambda k, obs: volts[:, min(k, last)]
+
+    obs, states, fs = ride(scenario.name, amps_per_tick.shape[0], command, seconds)
+    p = Plant().P[0]
+    return [metrics.indices(obs[:, j], states[[0, -1], j], fs, p[L.P_TRAVEL_F], p[L.P_TRAVEL_R],
+                            p[L.P_BS_ENGAGE], scenario.pedalling) for j in range(obs.shape[1])]
 
 
 def per_tick(plan, knot, ticks):

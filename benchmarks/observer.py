@@ -1,6 +1,6 @@
 """How much of the strut's motion the board's sensors reveal: the best linear estimate.
 
-    .venv/bin/python benchmarks/observer.py            (~10 s)
+    .venv/bin/python benchmarks/observer.py            (~3 s)
 
 Semi-active laws need the strut's extension x and rate v (skyhook, groundhook and balance
 all switch on the sign of v), and the firmware has only the eight ADC channels of the
@@ -37,6 +37,7 @@ NAMES = ("x", "v", "v4", "phi_rate", "v3", "v2")
 LEVELS = (0, 400, 800, 1600, 3200)      # DAC codes: 0, 0.2, 0.4, 0.8, 1.6 A
 HOLD_TICKS = 50
 SETTLE = 500
+SECONDS = 8.0       # per ride: 15 000 fitted ticks for 299 weights (3 s rides overfit: v corr 0.06)
 HIGH_PASS_HZ = 0.6
 LAGS = (range(16), range(0, 100, 10), range(0, 200, 20))
 
@@ -82,19 +83,15 @@ def regressors(codes, dac):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=8.0, help="length of each ride")
-    a = ap.parse_args(argv)
-    if not a.seconds >= 2.0:
-        ap.error("--seconds must be at least 2")
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     for road_class in ("C", "D"):
-        fits = [record(road_class, seed, a.seconds) for seed in (101, 102)]
+        fits = [record(road_class, seed, SECONDS) for seed in (101, 102)]
         X = np.vstack([regressors(c, d)[0][SETTLE:] for c, d, _ in fits])
         Y = np.vstack([f[:, SETTLE:].T for _, _, f in fits])
         mu, sd = X.mean(axis=0), X.std(axis=0)
         mu[-1], sd[-1] = 0.0, 1.0                     # the constant column
         W = np.linalg.lstsq((X - mu) / np.maximum(sd, 1e-12), Y, rcond=None)[0]
-        codes, dac, truth = record(road_class, 103, a.seconds)
+        codes, dac, truth = record(road_class, 103, SECONDS)
         Xt, vel = regressors(codes, dac)
         est = (((Xt - mu) / np.maximum(sd, 1e-12)) @ W)[SETTLE:]
         truth = truth[:, SETTLE:]
