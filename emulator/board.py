@@ -54,10 +54,11 @@ def _analog(S, P, chunk, k, sub, cmd, h, work, obs, sens, noise, row, codes):
 class _Adc:
     def __init__(self, board):
         self._b = board
+        self._scan_s = board.ads.frame_time_s(len(SCAN_TX))
 
     def scan(self):
         b = self._b
-        b.bus_time(b.ads.frame_time_s(len(SCAN_TX)))
+        b.bus_time(self._scan_s)
         return decode(b.ads.transaction(SCAN_TX), SCAN_FRAMES)
 
     def read(self, channel):
@@ -223,7 +224,8 @@ class EmulatedBoard:
         self._g = self.plant.P[0, L.P_G]
         obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
         self.sensors.settle(obs[0], self.plant.S[0, L.PHI], self._g)
-        self.ads.set_inputs(self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g).tolist())
+        self._volts = self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g)
+        self.ads.set_inputs(self._volts)
         self.nvm = _Nvm(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
         self.dataflash = _DataFlash(self)
@@ -235,7 +237,6 @@ class EmulatedBoard:
         self.timer_ticks = 0
         self.frames = 0
         self._chunk = None
-        self._chunk_k = 0
         self.sensor_faults = {}
         self._entry = None
         self._work = integrator.scratch()
@@ -246,6 +247,7 @@ class EmulatedBoard:
         """The Timer B period frames advance by (a rabbit.TickPeriod)."""
         self.period = period
         self._period_s, self._period_cycles = period.seconds, period.cycles
+        self._chunk_k = INPUT_CHUNK_TICKS       # the plant's inputs are sampled anew
 
     def now(self):
         """Simulated time (s): the current frame's start plus bus time spent in it."""
@@ -311,34 +313,35 @@ class EmulatedBoard:
         return late
 
     def _analog_period(self):
+        """One Timer B period of the analog side: the plant, the sensors, the ADC's inputs
+        and the UART's line."""
+        k = self._chunk_k
+        if k == INPUT_CHUNK_TICKS:
+            k = self._sample_inputs()
+        self._chunk_k = k + 1
         plant, sensors = self.plant, self.sensors
-        chunk, k = self._frame_inputs()
         noise, row = sensors.noise_block()
-        _analog(plant.S, plant.P, chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
+        _analog(plant.S, plant.P, self._chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
                 self._work, plant.obs, sensors.sens, noise, row, self._codes)
-        vin = sensors.sens[memsic.VOLTS].tolist()
         if self.sensor_faults:
-            for ch, fault in self.sensor_faults.items():
-                vin[ch] = fault if fault is not None else self.ads.vin[ch]
+            vin = self._volts.tolist()
+            for ch, volts in self.sensor_faults.items():
+                vin[ch] = volts
             self.ads.set_inputs(vin)
         else:
-            self.ads.set_inputs(vin, self._codes.tolist())
+            self.ads.set_inputs(self._volts, self._codes.tolist())
         self.uart.advance(self._period_s)
         self.cycles += self._period_cycles
 
-    def _frame_inputs(self):
-        """This frame's plant inputs, computed a chunk of frames at a time."""
-        sub = self.plant.substeps
-        if self._chunk is None or self._chunk_k == INPUT_CHUNK_TICKS or \
-                self.plant.tick_s != self._period_s:
-            self.plant.tick_s = self._period_s
-            self.plant.h = self._period_s / sub
-            self._chunk = ride_inputs(self.plant, _Shifted(self.ride, self.cycles / PERCLK_HZ),
-                                      INPUT_CHUNK_TICKS)
-            self._chunk_k = 0
-        k = self._chunk_k
-        self._chunk_k = k + 1
-        return self._chunk, k
+    def _sample_inputs(self):
+        """The plant's inputs for the next INPUT_CHUNK_TICKS periods, sampled at the present
+        period from now on; returns the chunk's first index."""
+        plant = self.plant
+        plant.tick_s = self._period_s
+        plant.h = self._period_s / plant.substeps
+        self._chunk = ride_inputs(plant, _Shifted(self.ride, self.cycles / PERCLK_HZ),
+                                  INPUT_CHUNK_TICKS)
+        return 0
 
     # --- what a person at the bench sees and does ------------------------------------------
     def inject_fault(self, channel, kind):
@@ -348,7 +351,7 @@ class EmulatedBoard:
         if kind is None:
             self.sensor_faults.pop(channel, None)
         elif kind == "stuck":
-            self.sensor_faults[channel] = None
+            self.sensor_faults[channel] = float(self.ads.vin[channel])
         elif kind in ("disconnected", "railed"):
             self.sensor_faults[channel] = 0.0 if kind == "disconnected" else 5.0
         else:

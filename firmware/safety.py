@@ -15,6 +15,8 @@ Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are cli
 2000 mA, and a running mean of I² (time constant 2^13 ticks ≈ 8 s) above (1 A)² limits
 the command to 1000 mA until it falls below (0.9 A)².
 """
+from operator import eq
+
 RAIL = 32000
 IMPLAUSIBLE = 12000
 IN_RANGE = 9400             # ≈ 2.3 g: below saturation, where a live sensor always moves
@@ -49,18 +51,21 @@ class SensorMonitor:
         else:
             faults |= self._out_of_range(codes)
         last, same = self.last, self.same
-        for ch in range(8):
-            c = codes[ch]
-            if c == last[ch]:          # rare while the sensor lives: its noise moves the code
-                d = c - self.zero[ch]
-                if -IN_RANGE < d < IN_RANGE:
-                    same[ch] += 1
-                    if same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
-                        faults |= FAULT_STUCK | (1 << ch)
-                else:
+        if any(map(eq, codes, last)):   # rare while the sensors live: their noise moves the codes
+            for ch in range(8):
+                c = codes[ch]
+                if c == last[ch]:
+                    d = c - self.zero[ch]
+                    if -IN_RANGE < d < IN_RANGE:
+                        same[ch] += 1
+                        if same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
+                            faults |= FAULT_STUCK | (1 << ch)
+                    else:
+                        same[ch] = 0
+                elif same[ch]:
                     same[ch] = 0
-            elif same[ch]:
-                same[ch] = 0
+        elif same != _CLEAR:
+            self.same = list(_CLEAR)
         self.last = codes            # a fresh list every tick (the ADC driver makes it)
         self.faults = faults
         return faults == 0

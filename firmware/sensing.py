@@ -11,7 +11,8 @@ Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
    section of the DF-I biquad in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
    the saddle (sprung, ≤ 5 Hz) does not need it.
 3. high-pass 2^−8 (0.62 Hz at 1 kHz) against sensor drift, then a leaky integrator
-   (2^−9) to absolute vertical velocity: sprung (saddle), front and rear unsprung.
+   (2^−9) to absolute vertical velocity: sprung (saddle) and rear unsprung (the only
+   damper the board drives is the rear one, so no law asks for the fork's velocity).
 4. the rear strut's relative velocity, frame minus wheel (positive = extending).
 """
 import hal
@@ -55,7 +56,7 @@ def lead_lag(tick_hz):
 class Signals:
     """This tick's estimates, updated in place by ``Pipeline.step``."""
     __slots__ = ("a_saddle", "a_front", "a_rear", "a_bars", "a_front_raw", "a_rear_raw",
-                 "v_saddle", "v_front", "v_rear", "v_rel")
+                 "v_saddle", "v_rear", "v_rel")
 
     def __init__(self):
         for name in self.__slots__:
@@ -68,8 +69,9 @@ class Pipeline:
         dt_q = dt_multiplier(period_ns)
         lead = lead_lag(tick_hz)
         self.lead_front, self.lead_rear = Biquad(*lead, q=LEAD_Q), Biquad(*lead, q=LEAD_Q)
-        self.hp = [HighPass(HP_SHIFT) for _ in range(3)]
-        self.vel = [LeakyIntegrator(LEAK_SHIFT, dt_q) for _ in range(3)]
+        self.hp_saddle, self.hp_rear = HighPass(HP_SHIFT), HighPass(HP_SHIFT)
+        self.vel_saddle = LeakyIntegrator(LEAK_SHIFT, dt_q)
+        self.vel_rear = LeakyIntegrator(LEAK_SHIFT, dt_q)
         self.signals = Signals()
 
     def accel(self, codes, ch):
@@ -90,9 +92,7 @@ class Pipeline:
         a_r = self._lead(self.lead_rear, s.a_rear_raw)
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
         s.a_bars = self.accel(codes, hal.CH_BARS_Z)
-        hp, vel = self.hp, self.vel
-        s.v_saddle = vel[0].step(hp[0].step(a_s))
-        s.v_front = vel[1].step(hp[1].step(a_f))
-        s.v_rear = vel[2].step(hp[2].step(a_r))
-        s.v_rel = s.v_saddle - s.v_rear
+        s.v_saddle = v_s = self.vel_saddle.step(self.hp_saddle.step(a_s))
+        s.v_rear = v_r = self.vel_rear.step(self.hp_rear.step(a_r))
+        s.v_rel = v_s - v_r
         return s

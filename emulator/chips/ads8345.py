@@ -21,6 +21,8 @@ modelled as conversions: that frame's data bytes read 0x00 (``unsupported`` coun
 Never raises.
 """
 import math
+import struct
+from operator import itemgetter
 
 import numpy as np
 from numba.extending import register_jitable
@@ -82,20 +84,21 @@ class ADS8345:
             if len(self._plans) > 64:
                 self._plans.clear()
             frames = self._plan(bytes(tx))
-            whole = all(neg < 0 and ok and i + 3 < len(tx) for i, _, neg, ok in frames)
-            plan = self._plans[tx] = (frames, tuple((8 * (len(tx) - i - 4) + 7, pos)
-                                                    for i, pos, _, _ in frames) if whole else None)
-        frames, shifts = plan
+            whole = frames and all(neg < 0 and ok and i + 3 < len(tx) for i, _, neg, ok in frames)
+            plan = self._plans[tx] = (frames, (layout(len(tx), tuple(f[0] for f in frames)),
+                                               itemgetter(*(f[1] for f in frames)),
+                                               len(frames) == 1) if whole else None)
+        frames, fast = plan
         n = len(tx)
         codes = self._codes
-        if shifts is not None and codes is not None:
-            # every frame single-ended and whole, results at hand: the 16 result bits of a
-            # frame start at bit 6 of its second byte, so DOUT is one integer
-            out = 0
-            for shift, pos in shifts:
-                out |= (codes[pos] & 0xFFFF) << shift
-            self.conversions += len(shifts)
-            return out.to_bytes(n, "big")
+        if fast is not None and codes is not None:
+            # every frame single-ended and whole, results at hand: DOUT is the results
+            # packed where the frames' result bytes are, one clock late (the BUSY bit)
+            results, channels, single = fast
+            picked = channels(codes)
+            self.conversions += len(frames)
+            packed = results.pack(picked) if single else results.pack(*picked)
+            return (int.from_bytes(packed, "big") >> 1).to_bytes(n, "big")
         out = bytearray(n)
         for i, pos, neg, supported in frames:
             if n < i + 2:
@@ -126,10 +129,30 @@ def convert(volts, vref, com, codes):
         codes[ch] = -32768 if c < -32768 else 32767 if c > 32767 else int(c)
 
 
+def layout(nbytes, frame_starts):
+    """The frames' 16-bit results as big-endian words at their second and third bytes (a
+    ``struct.Struct`` of nbytes): DOUT one bit earlier, i.e. the bytes of DOUT·2."""
+    key = (nbytes, frame_starts)
+    found = _LAYOUTS.get(key)
+    if found is None:
+        fmt, pos = ">", 0
+        for start in frame_starts:
+            if start < pos:
+                raise ValueError(f"frames at {frame_starts} overlap")
+            fmt += f"{start + 1 - pos}xh"
+            pos = start + 3
+        found = _LAYOUTS[key] = struct.Struct(fmt + f"{max(0, nbytes - pos)}x")
+    return found
+
+
+_LAYOUTS = {}
+
+
 def decode(rx, frame_starts):
     """Signed results from a transaction's DOUT bytes: D15-D9, D8-D1, then D0 in bit 7 of
-    the byte after the frame — 16 consecutive bits from bit 6 of the frame's second byte.
-    Used by the board's SPI driver."""
+    the byte after the frame — 16 consecutive bits from bit 6 of the frame's second byte,
+    a big-endian word once DOUT is shifted left by its BUSY clock. Used by the board's SPI
+    driver."""
     n = len(rx)
-    r = int.from_bytes(rx, "big")
-    return [(((r >> (8 * (n - i - 4) + 7)) & 0xFFFF) ^ 0x8000) - 0x8000 for i in frame_starts]
+    words = ((int.from_bytes(rx, "big") << 1) & ((1 << 8 * n) - 1)).to_bytes(n, "big")
+    return list(layout(n, frame_starts).unpack_from(words))

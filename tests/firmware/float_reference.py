@@ -34,11 +34,10 @@ def pipeline(codes, offsets, period_s=1.000434e-3, tick_hz=1000):
     a_s = accel(hal.CH_SADDLE_Z)
     a_f = signal.lfilter(b, a, accel(hal.CH_FRONT_Z))
     a_r = signal.lfilter(b, a, accel(hal.CH_REAR_Z))
-    v_s, v_f, v_r = velocity(a_s), velocity(a_f), velocity(a_r)
+    v_s, v_r = velocity(a_s), velocity(a_r)
     return {"a_saddle": a_s, "a_front": a_f, "a_rear": a_r, "a_bars": accel(hal.CH_BARS_Z),
             "a_front_raw": accel(hal.CH_FRONT_Z), "a_rear_raw": accel(hal.CH_REAR_Z),
-            "v_saddle": v_s, "v_front": v_f,
-            "v_rear": v_r, "v_rel": v_s - v_r}
+            "v_saddle": v_s, "v_rear": v_r, "v_rel": v_s - v_r}
 
 
 def skyhook(s, p):
