@@ -20,7 +20,7 @@ import numpy as np
 
 import hal
 from emulator.chips import ads8345
-from emulator.chips.ads8345 import ADS8345, CONTROL, decode
+from emulator.chips.ads8345 import ADS8345, CONTROL, decode, layout, results
 from emulator.chips.at45db642d import AT45DB642D
 from emulator.chips.dac7513 import DAC7513, word
 from emulator.chips.hd44780 import HD44780, ROW_BASE
@@ -55,11 +55,12 @@ class _Adc:
     def __init__(self, board):
         self._b = board
         self._scan_s = board.ads.frame_time_s(len(SCAN_TX))
+        self._scan_words = layout(len(SCAN_TX), SCAN_FRAMES)
 
     def scan(self):
         b = self._b
         b.bus_time(self._scan_s)
-        return decode(b.ads.transaction(SCAN_TX), SCAN_FRAMES)
+        return results(b.ads.transaction(SCAN_TX), self._scan_words)
 
     def read(self, channel):
         b = self._b

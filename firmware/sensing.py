@@ -8,7 +8,7 @@ Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
 2. thermal-lag compensation on the unsprung sites (the uncompensated values are kept too) (front and rear axle), where the wheel
    hop (~30 Hz) is as fast as the sensor: the lead-lag (1 + s/ωs)/(1 + s/ωp), ωs = 2π·30 Hz
    (the sensor's pole), ωp = 2π·150 Hz, by the bilinear transform, as a first-order
-   section of the DF-I biquad in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
+   DF-I section (``first_order.Section``) in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
    the saddle (sprung, ≤ 5 Hz) does not need it.
 3. high-pass 2^−8 (0.62 Hz at 1 kHz) against sensor drift, then a leaky integrator
    (2^−9) to absolute vertical velocity: sprung (saddle) and rear unsprung (the only
@@ -16,8 +16,7 @@ Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
 4. the rear strut's relative velocity, frame minus wheel (positive = extending).
 """
 import hal
-from firmware.dsp.biquad import Biquad
-from firmware.dsp.first_order import HighPass
+from firmware.dsp.first_order import HighPass, Section
 from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
 from firmware.fixed import i32, sat16
 
@@ -34,7 +33,7 @@ LEAD_IN_SHIFT = 2
 
 
 def lead_lag(tick_hz):
-    """Q12 (b0, b1, 0, a1, 0) of (1 + s/ωs)/(1 + s/ωp) by the bilinear transform at tick_hz.
+    """Q12 (b0, b1, a1) of (1 + s/ωs)/(1 + s/ωp) by the bilinear transform at tick_hz.
 
     With s = 2·fs·(1 − z⁻¹)/(1 + z⁻¹) and ω = 2π·f, 2·fs/ω = fs/(π·f) =: T:
     b0 = (1 + Ts)/(1 + Tp), b1 = (1 − Ts)/(1 + Tp), a1 = (1 − Tp)/(1 + Tp).
@@ -50,7 +49,7 @@ def lead_lag(tick_hz):
     b0 = qn((ts_den + ts_num) * tp_den)
     b1 = qn((ts_den - ts_num) * tp_den)
     a1 = qn((tp_den - tp_num) * ts_den)
-    return b0, b1, 0, a1, 0
+    return b0, b1, a1
 
 
 class Signals:
@@ -68,7 +67,7 @@ class Pipeline:
         self.offsets = list(offsets)
         dt_q = dt_multiplier(period_ns)
         lead = lead_lag(tick_hz)
-        self.lead_front, self.lead_rear = Biquad(*lead, q=LEAD_Q), Biquad(*lead, q=LEAD_Q)
+        self.lead_front, self.lead_rear = Section(*lead, q=LEAD_Q), Section(*lead, q=LEAD_Q)
         self.hp_saddle, self.hp_rear = HighPass(HP_SHIFT), HighPass(HP_SHIFT)
         self.vel_saddle = LeakyIntegrator(LEAK_SHIFT, dt_q)
         self.vel_rear = LeakyIntegrator(LEAK_SHIFT, dt_q)

@@ -92,6 +92,7 @@ class Recording:
         self.obs = np.empty((self.ticks, L.NOUTPUT))
         self.states = np.empty((2, L.NSTATE))
         self.frames = 0
+        self._now = board.plant.obs[0]          # the plant's observables, updated in place
         if self.settle == 0:
             self.states[0] = board.plant.S[0]
 
@@ -103,13 +104,12 @@ class Recording:
         k = self.frames
         if k >= self.ticks:
             return
-        plant = self.board.plant
-        self.obs[k] = plant.obs[0]
+        self.obs[k] = self._now
         self.frames = k + 1
         if self.frames == self.settle:
-            self.states[0] = plant.S[0]
+            self.states[0] = self.board.plant.S[0]
         if self.frames == self.ticks:
-            self.states[1] = plant.S[0]
+            self.states[1] = self.board.plant.S[0]
 
     def indices(self):
         p = self.board.plant.P[0]

@@ -150,9 +150,13 @@ _LAYOUTS = {}
 
 def decode(rx, frame_starts):
     """Signed results from a transaction's DOUT bytes: D15-D9, D8-D1, then D0 in bit 7 of
-    the byte after the frame — 16 consecutive bits from bit 6 of the frame's second byte,
-    a big-endian word once DOUT is shifted left by its BUSY clock. Used by the board's SPI
-    driver."""
+    the byte after the frame — 16 consecutive bits from bit 6 of the frame's second byte."""
+    return results(rx, layout(len(rx), frame_starts))
+
+
+def results(rx, words):
+    """The signed results in DOUT bytes rx at a ``layout``'s words: DOUT shifted left by
+    its BUSY clock (into n + 1 bytes, the first holding the bit shifted out) puts each
+    result in a big-endian word. What the board's SPI driver uses, its layout made once."""
     n = len(rx)
-    words = ((int.from_bytes(rx, "big") << 1) & ((1 << 8 * n) - 1)).to_bytes(n, "big")
-    return list(layout(n, frame_starts).unpack_from(words))
+    return list(words.unpack_from((int.from_bytes(rx, "big") << 1).to_bytes(n + 1, "big"), 1))

@@ -19,8 +19,7 @@ PD_OHM = {PD_1K: 1e3, PD_100K: 100e3}
 
 def word(code, power_down=PD_NORMAL):
     """The 16-bit word for a code and a power-down mode, as two bytes, MSB first."""
-    w = ((power_down & 0b11) << 12) | (code & 0xFFF)
-    return bytes((w >> 8, w & 0xFF))
+    return (((power_down & 0b11) << 12) | (code & 0xFFF)).to_bytes(2, "big")
 
 
 class DAC7513:

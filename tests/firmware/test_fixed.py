@@ -9,9 +9,9 @@ from hypothesis import given, strategies as st
 from scipy import signal
 
 from firmware import fixed
-from firmware.dsp.biquad import Biquad
-from firmware.dsp.first_order import FRAC, HighPass, LowPass
+from firmware.dsp.first_order import FRAC, HighPass, LowPass, Section
 from firmware.dsp.integrator import VEL_FRAC, LeakyIntegrator, dt_multiplier
+from firmware.sensing import lead_lag
 
 int16 = st.integers(fixed.INT16_MIN, fixed.INT16_MAX)
 
@@ -49,42 +49,48 @@ def test_q_constants():
     assert fixed.q(-1, 2, 14) == -8192
 
 
-def butterworth_q14(fc, fs):
-    b, a = signal.butter(2, fc / (fs / 2))
-    return [round(c * 2 ** 14) for c in (*b, *a[1:])], (b, a)
+def lead_lag_q12():
+    """The sensing lead-lag, designed in float by scipy (30 Hz zero, 150 Hz pole at 1 kHz)."""
+    b, a = signal.bilinear([1 / (2 * np.pi * 30), 1], [1 / (2 * np.pi * 150), 1], 1000)
+    return [round(c * 2 ** 12) for c in (*b, a[1])], (b, a)
 
 
-@given(st.lists(int16, min_size=1, max_size=200))
-def test_biquad_step_is_exact(xs):
-    coeffs, _ = butterworth_q14(30.0, 1000.0)
-    bq = Biquad(*coeffs)
-    b0, b1, b2, a1, a2 = (Fraction(c) for c in coeffs)
-    x1 = x2 = y1 = y2 = 0
+def test_lead_lag_coefficients_are_the_float_design_rounded():
+    assert list(lead_lag(1000)) == lead_lag_q12()[0]
+
+
+@given(st.lists(int16, min_size=1, max_size=200),
+       st.tuples(int16, int16, st.integers(-16000, 16000)))
+def test_section_step_is_exact(xs, coeffs):
+    sec = Section(*coeffs)
+    b0, b1, a1 = (Fraction(c) for c in coeffs)
+    x1 = y1 = 0
     for x in xs:
-        acc = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+        acc = b0 * x + b1 * x1 - a1 * y1
         want = max(-32768, min(32767, round_half_up(acc / 2 ** 14)))
-        assert bq.step(x) == want
-        x2, x1, y2, y1 = x1, x, y1, want
+        if not fixed.INT32_MIN <= acc <= fixed.INT32_MAX:
+            return                      # the checking mode's business, tested below
+        assert sec.step(x) == want
+        x1, y1 = x, want
 
 
-def test_biquad_tracks_its_float_design():
-    coeffs, (b, a) = butterworth_q14(30.0, 1000.0)
-    x = (np.random.default_rng(1).normal(0, 6000, 5000)).clip(-32768, 32767).astype(int)
-    bq = Biquad(*coeffs)
-    got = np.array([bq.step(int(v)) for v in x])
+def test_section_tracks_its_float_design():
+    coeffs, (b, a) = lead_lag_q12()
+    x = (np.random.default_rng(1).normal(0, 2000, 5000)).clip(-8000, 8000).astype(int)
+    sec = Section(*coeffs, q=12)
+    got = np.array([sec.step(int(v)) for v in x])
     want = signal.lfilter(b, a, x)
-    # coefficient quantization (2^-14) and output rounding: within 0.5 % of full scale
+    # coefficient quantization (2^-12) and output rounding: within 0.5 % of full scale
     assert np.abs(got - want).max() < 0.005 * 32768
 
 
 def test_checking_mode_catches_an_accumulator_overflow():
-    bq = Biquad(32767, 32767, 32767, 0, 0)
-    bq.step(32767)
-    bq.step(32767)
+    sec = Section(32767, 32767, -32768)
     with pytest.raises(fixed.WidthError):
-        bq.step(32767)
+        for _ in range(3):
+            sec.step(32767)
     fixed.checking(False)
-    quiet = Biquad(32767, 32767, 32767, 0, 0)
+    quiet = Section(32767, 32767, -32768)
     assert [quiet.step(32767) for _ in range(3)][-1] == 32767   # saturated, no exception
 
 
