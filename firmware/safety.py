@@ -15,6 +15,7 @@ Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are cli
 2000 mA, and a running mean of I² (time constant 2^13 ticks ≈ 8 s) above (1 A)² limits
 the command to 1000 mA until it falls below (0.9 A)².
 """
+from itertools import compress
 from operator import eq
 
 RAIL = 32000
@@ -29,6 +30,7 @@ MAX_MA = 2000
 CONTINUOUS_MA = 1000
 DUTY_SHIFT = 13
 _CLEAR = [0] * 8
+CHANNELS = range(8)
 
 
 class SensorMonitor:
@@ -38,7 +40,7 @@ class SensorMonitor:
     def __init__(self, zero_codes):
         self.zero = list(zero_codes)
         self.last = [None] * 8
-        self.same = [0] * 8
+        self.same = {}
         self.bad = [0] * 8
         self.faults = 0
 
@@ -50,22 +52,15 @@ class SensorMonitor:
                 self.bad = list(_CLEAR)
         else:
             faults |= self._out_of_range(codes)
-        last, same = self.last, self.same
-        if any(map(eq, codes, last)):   # rare while the sensors live: their noise moves the codes
-            for ch in range(8):
-                c = codes[ch]
-                if c == last[ch]:
-                    d = c - self.zero[ch]
-                    if -IN_RANGE < d < IN_RANGE:
-                        same[ch] += 1
-                        if same[ch] >= STUCK_TICKS - 1:   # STUCK_TICKS equal readings
-                            faults |= FAULT_STUCK | (1 << ch)
-                    else:
-                        same[ch] = 0
-                elif same[ch]:
-                    same[ch] = 0
-        elif same != _CLEAR:
-            self.same = list(_CLEAR)
+        counting = {}
+        # a live sensor's noise moves its code every tick: only repeated codes need a look
+        for ch in compress(CHANNELS, map(eq, codes, self.last)):
+            d = codes[ch] - self.zero[ch]
+            if -IN_RANGE < d < IN_RANGE:           # a saturated sensor may hold its code
+                n = counting[ch] = self.same.get(ch, 0) + 1
+                if n >= STUCK_TICKS - 1:           # STUCK_TICKS equal readings
+                    faults |= FAULT_STUCK | (1 << ch)
+        self.same = counting                       # channel → repeats so far, in range
         self.last = codes            # a fresh list every tick (the ADC driver makes it)
         self.faults = faults
         return faults == 0
