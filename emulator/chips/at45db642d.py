@@ -95,6 +95,7 @@ class AT45DB642D:
         self.protect = 0
         self.ignored_busy = 0
         self.ignored = 0
+        self._written = False           # since the last flush: a chip only read syncs nothing
 
     # --- geometry ----------------------------------------------------------------------
     @property
@@ -124,8 +125,12 @@ class AT45DB642D:
         return np.flatnonzero(ops - self._marks.astype(np.int64) > SIBLING_LIMIT).tolist()
 
     def flush(self):
-        self._mem.flush()
-        self._wear.flush()
+        """Write what changed back to the files (msync: it costs a whole 8 MB write-back,
+        so a session that only read the chip skips it)."""
+        if self._written:
+            self._mem.flush()
+            self._wear.flush()
+            self._written = False
 
     # --- the SPI transaction -------------------------------------------------------------
     def transaction(self, tx, now):
@@ -145,6 +150,7 @@ class AT45DB642D:
         if handler is None:
             if tx[:4] == b"\x3d\x2a\x80\xa6":
                 self._config[0] = 1
+                self._written = True
             elif tx[:4] == b"\xc7\x94\x80\x9a":
                 self._erase(range(PAGES), now, T_CHIP_ERASE)
             else:
@@ -163,6 +169,7 @@ class AT45DB642D:
         self._busy_buffer = buffer
 
     def _touch(self, pages, erased):
+        self._written = True
         for p in pages:
             s = sector_of(p)
             self._sector_ops[s] += 1

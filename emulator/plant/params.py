@@ -72,10 +72,20 @@ def names(kind):
     return sorted(p.stem for p in DATA.glob("*.toml") if _read(p).get("kind") == kind)
 
 
+_PARSED = {}
+
+
 def _read(path):
+    """A parameter file's document, parsed once per version of the file (every board
+    builds a plant from the same few files; callers only read the document)."""
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        st = Path(path).stat()
+        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+        doc = _PARSED.get(key)
+        if doc is None:
+            with open(path, "rb") as fh:
+                doc = _PARSED[key] = tomllib.load(fh)
+        return doc
     except OSError as e:
         raise ParamError(f"{path}: cannot read ({e.strerror})") from None
     except tomllib.TOMLDecodeError as e:

@@ -95,5 +95,7 @@ def test_profile_json(capsys):
     assert main(["bench", "--profile", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["realtime_factor"] > 1
+    assert len(doc["realtime_factor_rides"]) == 5
+    assert doc["realtime_factor"] == sorted(doc["realtime_factor_rides"])[2]   # the median
     assert set(doc["breakdown_share"]) == {"plant", "board", "firmware"}
     assert sum(doc["breakdown_share"].values()) == pytest.approx(1.0)
