@@ -8,7 +8,7 @@ import struct
 I16, U16, I32, ENUM = range(4)
 
 STRATEGIES = ("passive-soft", "passive-medium", "passive-firm", "onoff", "skyhook",
-              "skyhook-cont", "groundhook", "hybrid", "preview", "antibob")
+              "skyhook-cont", "groundhook", "hybrid", "preview", "antibob", "clipped-optimal")
 
 
 class Param:
@@ -37,6 +37,10 @@ TABLE = (
     Param(14, "preview_mg", U16, 100, 5000, 1200, "mg", doc="preview: axle acceleration that means a hit"),
     Param(15, "bob_mg", U16, 0, 2000, 6, "mg", doc="anti-bob: pedalling amplitude that firms up"),
     Param(16, "watchdog", U16, 0, 3, 1, "", doc="watchdog timeout index: 0.25/0.5/1/2 s"),
+    Param(17, "co_v_saddle", I16, -5000, 5000, 919, "uA/mm/s", doc="clipped-optimal: gain on frame velocity"),
+    Param(18, "co_v_rel", I16, -5000, 5000, -417, "uA/mm/s", doc="clipped-optimal: gain on strut rate"),
+    Param(19, "co_a_saddle", I16, -3000, 3000, 265, "mA/m/s2", -1, doc="clipped-optimal: gain on saddle acceleration"),
+    Param(20, "co_a_rear", I16, -3000, 3000, -38, "mA/m/s2", -1, doc="clipped-optimal: gain on rear axle acceleration"),
 )
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}
@@ -79,12 +83,22 @@ class Params:
             nvm.write(off, rec)
 
     def load(self, nvm):
-        """Take the first copy whose CRC holds; False (defaults kept) when neither does."""
+        """Take the first copy whose CRC holds; False (defaults kept) when neither does.
+        Rows are only ever appended to the table, so the record of an older firmware (its
+        first n rows) loads too, the newer rows at their defaults: an update keeps the
+        rider's settings."""
         for off in COPY_OFFSETS:
-            magic, crc, *vals = RECORD.unpack(nvm.read(off, RECORD.size))
-            body = struct.pack("<" + "i" * len(TABLE), *vals)
-            if magic == MAGIC and crc == binascii.crc32(body) and all(
-                    p.min <= v <= p.max for p, v in zip(TABLE, vals)):
-                self.values = {p.name: v for p, v in zip(TABLE, vals)}
-                return True
+            raw = nvm.read(off, RECORD.size)
+            magic, crc = struct.unpack_from("<II", raw)
+            if magic != MAGIC:
+                continue
+            for n in range(len(TABLE), 0, -1):
+                body = raw[8:8 + 4 * n]
+                if crc != binascii.crc32(body):
+                    continue
+                vals = struct.unpack("<" + "i" * n, body)
+                if all(p.min <= v <= p.max for p, v in zip(TABLE, vals)):
+                    self.defaults()
+                    self.values.update((p.name, v) for p, v in zip(TABLE, vals))
+                    return True
         return False

@@ -92,6 +92,13 @@ def preview(s, p, period_s=1.000434e-3, hold_s=0.060):
     return np.array(out)
 
 
+def clipped_optimal(s, p):
+    d = ((p["co_v_saddle"] * s["v_saddle"] + p["co_v_rel"] * s["v_rel"]) / 1000
+         + (p["co_a_saddle"] * s["a_saddle"] + p["co_a_rear"] * s["a_rear"]) / 10000)   # mA
+    return np.where(d * s["v_rel"] > 0, np.clip(p["soft_ma"] + np.abs(d), p["soft_ma"], p["firm_ma"]),
+                    p["soft_ma"])
+
+
 def antibob_envelopes(s):
     """The pedalling detector's two envelopes (mm/s²): saddle band 0.6-10 Hz, rear axle
     above ~20 Hz."""
@@ -110,4 +117,4 @@ def antibob(s, p):
 LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),
         "passive-firm": passive("firm_ma"), "onoff": onoff, "skyhook": skyhook,
         "skyhook-cont": skyhook_cont, "groundhook": groundhook, "hybrid": hybrid,
-        "preview": preview, "antibob": antibob}
+        "preview": preview, "antibob": antibob, "clipped-optimal": clipped_optimal}

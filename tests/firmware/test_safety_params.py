@@ -86,6 +86,23 @@ def test_params_bounds_and_two_copy_record():
     assert not r.load(nvm) and r["strategy"] == BY_NAME["strategy"].default
 
 
+def test_a_record_of_an_older_table_keeps_its_values():
+    """An older firmware's record: the magic, a CRC-32 over its 16 values, the values."""
+    import struct
+    import zlib
+    from firmware.params import MAGIC, TABLE
+    old = [p.default for p in TABLE[:16]]
+    old[2] = 150                                   # soft_ma, tuned by the rider
+    body = struct.pack("<16i", *old)
+    nvm = RamNvm()
+    nvm.write(COPY_OFFSETS[0], struct.pack("<II", MAGIC, zlib.crc32(body)) + body)
+    q = Params()
+    assert q.load(nvm) and q["soft_ma"] == 150
+    assert q["co_v_saddle"] == BY_NAME["co_v_saddle"].default
+    nvm.data[COPY_OFFSETS[0] + 8 + 4 * 5] ^= 0x01   # one bit of firm_ma flipped: no prefix holds
+    assert not Params().load(nvm)
+
+
 def test_calibration_record_round_trip_and_corruption():
     nvm = RamNvm()
     assert calibration.load(nvm) is None

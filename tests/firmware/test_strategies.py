@@ -15,6 +15,7 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, strategies as st
 
 import float_reference as ref
 from emulator.board import EmulatedBoard
@@ -23,8 +24,8 @@ from emulator.plant.rider import Pedalling
 from emulator.plant.road import HalfSineBump, Iso8608
 from firmware import control, fixed
 from firmware.calibration import Calibration
-from firmware.params import STRATEGIES, Params
-from firmware.sensing import Pipeline
+from firmware.params import BY_NAME, STRATEGIES, Params
+from firmware.sensing import Pipeline, Signals
 
 PERIOD_NS = 1_000_434
 RIDES = {
@@ -106,7 +107,8 @@ USES = {"passive-soft": (), "passive-medium": (), "passive-firm": (), "onoff": (
         "skyhook": ("v_saddle", "v_rel"), "skyhook-cont": ("v_saddle", "v_rel"),
         "groundhook": ("v_rear", "v_rel"), "hybrid": ("v_saddle", "v_rear", "v_rel"),
         "preview": ("a_front", "v_saddle", "v_rel"),
-        "antibob": ("env_bob", "env_road", "v_saddle", "v_rel")}
+        "antibob": ("env_bob", "env_road", "v_saddle", "v_rel"),
+        "clipped-optimal": ("v_saddle", "v_rel", "a_saddle", "a_rear")}
 
 
 def variants(x, b):
@@ -154,3 +156,25 @@ def test_antibob_envelopes_within_their_bound(traces, ride):
     want = ref.antibob_envelopes(ref.pipeline(codes, offsets))
     for k, v in want.items():
         assert np.abs(np.array(got[k]) - v).max() <= 0.03 * np.abs(v).max() + 15, k
+
+
+@given(st.integers(-4096, 4096), st.integers(-4096, 4096), st.integers(-170_000, 170_000),
+       st.integers(-131_072, 131_072), st.sampled_from((-1, 1)), st.sampled_from((-1, 1)))
+def test_clipped_optimal_fits_int32_at_every_gain_bound(v_s, v_r, a_s, a_r, sign_v, sign_a):
+    """The pipeline's output ranges (velocities from ±2^31 / 2^19, the saddle from ±65535
+    codes of offset, the axle from the section's int16·4) at the table's extreme gains."""
+    p = Params()
+    for name, sign in (("co_v_saddle", sign_v), ("co_v_rel", -sign_v), ("co_a_saddle", sign_a),
+                       ("co_a_rear", -sign_a)):
+        p.set(name, BY_NAME[name].max if sign > 0 else BY_NAME[name].min)
+    p.set("firm_ma", 2000)
+    s = Signals()
+    s.v_saddle, s.v_rear, s.v_rel, s.a_saddle, s.a_rear = v_s, v_r, v_s - v_r, a_s, a_r
+    was = fixed.checking(True)
+    try:
+        ma = control.make("clipped-optimal", p, PERIOD_NS).command(s)
+    finally:
+        fixed.checking(was)
+    assert p["soft_ma"] <= ma <= 2000
+    want = ref.clipped_optimal({k: np.array([getattr(s, k)]) for k in Signals.__slots__}, p.values)[0]
+    assert abs(ma - want) <= 1
