@@ -1,15 +1,16 @@
 """The sensor pipeline: ADC codes → accelerations → band-limited velocities.
 
-Units (integers): acceleration in mm/s² (int32), velocity in µm/s (int32).
+Units (integers): acceleration in mm/s² (int32), velocity in mm/s (int32).
 
 1. code → acceleration: a = (code − offset)·K / 2^12 with K = 9807·2^12 / 4089 (mm/s² per
    code, Q12: 4089 codes per g, hal.ACCEL_CODES_PER_G); gravity removed from the vertical
    axes by subtracting 9807 mm/s² (calibration made them read exactly 1 g at rest).
-2. thermal-lag compensation on the unsprung sites (the uncompensated values are kept too) (front and rear axle), where the wheel
-   hop (~30 Hz) is as fast as the sensor: the lead-lag (1 + s/ωs)/(1 + s/ωp), ωs = 2π·30 Hz
-   (the sensor's pole), ωp = 2π·150 Hz, by the bilinear transform, as a first-order
-   DF-I section (``first_order.Section``) in Q12 (its gain reaches 3.7), on samples of 4 mm/s²;
-   the saddle (sprung, ≤ 5 Hz) does not need it.
+2. thermal-lag compensation on the unsprung sites (front and rear axle; the uncompensated
+   values are kept too), where the wheel hop (~30 Hz) is as fast as the sensor: the
+   lead-lag (1 + s/ωs)/(1 + s/ωp), ωs = 2π·30 Hz (the sensor's pole), ωp = 2π·150 Hz, by
+   the bilinear transform, as a first-order DF-I section (``first_order.Section``) in
+   Q12 (its gain reaches 3.7), on samples of 4 mm/s²; the saddle (sprung, ≤ 5 Hz) does
+   not need it.
 3. high-pass 2^−8 (0.62 Hz at 1 kHz) against sensor drift, then a leaky integrator
    (2^−9) to absolute vertical velocity: sprung (saddle) and rear unsprung (the only
    damper the board drives is the rear one, so no law asks for the fork's velocity).

@@ -52,8 +52,10 @@ class ADS8345:
         self._plans = {}
 
     def set_inputs(self, vin, codes=None):
-        """New input volts, and optionally their single-ended results already converted
-        (by ``convert`` in a compiled front end: the same rounding, done once per sample)."""
+        """New input volts (any sequence of 8, read at each conversion: the board hands
+        over its sensors' output row, which it rewrites every period), and optionally their
+        single-ended results already converted (by ``convert`` in a compiled front end: the
+        same rounding, done once per sample)."""
         self.vin, self._codes = vin, codes
 
     def code(self, control):
@@ -94,10 +96,10 @@ class ADS8345:
         if fast is not None and codes is not None:
             # every frame single-ended and whole, results at hand: DOUT is the results
             # packed where the frames' result bytes are, one clock late (the BUSY bit)
-            results, channels, single = fast
+            words, channels, single = fast
             picked = channels(codes)
             self.conversions += len(frames)
-            packed = results.pack(picked) if single else results.pack(*picked)
+            packed = words.pack(picked) if single else words.pack(*picked)
             return (int.from_bytes(packed, "big") >> 1).to_bytes(n, "big")
         out = bytearray(n)
         for i, pos, neg, supported in frames:

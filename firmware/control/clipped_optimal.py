@@ -13,9 +13,9 @@ m/s² (= 0.1 µA per mm/s²). The defaults minimise the bench's Wk-weighted sadd
 acceleration over ISO C and D roads at 3, 5 and 8 m/s whose seeds are not the bench's
 (``benchmarks/clipped_optimal.py``).
 
-d is summed in 0.1 µA. Widths: |v| ≤ 8 m/s and |a| ≤ 131 m/s² (the pipeline's ranges)
-with the table's gain bounds (±5000, ±3000) keep every product and the sum in int32
-(at most 1.6·10⁹).
+d is summed in 0.1 µA. Widths: the pipeline's ranges (|v_saddle| ≤ 4.1 m/s, |v_rel| ≤
+8.2 m/s, |a_saddle| ≤ 170 m/s², |a_rear| ≤ 131 m/s²) at the table's gain bounds (±5000,
+±3000) keep every product and the sum in int32 (at most 1.5·10⁹; tested).
 """
 from firmware.fixed import clamp, div_pos, i32
 
