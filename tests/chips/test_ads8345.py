@@ -111,3 +111,28 @@ def test_front_end_conversion_matches_the_chip(volts):
     fast = ADS8345()
     fast.set_inputs(list(volts), codes.tolist())
     assert fast.transaction(bytes((0x87, 0, 0, 0xC7, 0, 0, 0))) == adc.transaction(bytes((0x87, 0, 0, 0xC7, 0, 0, 0)))
+
+
+@given(st.lists(st.tuples(st.sampled_from(CONTROL), st.integers(0, 2)), min_size=1, max_size=8),
+       st.lists(st.floats(0.0, 5.0, allow_nan=False), min_size=8, max_size=8))
+def test_packed_fast_path_and_decode_match_the_bit_level_frames(frames, volts):
+    """Any run of single-ended frames, with leading-zero gaps: DOUT from converted codes
+    (the board's path) equals the chip's own conversion frame by frame, and decode takes
+    every frame's result back out."""
+    import numpy as np
+    from emulator.chips.ads8345 import convert
+    tx, starts = bytearray(), []
+    for control, gap in frames:
+        tx += bytes(gap)
+        starts.append(len(tx))
+        tx += bytes((control, 0, 0))
+    tx = bytes(tx + b"\x00")
+    slow = ADS8345()
+    slow.vin = list(volts)
+    codes = np.zeros(8, dtype=np.int64)
+    convert(np.array(volts), slow.vref, slow.com, codes)
+    fast = ADS8345()
+    fast.set_inputs(list(volts), codes.tolist())
+    rx = fast.transaction(tx)
+    assert rx == slow.transaction(tx)
+    assert decode(rx, tuple(starts)) == [slow.code(control) for control, _ in frames]
