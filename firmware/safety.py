@@ -67,7 +67,7 @@ class SensorMonitor:
 
     def _out_of_range(self, codes):
         faults = 0
-        for ch in range(8):
+        for ch in CHANNELS:
             c = codes[ch]
             kind = 0
             if c >= RAIL or c <= -RAIL:

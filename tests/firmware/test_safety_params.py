@@ -1,9 +1,12 @@
 """Sensor-fault monitor, coil limiter, parameters and calibration records."""
+import struct
+import zlib
+
 import pytest
 
 import hal
 from firmware import calibration
-from firmware.params import BY_NAME, COPY_OFFSETS, OutOfRange, Params
+from firmware.params import BY_NAME, COPY_OFFSETS, MAGIC, TABLE, OutOfRange, Params
 from firmware.safety import (CONFIRM_TICKS, FAULT_IMPLAUSIBLE, FAULT_RAILED, FAULT_STUCK,
                              STUCK_TICKS, CoilLimiter, SensorMonitor)
 
@@ -88,9 +91,6 @@ def test_params_bounds_and_two_copy_record():
 
 def test_a_record_of_an_older_table_keeps_its_values():
     """An older firmware's record: the magic, a CRC-32 over its 16 values, the values."""
-    import struct
-    import zlib
-    from firmware.params import MAGIC, TABLE
     old = [p.default for p in TABLE[:16]]
     old[2] = 150                                   # soft_ma, tuned by the rider
     body = struct.pack("<16i", *old)
