@@ -1,6 +1,6 @@
 """Tune the clipped-optimal strategy's gains on the comfort index, firmware in the loop.
 
-    .venv/bin/python benchmarks/clipped_optimal.py [--iterations N] [--jobs N]   (~8 minutes)
+    .venv/bin/python benchmarks/clipped_optimal.py [--iterations N] [--jobs N]   (~7 minutes)
 
 The seed's §4.2 derives a control law "throughout a chosen index optimization"; this does
 it on the bench itself. Every candidate is the firmware's own ``clipped-optimal``
@@ -51,17 +51,17 @@ def as_values(gains):
             for name, g in zip(GAINS, gains)}
 
 
-def relative(ex, shift, laws):
-    """Per law (strategy, values) and road: % Wk RMS against passive-soft, bottom-outs."""
-    jobs = [(r, shift, "passive-soft", {}) for r in ROADS]
-    jobs += [(r, shift, strategy, values) for strategy, values in laws for r in ROADS]
-    res = list(ex.map(wk, jobs))
-    base = [w for w, _ in res[:len(ROADS)]]
-    out = []
-    for k in range(len(laws)):
-        rows = res[len(ROADS) * (k + 1):len(ROADS) * (k + 2)]
-        out.append([(100.0 * (w / b - 1.0), bo) for (w, bo), b in zip(rows, base)])
-    return out
+def baseline(ex, shift):
+    """passive-soft's Wk RMS per road: what every law is held against (deterministic, so
+    ridden once per set of seeds)."""
+    return [w for w, _ in ex.map(wk, [(r, shift, "passive-soft", {}) for r in ROADS])]
+
+
+def relative(ex, shift, laws, base):
+    """Per law (strategy, values) and road: % Wk RMS against ``base``, bottom-outs."""
+    res = list(ex.map(wk, [(r, shift, strategy, values) for strategy, values in laws for r in ROADS]))
+    return [[(100.0 * (w / b - 1.0), bo) for (w, bo), b in zip(res[len(ROADS) * k:len(ROADS) * (k + 1)], base)]
+            for k in range(len(laws))]
 
 
 def index(rows):
@@ -80,12 +80,13 @@ def main(argv=None):
     best = np.array([BY_NAME["sky_gain"].default, 0.0, 0.0, 0.0])
     sigma = 1.0
     with ProcessPoolExecutor(a.jobs) as ex:
-        best_index = index(relative(ex, TRAIN_SEED_SHIFT, [("clipped-optimal", as_values(best))])[0])
+        train = baseline(ex, TRAIN_SEED_SHIFT)
+        best_index = index(relative(ex, TRAIN_SEED_SHIFT, [("clipped-optimal", as_values(best))], train)[0])
         print(f"start (skyhook-cont's law): training index {best_index:+.2f} %", flush=True)
         for it in range(a.iterations):
             cands = [best + sigma * STEP * rng.normal(size=best.size) for _ in range(CANDIDATES)]
             scores = [index(r) for r in relative(ex, TRAIN_SEED_SHIFT,
-                                                 [("clipped-optimal", as_values(c)) for c in cands])]
+                                                 [("clipped-optimal", as_values(c)) for c in cands], train)]
             k = int(np.argmin(scores))
             if scores[k] < best_index:
                 best, best_index, sigma = cands[k], scores[k], sigma * 1.2
@@ -94,7 +95,7 @@ def main(argv=None):
             print(f"{it + 1:3d}  training index {best_index:+.2f} %  step x{sigma:.2f}  {as_values(best)}",
                   flush=True)
         found = as_values(best)
-        tests = relative(ex, 0, [("skyhook-cont", {}), ("clipped-optimal", found)])
+        tests = relative(ex, 0, [("skyhook-cont", {}), ("clipped-optimal", found)], baseline(ex, 0))
     print(f"\ngains found: {found}")
     print("bench seeds, Wk RMS against passive-soft (bottom-outs):")
     print(f"{'':18}" + "".join(f"{r:>10}" for r in ROADS) + f"{'mean':>8}")
