@@ -129,8 +129,8 @@ class Agent:
             if offset + len(data) > hal.DF_PAGE_SIZE:
                 return Status.OUT_OF_RANGE, b""
             df.write_buffer(buffer, offset, data)
-        elif op == C.FLASH_PROGRAM:
-            df.program(buffer, page, erase=True)
+        elif op in (C.FLASH_PROGRAM, C.FLASH_PROGRAM_NO_ERASE):
+            df.program(buffer, page, erase=op == C.FLASH_PROGRAM)
         elif op == C.FLASH_ERASE:
             df.erase_page(page)
         elif op == C.FLASH_ID:

@@ -39,6 +39,10 @@ SCAN_TX = b"".join(bytes((c, 0, 0)) for c in CONTROL) + b"\x00"
 SCAN_FRAMES = tuple(range(0, 24, 3))
 IDLE_RATE_HZ = 1000
 INPUT_CHUNK_TICKS = 1000
+# the DataFlash hangs on a Rabbit serial port in clocked mode, internal clock: the bit
+# clock is half of Timer A's output, which runs at perclk/2 with divisor 1 (Rabbit 3000
+# User's Manual, serial ports and Timer A): perclk/4 = 7.37 MHz, 1.085 µs a byte
+DF_SPI_BYTE_S = 8 * 4 / PERCLK_HZ
 
 
 @kernel
@@ -114,7 +118,11 @@ class _DataFlash:
         self._b = board
 
     def _x(self, tx):
-        return self._b.dataflash_chip.transaction(tx, self._b.now())
+        b = self._b
+        out = b.dataflash_chip.transaction(tx, b.now())
+        b.bus_time(len(tx) * DF_SPI_BYTE_S)
+        b.dataflash_spi_s += len(tx) * DF_SPI_BYTE_S
+        return out
 
     def _addr(self, page, offset=0):
         a = (page << (10 if self._b.dataflash_chip.page_size == 1024 else 11)) | offset
@@ -230,6 +238,7 @@ class EmulatedBoard:
         self.nvm = _Nvm(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
         self.dataflash = _DataFlash(self)
+        self.dataflash_spi_s = 0.0              # SPI time spent on the DataFlash, all told
         self.boots = 0
         self.watchdog_resets = 0
         self.last_reset = "power-on"

@@ -7,26 +7,25 @@ watchdog, and returns the main loop. Every tick:
     ADC scan → sensor monitor → pipeline (accelerations, velocities) → strategy → coil
     limits (or the fail-safe current on a fault) → DAC code for the W-Box (0-5 V = 0-2 A)
 
-The main loop serves the serial link (``firmware.link``), kicks the watchdog only while
-ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and switches the strategy when its parameter changes. Calibration runs on
-request (``request_calibration``): SAMPLES ticks at rest, then the offsets go to Nvm.
+The tick also hands the ride logger (``firmware.logger``) its record when one is due:
+the 8 codes, the current, the DAC code, the strategy and the faults.
+
+The main loop serves the serial link (``firmware.link``, with the logger's LOG_*
+commands), runs the logger's pass over the DataFlash, kicks the watchdog only while
+ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and
+switches the strategy when its parameter changes. Calibration runs on request
+(``request_calibration``): SAMPLES ticks at rest, then the offsets go to Nvm.
 """
 import hal
 from firmware import calibration, control
 from firmware.calibration import Calibration
-from firmware.fixed import div_pos
 from firmware.link import Link
+from firmware.logger import Logger
 from firmware.params import STRATEGIES, Params
 from firmware.safety import FAULT_OVERRUN, CoilLimiter, SensorMonitor
 from firmware.sensing import Pipeline
 
 OVERRUN_BURST = 3           # ticks missed in a row that stop the watchdog kicks
-
-
-def ma_to_code(ma):
-    """DAC code for a coil current: the W-Box gives 2000 mA at 5 V = code 4096."""
-    code = div_pos(ma * hal.DAC_FULL_SCALE + 1000, 2000)
-    return 4095 if code > 4095 else code
 
 
 class App:
@@ -51,6 +50,8 @@ class App:
         self.ma = 0
         self.code = 0
         self.link = Link(board.uart, self.period_ns)
+        self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets)
+        self.link.serve(self.logger.handlers(lambda: self.ticks))
         board.watchdog.start(self.params["watchdog"])
 
     @property
@@ -81,8 +82,11 @@ class App:
         signals = self.pipeline.step(codes)
         ma = self.strategy.command(signals) if healthy else self.params["failsafe_ma"]
         self.ma = self.limiter.limit(ma)
-        self.code = ma_to_code(self.ma)
+        self.code = hal.dac_code(self.ma)
         board.dac.write(self.code)
+        if self.ticks >= self.logger.next_tick:
+            self.logger.sample(self.ticks, (*codes, self.ma, self.code, self.strategy_index,
+                                            self.faults))
 
     def _calibrate(self, codes):
         cal = self.calibrating
@@ -94,9 +98,11 @@ class App:
             self.calibrating = None
             self.pipeline = Pipeline(self.offsets, self.period_ns, self.params["tick_hz"])
             self.monitor = SensorMonitor(self.offsets)
+            self.logger.set_offsets(self.offsets)
 
     def main_loop(self):
         self.link.poll(self.ticks)
+        self.logger.poll(self.ticks)
         if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST and \
                 not self.link.resetting:
             self.kicked_at = self.ticks

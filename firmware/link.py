@@ -11,7 +11,9 @@ the FIFO 255). The common commands:
   within its timeout (the response has gone out by then). Targets 1 (bootloader) and 2
   (agent) answer NOT_ALLOWED: this image has neither.
 
-The other services answer UNKNOWN_COMMAND until they land.
+Services register their handlers with ``serve`` (the ride logger's LOG_*); a handler
+that works over several passes (a generator, ``protocol.device``) gets one slice of
+work per pass. Commands nobody serves answer UNKNOWN_COMMAND.
 """
 import hal
 from firmware import version
@@ -39,12 +41,18 @@ class Link:
         self.baud = self.responder.baud
         self.resetting = False
 
+    def serve(self, handlers):
+        """Answer these commands ({cmd: handler}) from now on."""
+        self.responder.handlers.update(handlers)
+
     def poll(self, ticks):
         """One pass: read, answer, send what fits; ``ticks`` is the control-tick count."""
         responder = self.responder
         data = self.uart.read() if len(self.out) < QUEUE_LIMIT else b""
         if data:
             self.out += responder.receive(data, self._ms(ticks))
+        if responder.busy and len(self.out) < QUEUE_LIMIT:
+            self.out += responder.work(self._ms(ticks))
         if self.out:
             n = self.uart.write(bytes(self.out[:255]))
             del self.out[:n]

@@ -41,6 +41,9 @@ TABLE = (
     Param(18, "co_v_rel", I16, -5000, 5000, -417, "uA/mm/s", doc="clipped-optimal: gain on strut rate"),
     Param(19, "co_a_saddle", I16, -3000, 3000, 265, "mA/m/s2", -1, doc="clipped-optimal: gain on saddle acceleration"),
     Param(20, "co_a_rear", I16, -3000, 3000, -38, "mA/m/s2", -1, doc="clipped-optimal: gain on rear axle acceleration"),
+    Param(21, "log_hz", U16, 0, 1000, 200, "Hz",
+          doc="ride log rate, 0 = off: a record every round(tick_hz / log_hz) ticks"),
+    Param(22, "log_auto", U16, 0, 1, 1, "", doc="1 = start a ride log at every boot"),
 )
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}

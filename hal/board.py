@@ -32,6 +32,14 @@ WBOX_AMPS_PER_VOLT_MILLI = 400    # 0-5 V → 0-2 A: 0.4 A/V
 COIL_LIMIT_CONTINUOUS_MA = 1000   # RD-1005-3: 1 A continuous
 COIL_LIMIT_INTERMITTENT_MA = 2000  # RD-1005-3: 2 A intermittent
 
+
+def dac_code(ma):
+    """The DAC code that makes the W-Box drive ``ma`` (≥ 0): 0-5 V = 0-2 A, so 4096
+    codes per 2000 mA, rounded half up, at most 4095."""
+    code = (ma * DAC_FULL_SCALE + 1000) // 2000
+    return 4095 if code > 4095 else code
+
+
 # --- AT45DB642D DataFlash -------------------------------------------------------------------
 DF_PAGES = 8192
 DF_PAGE_SIZE = 1056               # 1024 in power-of-two mode

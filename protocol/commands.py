@@ -89,6 +89,7 @@ class Mode(IntEnum):
 RESET_BOOT, RESET_BOOTLOADER, RESET_AGENT = 0, 1, 2
 STEP_LATE, STEP_WATCHDOG_RESET = 0x01, 0x02
 FLASH_STATUS, FLASH_READ, FLASH_WRITE_BUFFER, FLASH_PROGRAM, FLASH_ERASE, FLASH_ID = range(6)
+FLASH_PROGRAM_NO_ERASE = 6      # the project's extension (docs/protocol.md): 0x88/0x89
 NVM_READ, NVM_WRITE = 0, 1
 # wdt_kick of AG_STEP: 0 no kick, 1 kick; 2 + i starts the watchdog with timeout index i
 # (hal.WATCHDOG_TIMEOUTS_S) and kicks it — a board that only knows 0/1 sees a kick
@@ -99,6 +100,12 @@ PROTO_VERSION = 1
 DEFAULT_BAUD = 115200
 BAUD_FALLBACK_MS = 2000
 WINDOW = 8
+# LOG_LIST flags, LOG_ERASE's "every ride", LOG_CONTROL actions
+LOG_COMPLETE, LOG_CUT, LOG_OVERWRITTEN = 0x01, 0x02, 0x04
+LOG_ALL = 0xFFFF
+LOG_STOP, LOG_START = 0, 1
+LOG_LIST_MAX = 64               # entries per LOG_LIST response
+LOG_READ_MAX = 1024
 
 
 class LayoutError(ValueError):
@@ -165,6 +172,15 @@ AG_LCD = Layout(("op", "B"), ("row", "B"), ("col", "B"), tail="text")
 AG_FLASH = Layout(("op", "B"), ("buffer", "B"), ("page", "H"), ("offset", "H"), tail="data")
 AG_FLASHED = Layout(("status", "B"), tail="data")
 AG_NVM = Layout(("op", "B"), ("offset", "H"), ("length", "H"), tail="data")
+LOG_LIST = Layout(("first", "H"))
+LOG_LISTED = Layout(("total", "H"), ("n", "B"), tail="entries")
+LOG_ENTRY = Layout(("ride", "H"), ("length", "I"), ("rate_hz", "H"), ("flags", "B"),
+                   ("start_tick", "I"))
+LOG_READ = Layout(("ride", "H"), ("offset", "I"), ("length", "H"))
+LOG_DATA = Layout(("offset", "I"), tail="data")
+LOG_RIDE = Layout(("ride", "H"))            # LOG_CHECK's and LOG_ERASE's request, LOG_CONTROL's response
+LOG_CHECKED = Layout(("length", "I"), ("crc32", "I"))
+LOG_CONTROL = Layout(("action", "B"))
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
 SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")

@@ -7,6 +7,14 @@ A handler takes the payload and returns ``(status, payload)``; a ``LayoutError``
 raises becomes BAD_LENGTH, any other exception INTERNAL (kept in ``internal_errors``:
 a board answers, it does not crash), a command without a handler UNKNOWN_COMMAND.
 
+A handler whose work would hold the main loop too long (a DataFlash read of a kilobyte
+is more than a control tick of SPI time) returns a generator instead — a Dynamic C
+costatement: it yields between slices of its work and returns ``(status, payload)``.
+``work`` runs one slice (the owner calls it once per main-loop pass). Requests are executed one at a time in the
+order they arrived, so responses stay in order; up to ``QUEUE`` wait behind a running
+one (more are dropped and counted in ``overflow``: the host retries them), and a repeat
+of one waiting or running is dropped (its answer is on the way).
+
 Retries: the responder remembers its last ``MEMORY`` (16) responses by (seq, cmd), so a
 request the host re-sends because its response was lost — possibly one of 8 in flight —
 is answered from memory, not executed again (§3 asks for the last one; with 8 in flight
@@ -20,7 +28,7 @@ after a baud change can always find the board again.
 Time is an integer count of milliseconds passed in by the owner (no floats: the
 firmware runs this too).
 """
-from collections import OrderedDict
+from collections import OrderedDict, deque
 
 from protocol import commands as C
 from protocol.commands import Cmd, Kind, LayoutError, Status
@@ -30,6 +38,7 @@ from protocol.frame import Decoder, Frame, encode
 # arrival of its last retry (the line keeps order) the board can execute at most 14 other
 # requests: the older ones of its window arriving late, and the 7 after it.
 MEMORY = 2 * C.WINDOW
+QUEUE = 2 * C.WINDOW
 SUPPORTED_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)
 
 
@@ -44,6 +53,9 @@ class Responder:
         self.baud = C.DEFAULT_BAUD
         self._switched_at = None
         self._event_seq = 0
+        self.waiting = deque()          # requests not yet executed
+        self.running = None             # (frame, generator) of a handler in progress
+        self.overflow = 0
 
     def receive(self, data, now_ms=0):
         """The response bytes for the requests completed by ``data``."""
@@ -56,14 +68,66 @@ class Responder:
             reply = self.memory.get(key)
             if reply is not None:
                 self.duplicates += 1
+                out += reply
+                self.tx_frames += 1
+            elif self._pending(key):
+                self.duplicates += 1
+            elif len(self.waiting) >= QUEUE:
+                self.overflow += 1
             else:
-                reply = self._execute(frame, now_ms)
-                self.memory[key] = reply
-                if len(self.memory) > MEMORY:
-                    self.memory.popitem(last=False)
-            out += reply
-            self.tx_frames += 1
+                self.waiting.append(frame)
+                out += self._run(now_ms)
         return bytes(out)
+
+    @property
+    def busy(self):
+        """A handler is in progress (``work`` has slices to run)."""
+        return self.running is not None
+
+    def work(self, now_ms=0):
+        """One slice of the handler in progress, then whatever it let through; the
+        response bytes completed."""
+        frame, gen = self.running
+        result = self._guarded(lambda: _slice(gen))
+        if result is None:
+            return b""
+        self.running = None
+        return self._answer(frame, *result) + self._run(now_ms)
+
+    def _pending(self, key):
+        if self.running is not None and (self.running[0].seq, self.running[0].cmd) == key:
+            return True
+        return any((f.seq, f.cmd) == key for f in self.waiting)
+
+    def _run(self, now_ms):
+        out = bytearray()
+        while self.waiting and self.running is None:
+            frame = self.waiting.popleft()
+            result = self._guarded(lambda: self._dispatch(frame, now_ms))
+            if isinstance(result, tuple):
+                out += self._answer(frame, *result)
+            else:
+                self.running = (frame, result)      # its first slice on the next ``work``
+        return bytes(out)
+
+    def _guarded(self, call):
+        """``call()``, with a handler's LayoutError answered BAD_LENGTH and any other
+        failure INTERNAL."""
+        try:
+            return call()
+        except LayoutError:
+            return Status.BAD_LENGTH, b""
+        except Exception as e:  # noqa: BLE001 — a board answers, whatever went wrong in a handler
+            self.internal_errors.append(f"{type(e).__name__}: {e}")
+            return Status.INTERNAL, b""
+
+    def _answer(self, frame, status, payload):
+        reply = encode(Frame(frame.seq, frame.cmd, Kind.RESPONSE, status, payload))
+        self.memory[(frame.seq, frame.cmd)] = reply
+        if len(self.memory) > MEMORY:
+            self.memory.popitem(last=False)
+        self.tx_frames += 1
+        return reply
 
     def event(self, cmd, payload):
         """An unsolicited event frame (its seq counts events mod 256)."""
@@ -86,16 +150,6 @@ class Responder:
                 return True
         return False
 
-    def _execute(self, frame, now_ms):
-        try:
-            status, payload = self._dispatch(frame, now_ms)
-        except LayoutError:
-            status, payload = Status.BAD_LENGTH, b""
-        except Exception as e:  # noqa: BLE001 — a board answers, whatever went wrong in a handler
-            self.internal_errors.append(f"{type(e).__name__}: {e}")
-            status, payload = Status.INTERNAL, b""
-        return encode(Frame(frame.seq, frame.cmd, Kind.RESPONSE, status, payload))
-
     def _dispatch(self, frame, now_ms):
         cmd, payload = frame.cmd, frame.payload
         if cmd == Cmd.PING:
@@ -116,3 +170,13 @@ class Responder:
         if handler is None:
             return Status.UNKNOWN_COMMAND, b""
         return handler(payload)
+
+
+def _slice(gen):
+    """Run a generator handler to its next yield: None, or its (status, payload) when it
+    returned."""
+    try:
+        next(gen)
+    except StopIteration as stop:
+        return stop.value
+    return None

@@ -13,8 +13,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Mode
 from tools.errors import UserError
 
-CHUNK = 128              # AG_NVM and SIM_RESULT: small frames get through a noisy line
-FLASH_CHUNK = 1000
+CHUNK = 128              # AG_NVM, AG_FLASH data and SIM_RESULT: small frames get through a noisy line
 
 
 def require_agent(client):
@@ -183,18 +182,16 @@ class _DataFlash:
     def read_page(self, page, offset, length):
         out = b""
         while len(out) < length:
-            n = min(FLASH_CHUNK, length - len(out))
+            n = min(CHUNK, length - len(out))
             out += self._op(C.FLASH_READ, page, offset + len(out), data=n.to_bytes(2, "little"))["data"]
         return out
 
     def write_buffer(self, buffer, offset, data):
-        for i in range(0, len(data), FLASH_CHUNK):
-            self._op(C.FLASH_WRITE_BUFFER, 0, offset + i, buffer, bytes(data[i:i + FLASH_CHUNK]))
+        for i in range(0, len(data), CHUNK):
+            self._op(C.FLASH_WRITE_BUFFER, 0, offset + i, buffer, bytes(data[i:i + CHUNK]))
 
     def program(self, buffer, page, erase=True):
-        if not erase:
-            raise ValueError("AG_FLASH has no buffer-to-page program without erase (PROTOCOL.md §6)")
-        self._op(C.FLASH_PROGRAM, page, 0, buffer)
+        self._op(C.FLASH_PROGRAM if erase else C.FLASH_PROGRAM_NO_ERASE, page, 0, buffer)
 
     def erase_page(self, page):
         self._op(C.FLASH_ERASE, page)

@@ -16,6 +16,12 @@ Datasheet facts modelled (DESIGN.md §3, Atmel 3542):
 - the device is busy for milliseconds after a program or erase (typical times below):
   while busy only the status register and the *other* buffer answer; any other command
   is ignored and SO stays high-impedance (reads 0xFF; ``ignored_busy`` counts them);
+- a buffer-to-page program lands over its busy time: a built-in erase clears the page at
+  once, then the buffer's bytes are programmed in address order in proportion to the
+  time passed, brought up to date whenever the chip is next clocked. A board that loses
+  power meanwhile (dropped without ``close``) leaves the page torn as of then, which is
+  how power cuts inside a program are tested; ``flush`` (a clean power-off waits for
+  ready) completes it;
 - endurance 100 000 cycles per page (``erase_counts``) and the sibling-rewrite rule: every
   page of a sector must be rewritten within 10 000 cumulative page erase/program
   operations of its sector (``rewrite_due`` lists pages past that).
@@ -91,6 +97,7 @@ class AT45DB642D:
         self.buffers = [bytearray(b"\xff" * PHYS_PAGE) for _ in range(2)]
         self.busy_until = 0.0
         self._busy_buffer = None
+        self._landing = None            # (page, bytes, from byte, start, end) of a program
         self.comp = 0
         self.protect = 0
         self.ignored_busy = 0
@@ -127,6 +134,7 @@ class AT45DB642D:
     def flush(self):
         """Write what changed back to the files (msync: it costs a whole 8 MB write-back,
         so a session that only read the chip skips it)."""
+        self._land(float("inf"))
         if self._written:
             self._mem.flush()
             self._wear.flush()
@@ -139,6 +147,8 @@ class AT45DB642D:
         out = bytearray(b"\xff" * len(tx))
         if not tx:
             return bytes(out)
+        if self._landing is not None:
+            self._land(now)
         op = tx[0]
         if op == 0xD7:
             out[1:] = bytes([self.status(now)]) * (len(tx) - 1)
@@ -163,6 +173,16 @@ class AT45DB642D:
     def _other_buffer(self, op):
         b = _BUFFER_OPS.get(op)
         return b is not None and self._busy_buffer is not None and b != self._busy_buffer
+
+    def _land(self, now):
+        """Program the bytes of the page in flight that are due by ``now``."""
+        if self._landing is None:
+            return
+        page, src, done, start, end = self._landing
+        due = len(src) if now >= end else int(len(src) * (now - start) / (end - start))
+        if due > done:
+            self._mem[page, done:due] &= src[done:due]
+        self._landing = None if due >= len(src) else (page, src, max(done, due), start, end)
 
     def _go_busy(self, now, seconds, buffer=None):
         self.busy_until = now + seconds
@@ -274,11 +294,11 @@ def _program(buffer, erase):
         size = self.page_size
         src = np.frombuffer(bytes(self.buffers[buffer][:size]), dtype=np.uint8)
         if erase:
-            self._mem[page, :size] = src
-        else:
-            self._mem[page, :size] &= src
+            self._mem[page, :size] = 0xFF
+        seconds = T_PROGRAM_ERASE if erase else T_PROGRAM
+        self._landing = (page, src, 0, now, now + seconds)
         self._touch([page], erased=erase)
-        self._go_busy(now, T_PROGRAM_ERASE if erase else T_PROGRAM, buffer)
+        self._go_busy(now, seconds, buffer)
 
     return program
 

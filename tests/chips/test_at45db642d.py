@@ -135,3 +135,36 @@ def test_unknown_and_truncated_commands_are_ignored(chip):
     chip.transaction(b"\x83\x00", 0.0)                     # address cut short
     assert chip.ignored == 2 and not chip.busy(0.0)
     assert np.all(chip.erase_counts == 0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(data=st.binary(min_size=1056, max_size=1056), fraction=st.floats(0.0, 0.999))
+def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, data, fraction):
+    """Built-in erase clears the page at once, then the buffer lands in address order
+    with the time passed; a chip dropped (power lost) keeps the page as the last clock
+    left it, and a new chip on the same files reads that torn page."""
+    folder = tmp_path_factory.mktemp("df")
+    chip = AT45DB642D(folder)
+    write_buffer(chip, 0, b"\x00" * 1056)
+    chip.transaction(b"\x83" + addr(5), 0.0)
+    chip.flush()                                        # page 5 all zeros, landed
+    write_buffer(chip, 0, data, now=1.0)
+    chip.transaction(b"\x83" + addr(5), 1.0)
+    t = 1.0 + fraction * df.T_PROGRAM_ERASE
+    chip.transaction(b"\xd7\x00", t)                    # the firmware polls the ready bit
+    del chip                                            # power lost: no flush, no close
+    torn = AT45DB642D(folder).page(5)
+    due = int(1056 * fraction)
+    assert torn[:due] == data[:due] and torn[due:] == b"\xff" * (1056 - due)
+
+
+def test_a_program_lands_whole_by_its_end_and_on_flush(tmp_path):
+    chip = AT45DB642D(tmp_path)
+    write_buffer(chip, 1, b"page" * 264)
+    chip.transaction(b"\x86" + addr(9), 0.0)
+    assert chip.transaction(b"\xd7\x00", df.T_PROGRAM_ERASE)[1] & 0x80
+    assert chip.page(9) == b"page" * 264
+    write_buffer(chip, 1, b"next" * 264, now=1.0)
+    chip.transaction(b"\x86" + addr(10), 1.0)
+    chip.flush()                                        # a clean power-off waits for ready
+    assert AT45DB642D(tmp_path).page(10) == b"next" * 264

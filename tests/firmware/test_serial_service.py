@@ -24,7 +24,7 @@ def test_info_ping_and_unknown(tmp_path):
     board = EmulatedBoard(tmp_path)
     board.boot(firmware)
     big = bytes(range(256)) * 4                      # 1036 bytes on the wire: 4 FIFO loads
-    info, ping, unknown = exchange(board, [(Cmd.INFO, b""), (Cmd.PING, big), (Cmd.LOG_LIST, b"\0\0")])
+    info, ping, unknown = exchange(board, [(Cmd.INFO, b""), (Cmd.PING, big), (0x7F, b"")])
     assert C.INFO.unpack(info.payload)["mode"] == Mode.APP
     assert ping.payload == big and ping.status == Status.OK
     assert unknown.status == Status.UNKNOWN_COMMAND and unknown.seq == 2

@@ -24,12 +24,12 @@ class Bench:
         self.up = Wire(baud, latency_s, drop, corrupt, seed=seed)
         self.down = Wire(baud, latency_s, drop, corrupt, seed=seed + 1)
         self.executed = Counter()
-        execute = self.board._execute
+        execute = self.board._dispatch
 
         def counting(frame, now_ms):
             self.executed[(frame.cmd, frame.payload)] += 1
             return execute(frame, now_ms)
-        self.board._execute = counting
+        self.board._dispatch = counting
         self.t = 0.0
 
     def run(self, done, dt=2e-4, limit_s=600.0):
@@ -39,6 +39,8 @@ class Bench:
             if arrived:
                 self.down.put(self.board.receive(arrived, int(self.t * 1000)), self.t)
             self.board.poll(int(self.t * 1000))
+            if self.board.busy:
+                self.down.put(self.board.work(int(self.t * 1000)), self.t)
             back = self.down.take(self.t)
             if back:
                 self.link.receive(back)

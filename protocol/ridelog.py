@@ -1,0 +1,332 @@
+"""The ride log format: the DataFlash pages the firmware's logger writes, which LOG_READ
+returns and ``ride-NNNN.bin`` keeps, byte for byte (docs/logs.md is the reference).
+
+A page is one AT45DB642D page (1056 bytes) and decodes on its own — no index page, no
+state carried from the page before — so a power cut or a corrupt page costs that page
+only:
+
+    0   24  scan header: magic "MRL1", kind (1 ride, 2 erase note), flags (bit0: the
+            ride's last page, written when it was stopped), ride u16, seq u32 (the
+            chip-wide page sequence: the ring's order), index u32 (page of the ride),
+            first_tick u32 (ticks since the ride started, of the first record),
+            records u16, CRC-16/CCITT-FALSE of bytes 0-21 (what the boot scan reads)
+    24  40  ride header: start_tick u32 (the firmware's tick when the ride started),
+            period_ns u32 (Timer B's actual period), tick_hz u16, decimation u16 (a
+            record every n ticks), bits u16 (payload bits used), firmware version
+            (u8, u8, u16), the calibration's 8 zero-g codes (i16), 9 Rice parameters
+            (4 bits each, 5 bytes), one pad byte
+    64  988 payload: the records, a bit stream, MSB first
+  1052   4  CRC-32/IEEE of bytes 0-1051, little-endian
+
+A record is one logged tick: the 8 ADC codes, the coil current command (mA), the DAC
+code, the strategy and the fault word. The page's first record is stored raw (16 bits a
+field, strategy 8). Each later one, per channel (8 codes, then mA):
+
+- when the channel's last two values were equal (a rail, a held current), one bit: 0
+  the value repeats (nothing follows), 1 it does not;
+- otherwise, or after that 1, the prediction residual r = x − p, zig-zag mapped to
+  u ≥ 0 and Rice coded with parameter k: q = u >> k zeros, a one, the k low bits of u;
+  q ≥ 24 escapes: 24 zeros, a one, u in 17 bits. k adapts as A ← A + u − A/16, k =
+  bit_length(A / 32), the same on both sides (LOCO-I's idea, an exponential mean).
+
+The predictor is a fixed second-order one around the channel's rest code R (zero-g
+code, +1 g on the vertical axes; 0 for the current): p = R + (a1·(x1 − R) + a2·(x2 − R))
+>> 3, with (a1, a2) per channel fitted on bench rides (the axles' hop is fast and
+mean-reverting, the frame's motion smoother) and clamped to int16. Then one bit for the
+rest: 0 when the DAC code is the W-Box's code for the current and the strategy and the
+faults are unchanged, else 1 and the three raw (12, 8, 16 bits).
+
+Integers only: the firmware encodes with this module.
+"""
+import binascii
+import struct
+
+import hal
+
+PAGE_SIZE = hal.DF_PAGE_SIZE
+MAGIC = b"MRL1"
+KIND_RIDE, KIND_ERASE = 1, 2
+LAST = 0x01
+ALL = 0xFFFF                       # an erase note for every ride before it
+SCAN = struct.Struct("<4sBBHIIIHH")
+INFO = struct.Struct("<IIHHHBBH8h5sx")
+HEADER = SCAN.size + INFO.size
+CRC_AT = PAGE_SIZE - 4
+PAYLOAD_BITS = (CRC_AT - HEADER) * 8
+CHANNELS = 9                       # the 8 ADC codes and the current, predicted
+FIELDS = hal.CHANNEL_NAMES + ("ma", "dac", "strategy", "faults")
+QMAX = 24
+ESCAPE_BITS = 17
+K_MAX = 15
+A_SHIFT, K_SHIFT = 4, 5
+# (a1, a2) in eighths per channel: front z, x, bars z, x, saddle z, x, rear z, x, mA
+COEFFS = ((7, -5), (8, -4), (12, -6), (7, 0), (12, -6), (6, 1), (7, -5), (8, -4), (8, 0))
+KEY_BITS = 16 * 10 + 8 + 16
+AUX_BITS = 12 + 8 + 16
+K_START = (10, 6, 9, 5, 9, 5, 10, 6, 3)      # a first page's Rice parameters
+_ERASED = b"\xff" * SCAN.size
+
+
+class PageError(ValueError):
+    """A page that does not decode: erased, foreign, or corrupt."""
+
+
+def rest_codes(offsets):
+    """The channels' codes at rest from the calibration's zero-g codes (vertical axes
+    read +1 g), and 0 for the current."""
+    return tuple(o + (hal.ACCEL_CODES_PER_G if ch % 2 == 0 else 0)
+                 for ch, o in enumerate(offsets)) + (0,)
+
+
+def _clamp16(p):
+    return -0x8000 if p < -0x8000 else 0x7FFF if p > 0x7FFF else p
+
+
+# --- the scan header: what the boot scan reads of every page ----------------------------
+class Head:
+    __slots__ = ("kind", "flags", "ride", "seq", "index", "first_tick", "records")
+
+    def __init__(self, kind, flags, ride, seq, index, first_tick, records):
+        self.kind, self.flags, self.ride, self.seq = kind, flags, ride, seq
+        self.index, self.first_tick, self.records = index, first_tick, records
+
+
+def scan_bytes(head):
+    """The 24 scan bytes of a Head."""
+    body = SCAN.pack(MAGIC, head.kind, head.flags, head.ride, head.seq, head.index,
+                     head.first_tick, head.records, 0)[:-2]
+    return body + binascii.crc_hqx(body, 0xFFFF).to_bytes(2, "little")
+
+
+def parse_scan(data):
+    """A page's first 24 bytes: a Head, or None for an erased page; PageError otherwise."""
+    data = bytes(data[:SCAN.size])
+    if data == _ERASED:
+        return None
+    if len(data) < SCAN.size:
+        raise PageError("short header")
+    magic, kind, flags, ride, seq, index, first, records, hcrc = SCAN.unpack(data)
+    if magic != MAGIC:
+        raise PageError("not a ride log page")
+    if hcrc != binascii.crc_hqx(data[:-2], 0xFFFF):
+        raise PageError("header CRC")
+    if kind not in (KIND_RIDE, KIND_ERASE):
+        raise PageError(f"unknown kind {kind}")
+    return Head(kind, flags, ride, seq, index, first, records)
+
+
+class Info:
+    """The ride header of a page (bytes 24-63)."""
+    __slots__ = ("start_tick", "period_ns", "tick_hz", "decimation", "bits", "version",
+                 "offsets", "k")
+
+    def __init__(self, start_tick, period_ns, tick_hz, decimation, bits=0, version=(0, 0, 0),
+                 offsets=(0,) * 8, k=K_START):
+        self.start_tick, self.period_ns, self.tick_hz = start_tick, period_ns, tick_hz
+        self.decimation, self.bits, self.version = decimation, bits, tuple(version)
+        self.offsets, self.k = tuple(offsets), tuple(k)
+
+    @property
+    def rate_hz(self):
+        """The nominal logging rate (tick_hz / decimation, whole Hz)."""
+        return self.tick_hz // self.decimation if self.decimation else 0
+
+    def pack(self):
+        packed = 0
+        for k in self.k:
+            packed = (packed << 4) | k
+        return INFO.pack(self.start_tick, self.period_ns, self.tick_hz, self.decimation,
+                         self.bits, *self.version, *self.offsets,
+                         (packed << 4).to_bytes(5, "big"))
+
+    @classmethod
+    def unpack(cls, data):
+        start, period, tick_hz, dec, bits, major, minor, patch, *rest = INFO.unpack(data)
+        offsets, ks = rest[:8], int.from_bytes(rest[8], "big") >> 4
+        k = tuple((ks >> (4 * (CHANNELS - 1 - i))) & 0xF for i in range(CHANNELS))
+        return cls(start, period, tick_hz, dec, bits, (major, minor, patch), offsets, k)
+
+
+def page(head, info, payload=b""):
+    """A whole page: headers, payload (at most 988 bytes, the rest erased) and CRC-32."""
+    body = scan_bytes(head) + info.pack() + bytes(payload)
+    body += b"\xff" * (CRC_AT - len(body))
+    return body + binascii.crc32(body).to_bytes(4, "little")
+
+
+def note(seq, ride, last_ride, info):
+    """An erase note: ``ride`` (or ALL) is erased from the rides before ``seq``;
+    ``last_ride`` (the newest ride number so far, in ``index``) keeps the numbering going
+    after every ride is gone."""
+    return page(Head(KIND_ERASE, 0, ride, seq, last_ride, 0, 0), info)
+
+
+# --- records ------------------------------------------------------------------------------
+class Encoder:
+    """Packs records into one page's payload. ``start`` takes the page's first record,
+    ``add`` the next ones and says False when one no longer fits (the caller starts a
+    new page with it); ``payload`` and ``k`` (the Rice parameters to start the next page
+    with) then describe the page."""
+
+    def __init__(self, offsets, k=K_START):
+        self.rest = rest_codes(offsets)
+        self.k0 = tuple(k)
+        self.acc = 0
+        self.bits = 0
+        self.records = 0
+
+    def start(self, rec):
+        acc = 0
+        for v in rec[:10]:
+            acc = (acc << 16) | (v & 0xFFFF)
+        acc = (acc << 8 | rec[10] & 0xFF) << 16 | rec[11] & 0xFFFF
+        self.acc, self.bits, self.records = acc, KEY_BITS, 1
+        self.A = [1 << (k + K_SHIFT - 1) for k in self.k0]
+        self.h1 = self.h2 = rec
+
+    def add(self, rec):
+        A = self.A[:]
+        h1, h2, rest = self.h1, self.h2, self.rest
+        acc = n = 0
+        for ch in range(CHANNELS):
+            x, a = rec[ch], h1[ch]
+            b = h2[ch]
+            if a == b:
+                if x == a:
+                    acc <<= 1
+                    n += 1
+                    continue
+                acc = (acc << 1) | 1
+                n += 1
+            r = rest[ch]
+            c1, c2 = COEFFS[ch]
+            p = r + ((c1 * (a - r) + c2 * (b - r)) >> 3)
+            e = x - (-0x8000 if p < -0x8000 else 0x7FFF if p > 0x7FFF else p)
+            u = e << 1 if e >= 0 else -(e << 1) - 1
+            av = A[ch]
+            k = (av >> K_SHIFT).bit_length()
+            if k > K_MAX:
+                k = K_MAX
+            q = u >> k
+            if q < QMAX:
+                acc = (acc << (q + 1 + k)) | (1 << k) | (u & ((1 << k) - 1))
+                n += q + 1 + k
+            else:
+                acc = (acc << (QMAX + 1 + ESCAPE_BITS)) | (1 << ESCAPE_BITS) | u
+                n += QMAX + 1 + ESCAPE_BITS
+            A[ch] = av + u - (av >> A_SHIFT)
+        if rec[9] == hal.dac_code(rec[8]) and rec[10] == h1[10] and rec[11] == h1[11]:
+            acc <<= 1
+            n += 1
+        else:
+            acc = (((acc << 1 | 1) << 12 | rec[9] & 0xFFF) << 8 | rec[10] & 0xFF) << 16 | rec[11] & 0xFFFF
+            n += 1 + AUX_BITS
+        if self.bits + n > PAYLOAD_BITS:
+            return False
+        self.acc = (self.acc << n) | acc
+        self.bits += n
+        self.records += 1
+        self.A, self.h2, self.h1 = A, h1, rec
+        return True
+
+    @property
+    def payload(self):
+        pad = -self.bits % 8
+        return (self.acc << pad).to_bytes((self.bits + pad) >> 3, "big")
+
+    @property
+    def k(self):
+        return tuple(min(K_MAX, (a >> K_SHIFT).bit_length()) for a in self.A)
+
+
+class _Bits:
+    """A page's payload read MSB first (a string of '0'/'1': ``find`` scans unary runs)."""
+
+    def __init__(self, payload, nbits):
+        self.s = bin(int.from_bytes(payload, "big") | (1 << 8 * len(payload)))[3:3 + nbits]
+        self.pos = 0
+
+    def take(self, n):
+        pos = self.pos
+        end = pos + n
+        if end > len(self.s):
+            raise PageError("payload ends inside a record")
+        self.pos = end
+        return int(self.s[pos:end], 2) if n else 0
+
+    def zeros(self, limit):
+        pos = self.pos
+        one = self.s.find("1", pos, pos + limit + 1)
+        if one < 0:
+            raise PageError("bad Rice code")
+        self.pos = one + 1
+        return one - pos
+
+
+def _signed(v):
+    return v - 0x10000 if v & 0x8000 else v
+
+
+def decode_records(payload, nbits, count, offsets, k):
+    """The ``count`` records of a payload (lists of the 12 fields)."""
+    if count == 0:
+        return []
+    bits = _Bits(payload, nbits)
+    rest = rest_codes(offsets)
+    first = [_signed(bits.take(16)) for _ in range(8)] + [_signed(bits.take(16)), bits.take(16),
+                                                          bits.take(8), bits.take(16)]
+    out = [first]
+    A = [1 << (kk + K_SHIFT - 1) for kk in k]
+    h1 = h2 = first
+    for _ in range(count - 1):
+        rec = [0] * 12
+        for ch in range(CHANNELS):
+            a, b = h1[ch], h2[ch]
+            if a == b and bits.take(1) == 0:
+                rec[ch] = a
+                continue
+            r = rest[ch]
+            c1, c2 = COEFFS[ch]
+            p = _clamp16(r + ((c1 * (a - r) + c2 * (b - r)) >> 3))
+            av = A[ch]
+            kk = min(K_MAX, (av >> K_SHIFT).bit_length())
+            q = bits.zeros(QMAX)
+            u = bits.take(ESCAPE_BITS) if q == QMAX else (q << kk) | bits.take(kk)
+            rec[ch] = p + ((u >> 1) if not u & 1 else -((u + 1) >> 1))
+            A[ch] = av + u - (av >> A_SHIFT)
+        if bits.take(1):
+            rec[9], rec[10], rec[11] = bits.take(12), bits.take(8), bits.take(16)
+        else:
+            rec[9], rec[10], rec[11] = hal.dac_code(rec[8]), h1[10], h1[11]
+        out.append(rec)
+        h2, h1 = h1, rec
+    if bits.pos != nbits:
+        raise PageError("payload longer than its records")
+    return out
+
+
+class Page:
+    """One decoded page: its Head, Info and records."""
+    __slots__ = ("head", "info", "records")
+
+    def __init__(self, head, info, records):
+        self.head, self.info, self.records = head, info, records
+
+
+def decode_page(data):
+    """A page's records; PageError for an erased, foreign or corrupt page."""
+    data = bytes(data)
+    if len(data) != PAGE_SIZE:
+        raise PageError(f"{len(data)} bytes, not a {PAGE_SIZE}-byte page")
+    head = parse_scan(data)
+    if head is None:
+        raise PageError("erased")
+    if binascii.crc32(data[:CRC_AT]) != int.from_bytes(data[CRC_AT:], "little"):
+        raise PageError("CRC-32")
+    info = Info.unpack(data[SCAN.size:HEADER])
+    if head.kind != KIND_RIDE:
+        return Page(head, info, [])
+    if info.bits > PAYLOAD_BITS:
+        raise PageError("payload length")
+    payload = data[HEADER:HEADER + (info.bits + 7) // 8]
+    return Page(head, info, decode_records(payload, info.bits, head.records, info.offsets, info.k))
