@@ -83,7 +83,7 @@ class Logger:
         self.failed = self._chip_problem()
         self.ready = False              # the directory is built
         self.want = bool(params["log_auto"]) and params["log_hz"] > 0
-        self._scan = _Scan(self.ring) if self.failed is None else None
+        self._scan = self._scanning() if self.failed is None else None
         self._queue = deque()
         self._enc = None
         self._k = ridelog.K_START
@@ -116,7 +116,9 @@ class Logger:
     def poll(self, ticks):
         """One pass: scan, encode what the tick queued, one slice of the chip's work."""
         if self._scan is not None:
-            if self._scan.step(self):
+            try:
+                next(self._scan)
+            except StopIteration:
                 self._scan = None
                 self.ready = True
             return
@@ -330,6 +332,76 @@ class Logger:
         else:
             c[2:] = [crc, done, byte]
 
+    # --- the boot scan ---------------------------------------------------------------------
+    def _scanning(self):
+        """The directory from the pages, as a costatement: a slice per pass. Every scan
+        header, then the newest page whole (a power cut inside its program tore it: it
+        is left out and becomes the ring's head), then the first page of each ride for
+        its start and rate."""
+        ring, found = self.ring, []
+        if self._scan_head(0) or self._scan_head(ring - 1) or self.corrupt_pages:
+            self.corrupt_pages.clear()
+            for first in range(0, ring, SCAN_PER_PASS):
+                for page in range(first, min(ring, first + SCAN_PER_PASS)):
+                    head = self._scan_head(page)
+                    if head is not None:
+                        found.append((head.seq, page, head))
+                yield
+            found.sort(key=lambda item: item[0])
+        if found:
+            page = found[-1][1]
+            data = bytearray()
+            for byte in range(0, PAGE_SIZE, READ_CHUNK):
+                data += self.df.read_page(page, byte, min(READ_CHUNK, PAGE_SIZE - byte))
+                yield
+            if not ridelog.intact(data):
+                found.pop()
+        self._build(found)
+        self.corrupt_pages = [p for p in self.corrupt_pages if p != self._head]
+        rides = list(self.rides.values())
+        for first in range(0, len(rides), SCAN_PER_PASS):
+            for ride in rides[first:first + SCAN_PER_PASS]:
+                info = Info.unpack(self.df.read_page(ride.pages[0], ridelog.SCAN.size, ridelog.INFO.size))
+                ride.start_tick, ride.rate_hz = info.start_tick, info.rate_hz
+            yield
+
+    def _scan_head(self, page):
+        """A page's scan header (None when erased or corrupt: corrupt ones are noted)."""
+        try:
+            return ridelog.parse_scan(self.df.read_page(page, 0, ridelog.SCAN.size))
+        except PageError:
+            self.corrupt_pages.append(page)
+            return None
+
+    def _build(self, found):
+        """The directory from the pages found, in sequence order: rides, erase notes
+        applied, the ring's head after the newest page."""
+        rides, last_number = {}, 0
+        for _, page, head in found:
+            if head.kind == ridelog.KIND_ERASE:
+                gone = list(rides) if head.ride == ridelog.ALL else [head.ride]
+                for n in gone:
+                    for p in rides.pop(n, Ride(n)).pages:
+                        self.owner[p] = 0
+                self.owner[page] = NOTE
+                last_number = max(last_number, head.index)
+                continue
+            ride = rides.get(head.ride)
+            if ride is None:
+                ride = rides[head.ride] = Ride(head.ride)
+                ride.overwritten = head.index != 0
+            ride.pages.append(page)
+            ride.complete = bool(head.flags & ridelog.LAST)
+            self.owner[page] = head.ride
+            last_number = max(last_number, head.ride)
+        self.rides = rides
+        self._last_number = last_number
+        if found:
+            seq, page, _ = found[-1]
+            self._seq, self._head = (seq + 1) & 0xFFFFFFFF, (page + 1) % self.ring
+        else:
+            self._seq, self._head = 0, 0
+
     # --- the LOG_* services ------------------------------------------------------------------
     def handlers(self, now_ticks):
         """The LOG_* handlers for ``Link.serve``; ``now_ticks()`` is the firmware's tick."""
@@ -401,81 +473,3 @@ class Logger:
             return C.LOG_OVERWRITTEN if ride.overwritten else 0
         return ((C.LOG_COMPLETE if ride.complete else C.LOG_CUT)
                 | (C.LOG_OVERWRITTEN if ride.overwritten else 0))
-
-
-class _Scan:
-    """The boot scan: every page's scan header, a few pages a pass, then the first
-    page of each ride for its start and rate; its result goes into the Logger."""
-
-    def __init__(self, ring):
-        self.ring = ring
-        self.page = None                # None: the empty-chip check comes first
-        self.found = []                 # (seq, page, Head)
-        self.infos = None
-
-    def _head(self, logger, page):
-        try:
-            return ridelog.parse_scan(logger.df.read_page(page, 0, ridelog.SCAN.size))
-        except PageError:
-            logger.corrupt_pages.append(page)
-            return None
-
-    def step(self, logger):
-        """One pass of the scan; True when the directory is built."""
-        if self.page is None:
-            last = self.ring - 1
-            if self._head(logger, 0) is None and self._head(logger, last) is None \
-                    and not logger.corrupt_pages:
-                self._build(logger)
-                return True
-            logger.corrupt_pages.clear()
-            self.page = 0
-        if self.infos is None:
-            end = min(self.ring, self.page + SCAN_PER_PASS)
-            for page in range(self.page, end):
-                head = self._head(logger, page)
-                if head is not None:
-                    self.found.append((head.seq, page, head))
-            self.page = end
-            if end == self.ring:
-                self._build(logger)
-                self.infos = [r for r in logger.rides.values()]
-            return False
-        for ride in self.infos[:SCAN_PER_PASS]:
-            raw = logger.df.read_page(ride.pages[0], ridelog.SCAN.size, ridelog.INFO.size)
-            info = Info.unpack(raw)
-            ride.start_tick = info.start_tick
-            ride.rate_hz = info.rate_hz
-        del self.infos[:SCAN_PER_PASS]
-        return not self.infos
-
-    def _build(self, logger):
-        """The directory from the pages found: rides in sequence order, erase notes
-        applied, the ring's head after the newest page."""
-        found = sorted(self.found, key=lambda item: item[0])
-        rides, last_number = {}, 0
-        for seq, page, head in found:
-            if head.kind == ridelog.KIND_ERASE:
-                gone = list(rides) if head.ride == ridelog.ALL else [head.ride]
-                for n in gone:
-                    for p in rides.pop(n, Ride(n)).pages:
-                        logger.owner[p] = 0
-                logger.owner[page] = NOTE
-                last_number = max(last_number, head.index)
-                continue
-            ride = rides.get(head.ride)
-            if ride is None:
-                ride = rides[head.ride] = Ride(head.ride)
-                ride.overwritten = head.index != 0
-            ride.pages.append(page)
-            ride.complete = bool(head.flags & ridelog.LAST)
-            logger.owner[page] = head.ride
-            last_number = max(last_number, head.ride)
-        logger.rides = rides
-        logger._last_number = last_number
-        if found:
-            seq, page, _ = found[-1]
-            logger._seq, logger._head = (seq + 1) & 0xFFFFFFFF, (page + 1) % self.ring
-        else:
-            logger._seq, logger._head = 0, 0
-

@@ -105,7 +105,7 @@ LOG_COMPLETE, LOG_CUT, LOG_OVERWRITTEN = 0x01, 0x02, 0x04
 LOG_ALL = 0xFFFF
 LOG_STOP, LOG_START = 0, 1
 LOG_LIST_MAX = 64               # entries per LOG_LIST response
-LOG_READ_MAX = 1024
+LOG_READ_MAX = 1020             # data of a LOG_READ response: max_payload less its offset
 
 
 class LayoutError(ValueError):

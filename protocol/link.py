@@ -41,7 +41,7 @@ class Request:
 
 
 class Link:
-    def __init__(self, window=WINDOW, timeout_s=0.25, retries=5):
+    def __init__(self, window=WINDOW, timeout_s=0.25, retries=5, first_seq=0):
         if not 1 <= window <= WINDOW:
             raise ValueError(f"window must be 1..{WINDOW}")
         self.window, self.timeout_s, self.retries = window, timeout_s, retries
@@ -49,7 +49,7 @@ class Link:
         self.queue = deque()
         self.in_flight = deque()
         self.events = deque()
-        self._seq = 0
+        self._seq = first_seq & 0xFF
         self.sent_frames = 0
         self.resent_frames = 0
         self.stale = 0

@@ -313,6 +313,12 @@ class Page:
         self.head, self.info, self.records = head, info, records
 
 
+def intact(data):
+    """Whether a whole page's CRC-32 holds."""
+    return len(data) == PAGE_SIZE and \
+        binascii.crc32(bytes(data[:CRC_AT])) == int.from_bytes(data[CRC_AT:], "little")
+
+
 def decode_page(data):
     """A page's records; PageError for an erased, foreign or corrupt page."""
     data = bytes(data)
@@ -321,7 +327,7 @@ def decode_page(data):
     head = parse_scan(data)
     if head is None:
         raise PageError("erased")
-    if binascii.crc32(data[:CRC_AT]) != int.from_bytes(data[CRC_AT:], "little"):
+    if not intact(data):
         raise PageError("CRC-32")
     info = Info.unpack(data[SCAN.size:HEADER])
     if head.kind != KIND_RIDE:

@@ -5,12 +5,21 @@
 window's requests in flight over an iterable of them and yields responses in order.
 A non-OK status raises ``StatusError``; an unopenable or busy port, and a board that
 does not answer after its retries, raise ``LinkError`` with the reason in one line.
+
+A board answers a request whose (seq, cmd) it remembers from memory, and a new host
+process cannot know which seqs the last one used: so ``Client`` starts its seqs at a
+random point and ``sync`` (run when it opens) pushes whatever the board remembers out
+with a round of PINGs, each with a fresh nonce, before the first real request — else a
+second ``mrs logs list`` could be answered with the first one's list.
 """
+import os
+import random
 import time
 
 import serial
 
-from protocol.commands import DEFAULT_BAUD, WINDOW, Status, command_name
+from protocol.commands import DEFAULT_BAUD, WINDOW, Cmd, Status, command_name
+from protocol.device import MEMORY
 from protocol.link import Link, LinkTimeout
 
 POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
@@ -55,7 +64,22 @@ class Client:
                  port=None):
         self.url = url
         self.port = port or open_port(url, baud)
-        self.link = Link(window=window, timeout_s=timeout_s, retries=retries)
+        self.link = Link(window=window, timeout_s=timeout_s, retries=retries,
+                         first_seq=random.randrange(256))
+        try:
+            self.sync()
+        except BaseException:
+            self.port.close()
+            raise
+
+    def sync(self, rounds=4):
+        """Rounds of MEMORY PINGs with fresh nonces until one comes back all fresh: the
+        board then remembers only those."""
+        for _ in range(rounds):
+            nonces = [os.urandom(8) for _ in range(MEMORY)]
+            if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:
+                return
+        raise LinkError(f"{self.url}: the board keeps answering from an earlier session's memory")
 
     def close(self):
         self.port.close()

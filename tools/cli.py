@@ -8,10 +8,10 @@ import argparse
 import sys
 
 from emulator.plant.params import ParamError
-from tools import bench, dyno, run, serve
+from tools import bench, dyno, logs, run, serve
 from tools.errors import UserError
 
-COMMANDS = (bench, dyno, serve, run)
+COMMANDS = (bench, dyno, serve, run, logs)
 
 
 def parser():
@@ -29,6 +29,9 @@ def main(argv=None):
     except (UserError, ParamError) as e:
         print(f"mrs {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"mrs {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -53,13 +53,20 @@ def wk_filter(acc, fs):
     return signal.sosfilt(wk_digital(fs), acc)
 
 
+def saddle(a, fs):
+    """The comfort indices of a saddle acceleration (m/s², gravity removed) at fs:
+    Wk-weighted RMS, VDV (m/s^1.75), peak and crest factor."""
+    aw = wk_filter(a, fs)
+    rms = float(np.sqrt(np.mean(aw ** 2)))
+    return {"wk_rms_saddle_ms2": rms,
+            "vdv_saddle": float((np.sum(aw ** 4) * (1.0 / fs)) ** 0.25),
+            "peak_saddle_ms2": float(np.abs(a).max()),
+            "crest_factor": float(np.abs(aw).max() / rms) if rms > 0 else 0.0}
+
+
 def indices(obs, states, fs, travel_f, travel_r, engage, pedalling):
     """The indices of one run: obs (T, NOUTPUT) and states (T, NSTATE) sampled at fs."""
     dt = 1.0 / fs
-    a = obs[:, L.O_ACC_SADDLE]
-    aw = wk_filter(a, fs)
-    rms = float(np.sqrt(np.mean(aw ** 2)))
-    peak = float(np.abs(a).max())
     cf, cr = obs[:, L.O_TRAVEL_F], obs[:, L.O_TRAVEL_R]
     in_stop = (cf > travel_f - engage) | (cr > travel_r - engage)
     entries = int(np.count_nonzero(in_stop[1:] & ~in_stop[:-1]) + in_stop[0])
@@ -67,10 +74,7 @@ def indices(obs, states, fs, travel_f, travel_r, engage, pedalling):
     lost = (tyres <= 0.0).any(axis=1)
     e = states[-1] - states[0]
     return {
-        "wk_rms_saddle_ms2": rms,
-        "vdv_saddle": float((np.sum(aw ** 4) * dt) ** 0.25),
-        "peak_saddle_ms2": peak,
-        "crest_factor": float(np.abs(aw).max() / rms) if rms > 0 else 0.0,
+        **saddle(obs[:, L.O_ACC_SADDLE], fs),
         "front_travel_max_m": float(cf.max()), "front_travel_rms_m": float(np.sqrt(np.mean(cf ** 2))),
         "rear_travel_max_m": float(cr.max()), "rear_travel_rms_m": float(np.sqrt(np.mean(cr ** 2))),
         "bottom_outs": entries,

@@ -1,7 +1,7 @@
 """``mrs emulator``: an emulated MTB MRS board on a serial line, for the host tools.
 
     mrs emulator [--pty | --tcp PORT] [--mode app|agent] [--board-dir DIR] [--baud B]
-                 [--latency-ms L] [--drop P] [--corrupt P] [--seed N]
+                 [--scenario NAME [--loop]] [--latency-ms L] [--drop P] [--corrupt P] [--seed N]
 
 It prints where it listens (a pty path, or ``socket://127.0.0.1:PORT``) and serves until
 Ctrl-C. ``app``: the firmware runs on the board in real time and answers the protocol
@@ -11,15 +11,21 @@ the host (``mrs run --hal serial``). The board's DataFlash and user block are fi
 the UART's starting rate), ``--latency-ms`` delays every byte one way, ``--drop`` and
 ``--corrupt`` lose or bit-flip bytes with that probability, each way, seeded by ``--seed``.
 ``--no-sim`` makes an agent that answers like real hardware (no scenario rides).
+``--scenario NAME`` (app mode) has the bike ride a bench scenario in real time, over and
+over with ``--loop`` (else once, then at rest where it ended), so that logs and tuning
+show a bike that moves; a user block without a calibration gets one made at rest first,
+as the bench makes it. Without ``--scenario`` the bike stands still.
 """
+import sys
 import tempfile
 from pathlib import Path
 
 from emulator.agent import Agent
 from emulator.board import EmulatedBoard
+from emulator.plant.ride import Replay
 from emulator.serve import Line, Server
 from emulator.wire import Wire
-from firmware import link
+from firmware import calibration, link
 from firmware.app import main as firmware
 from protocol.commands import Mode
 from protocol.device import SUPPORTED_BAUDS
@@ -46,6 +52,9 @@ def register(sub):
     p.add_argument("--seed", type=int, default=1, help="board and impairment seed (default 1)")
     p.add_argument("--no-sim", action="store_true",
                    help="agent mode without SIM_RIDE/SIM_RESULT: answer as real hardware does")
+    p.add_argument("--scenario", metavar="NAME",
+                   help="app mode: the bike rides this bench scenario in real time")
+    p.add_argument("--loop", action="store_true", help="ride --scenario over and over")
     p.set_defaults(run=run)
 
 
@@ -71,6 +80,21 @@ def agent(folder, seed, sim=True):
     return Agent(board, agent_info(seed), make_board, score)
 
 
+def app_board(folder, name, loop, seed):
+    """The board of app mode: at rest, or riding scenario ``name`` (calibrated first
+    when its user block has no calibration)."""
+    if name is None:
+        return EmulatedBoard(folder, seed=seed)
+    scenario = scenarios.SCENARIOS[name]
+    board = EmulatedBoard(folder, ride=Replay(scenario.ride(), scenario.duration_s, loop), seed=seed)
+    if calibration.load(board.nvm) is None:
+        block = bench.user_block(seed, "skyhook")
+        at, size = calibration.NVM_OFFSET, calibration.RECORD.size
+        board.nvm.write(at, block[at:at + size])
+        print(f"mrs emulator: no calibration in {folder}: calibrated at rest", file=sys.stderr)
+    return board
+
+
 def warm_up():
     """Run one frame on a scratch board: on a fresh cache the compiled kernels take
     seconds to build, which a host must not mistake for a board that does not answer."""
@@ -90,6 +114,12 @@ def check(args):
             raise UserError(f"--{name} {p}: a probability from 0 up to (not including) 1")
     if args.latency_ms < 0:
         raise UserError(f"--latency-ms {args.latency_ms}: must not be negative")
+    if args.scenario is not None and args.mode != "app":
+        raise UserError("--scenario is for app mode (an agent rides what SIM_RIDE asks)")
+    if args.loop and args.scenario is None:
+        raise UserError("--loop goes with --scenario NAME")
+    if args.scenario is not None:
+        scenarios.pick([args.scenario])
     folder = Path(args.board_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -114,7 +144,7 @@ def run(args):
             a.responder.baud = args.baud
         server = Server(line, *wires, agent=a)
     else:
-        board = EmulatedBoard(folder, seed=args.seed)
+        board = app_board(folder, args.scenario, args.loop, args.seed)
         if args.baud:
             board.uart.set_baud(args.baud)
         board.boot(firmware)

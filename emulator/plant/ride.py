@@ -28,3 +28,25 @@ class Ride:
         out[..., L.RRD] = self.speed_ms * slope_r
         out[..., L.C1], out[..., L.C2], out[..., L.C3] = self.rider.forces(t)
         return out
+
+
+@dataclass
+class Replay:
+    """A ride of ``duration_s`` ridden over and over (``loop``), or once and then at
+    rest where it ended: the road under the wheels held, its rates and the rider's
+    forces zero. With ``loop`` the road starts again from its beginning (a step of the
+    road's height when the profile does not end where it began)."""
+    ride: object
+    duration_s: float
+    loop: bool = False
+
+    def inputs(self, t, wheelbase_m):
+        t = np.asarray(t, dtype=float)
+        if self.loop:
+            return self.ride.inputs(np.mod(t, self.duration_s), wheelbase_m)
+        out = self.ride.inputs(np.minimum(t, self.duration_s), wheelbase_m)
+        still = t >= self.duration_s
+        out[still, L.RFD] = 0.0
+        out[still, L.RRD] = 0.0
+        out[still, L.C1:] = 0.0
+        return out

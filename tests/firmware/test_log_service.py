@@ -1,0 +1,128 @@
+"""LOG_LIST, LOG_READ, LOG_CHECK, LOG_ERASE and LOG_CONTROL on the emulated board's
+UART model, with the host's sans-IO link: what they return is the chip's pages, the
+check is the CRC-32 of exactly what LOG_READ gives, and reading while logging never
+makes a tick late."""
+import binascii
+
+import pytest
+
+from firmware.app import main as firmware
+from protocol import commands as C
+from protocol.commands import Cmd, Status
+from protocol.link import Link
+from tests.firmware.test_logger import board_on, ride_bytes, until_ready
+
+
+class Host:
+    """The host's link driven frame by frame against the board (time = simulated)."""
+
+    def __init__(self, board):
+        self.board, self.link = board, Link(timeout_s=0.5)
+        self.worst_bus_s = 0.0
+        end_frame = board.end_frame
+
+        def measured():
+            self.worst_bus_s = max(self.worst_bus_s, board._bus_s)
+            return end_frame()
+        board.end_frame = measured
+
+    def calls(self, requests, limit_s=30.0):
+        """Responses (status, payload) to a list of (cmd, payload), 8 in flight."""
+        reqs = [self.link.request(cmd, payload) for cmd, payload in requests]
+        b = self.board
+        for _ in range(int(limit_s * 1000)):
+            b.uart.host_send(self.link.send(b.now()))
+            b.frame()
+            self.link.receive(b.uart.host_receive())
+            if all(r.done for r in reqs):
+                return [(r.response.status, r.response.payload) for r in reqs]
+        raise AssertionError("no answer")
+
+    def call(self, cmd, payload=b""):
+        return self.calls([(cmd, payload)])[0]
+
+
+def listing(host):
+    status, payload = host.call(Cmd.LOG_LIST, C.LOG_LIST.pack(first=0))
+    assert status == Status.OK
+    head = C.LOG_LISTED.unpack(payload)
+    raw, size = head["entries"], C.LOG_ENTRY.size
+    return head["total"], [C.LOG_ENTRY.unpack(raw[i:i + size]) for i in range(0, len(raw), size)]
+
+
+def read_all(host, ride, length):
+    step = C.LOG_READ_MAX                               # a 1024-byte payload less the offset
+    chunks = host.calls([(Cmd.LOG_READ, C.LOG_READ.pack(ride=ride, offset=o, length=1024))
+                         for o in range(0, length, step)])
+    out = b""
+    for status, payload in chunks:
+        assert status == Status.OK
+        reply = C.LOG_DATA.unpack(payload)
+        assert reply["offset"] == len(out)
+        out += reply["data"]
+    return out
+
+
+@pytest.fixture
+def logging_board(tmp_path):
+    board = board_on(tmp_path, "iso-d-5", log_hz=1000)
+    board.boot(firmware)
+    until_ready(board)
+    return board
+
+
+def test_read_while_logging_and_check_what_was_read(logging_board):
+    board = logging_board
+    app = board.main_loop.__self__
+    host = Host(board)
+    board.run(1.0)
+    total, (entry,) = listing(host)
+    assert total == 1 and entry["ride"] == 1 and entry["flags"] == 0 and entry["rate_hz"] == 1000
+    assert entry["length"] > 8 * 1056 and entry["length"] % 1056 == 0
+    data = read_all(host, 1, entry["length"])           # the ride goes on meanwhile
+    assert data == ride_bytes(board, app.logger.rides[1])[:len(data)]
+    assert app.overruns == 0 and board.timer_ticks == board.frames
+    assert host.worst_bus_s < 0.6 * board.period.seconds
+    status, _ = host.call(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=1))
+    assert status == Status.BUSY                        # the check runs in the background
+    (status, payload), = host.calls([(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=C.LOG_STOP))])
+    assert status == Status.OK and C.LOG_RIDE.unpack(payload)["ride"] == 1
+    for _ in range(200):
+        status, payload = host.call(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=1))
+        if status == Status.OK:
+            break
+    checked = C.LOG_CHECKED.unpack(payload)
+    _, (entry,) = listing(host)
+    assert entry["flags"] == C.LOG_COMPLETE and checked["length"] == entry["length"]
+    whole = read_all(host, 1, entry["length"])
+    assert whole[:len(data)] == data
+    assert checked["crc32"] == binascii.crc32(whole)
+    assert host.worst_bus_s < 0.6 * board.period.seconds and app.overruns == 0
+
+
+def test_control_erase_and_bad_requests(logging_board):
+    host = Host(logging_board)
+    logging_board.run(0.3)
+
+    def status(cmd, payload):
+        return host.call(cmd, payload)[0]
+    ctl = lambda a: host.call(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=a))  # noqa: E731
+    assert C.LOG_RIDE.unpack(ctl(C.LOG_START)[1])["ride"] == 1      # already recording: that one
+    assert status(Cmd.LOG_ERASE, C.LOG_RIDE.pack(ride=1)) == Status.NOT_ALLOWED
+    assert C.LOG_RIDE.unpack(ctl(C.LOG_STOP)[1])["ride"] == 1
+    assert C.LOG_RIDE.unpack(ctl(C.LOG_STOP)[1])["ride"] == 1      # stopping twice: the same
+    assert C.LOG_RIDE.unpack(ctl(C.LOG_START)[1])["ride"] == 2
+    logging_board.run(0.2)
+    ctl(C.LOG_STOP)
+    assert status(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=7)) == Status.BAD_ARGUMENT
+    assert status(Cmd.LOG_READ, C.LOG_READ.pack(ride=9, offset=0, length=16)) == Status.NOT_FOUND
+    assert status(Cmd.LOG_READ, C.LOG_READ.pack(ride=1, offset=10 ** 8, length=16)) == Status.OUT_OF_RANGE
+    assert status(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=9)) == Status.NOT_FOUND
+    assert status(Cmd.LOG_LIST, b"\x00") == Status.BAD_LENGTH
+    assert status(Cmd.LOG_ERASE, C.LOG_RIDE.pack(ride=9)) == Status.NOT_FOUND
+    assert status(Cmd.LOG_ERASE, C.LOG_RIDE.pack(ride=1)) == Status.OK
+    assert [e["ride"] for e in listing(host)[1]] == [2]
+    assert status(Cmd.LOG_ERASE, C.LOG_RIDE.pack(ride=C.LOG_ALL)) == Status.OK
+    assert listing(host) == (0, [])
+    status_, payload = host.call(Cmd.LOG_READ, C.LOG_READ.pack(ride=2, offset=0, length=16))
+    assert status_ == Status.NOT_FOUND

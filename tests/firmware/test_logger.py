@@ -1,0 +1,182 @@
+"""The ride logger on the emulated board: what it writes is what the firmware saw, tick
+by tick; power cuts at random ticks and inside page programs lose at most the page in
+the making; the ring overwrites the oldest ride and keeps the chip's rules; erase notes
+survive reboots."""
+import random
+
+import pytest
+
+import hal
+from emulator.board import EmulatedBoard
+from emulator.chips import at45db642d as chip_model
+from firmware import logger as logger_module
+from firmware.app import main as firmware
+from firmware.logger import Logger
+from protocol import commands as C
+from protocol import ridelog
+from tools import bench, ridefile, scenarios
+
+
+def board_on(folder, scenario="iso-c-5", seed=1, strategy="skyhook", **params):
+    block = bench.user_block(seed, strategy, **params)
+    return bench.board_for(folder, scenarios.SCENARIOS[scenario], seed, block)
+
+
+def ride_bytes(board, ride):
+    return b"".join(board.dataflash_chip.page(p) for p in ride.pages)
+
+
+def until_ready(board, limit_s=3.0):
+    app = board.main_loop.__self__
+    for _ in range(int(limit_s * 1000)):
+        if app.logger.ready:
+            return app
+        board.frame()
+    raise AssertionError("the directory was never built")
+
+
+@pytest.mark.parametrize("log_hz", [200, 1000])
+def test_a_logged_ride_is_the_firmwares_own_codes_tick_by_tick(tmp_path, log_hz):
+    board = board_on(tmp_path, "iso-d-5", strategy="skyhook-cont", log_hz=log_hz)
+    scans, writes = [], []
+    scan, write = board.adc.scan, board.dac.write
+    board.adc.scan = lambda: scans.append(scan()) or scans[-1]
+    board.dac.write = lambda code, power_down=0: writes.append(code) or write(code, power_down)
+    board.boot(firmware)
+    app = board.main_loop.__self__
+    board.run(2.5)
+    ride = app.logger.stop()
+    board.run(0.1)
+    assert ride.complete and app.logger.dropped == 0 and app.overruns == 0
+    rf = ridefile.decode(ride_bytes(board, ride))
+    assert not rf.warnings and rf.last and rf.rate_hz == log_hz
+    decimation = 1000 // log_hz
+    assert (rf.ticks == rf.ticks[0] + decimation * ridefile.np.arange(len(rf.ticks))).all()
+    assert len(rf.ticks) >= 2.3 * log_hz
+    for j, t in enumerate(rf.ticks):
+        tick = ride.start_tick + int(t)                 # the firmware's tick (1 = first scan)
+        assert list(rf.codes[j]) == list(scans[tick - 1]), j
+        assert rf.dac[j] == writes[tick - 1] == hal.dac_code(rf.ma[j])
+    assert len(set(rf.ma.tolist())) > 10                # skyhook-cont moves the current
+    assert (rf.strategy == 5).all() and (rf.faults == 0).all()
+
+
+def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
+    """500 cuts: the board is dropped without close (its RAM and the page in the making
+    lost), a new one boots on the same files. Every earlier ride reads back bit-exact;
+    the cut ride is flagged, holds a prefix of what the firmware sampled, and lost at
+    most one page of records (plus those of one program time, when the cut fell inside
+    it)."""
+    block = bench.user_block(1, "skyhook", log_hz=1000)
+    monkeypatch.setattr(logger_module, "RING", 2048)
+    sampled = {}
+    sample = Logger.sample
+
+    def recording_sample(self, ticks, record):
+        sampled.setdefault(self.recording.number, []).append((ticks - self._start, record))
+        sample(self, ticks, record)
+    monkeypatch.setattr(Logger, "sample", recording_sample)
+    rng = random.Random(12)
+    (tmp_path / "userblock.bin").write_bytes(block)
+    kept = {}                                           # ride → its bytes when checked
+    cut_ride, inside = None, 0
+    for cut in range(500):
+        board = EmulatedBoard(tmp_path, ride=scenarios.SCENARIOS["iso-c-5"].ride(), seed=cut)
+        board.boot(firmware)
+        app = until_ready(board)
+        rides = app.logger.rides
+        for number, data in kept.items():
+            assert ride_bytes(board, rides[number]) == data, (cut, number)
+            assert app.logger.flags(rides[number]) == C.LOG_CUT
+        if cut_ride is not None and cut_ride in sampled:
+            got = sampled.pop(cut_ride)                 # a ride that left no page leaves its number
+            ride = rides.get(cut_ride)
+            logged = [] if ride is None else _records(board, ride)
+            assert logged == got[:len(logged)], cut
+            if ride is not None:
+                assert app.logger.flags(ride) == C.LOG_CUT
+                kept[cut_ride] = ride_bytes(board, ride)
+            per_page = 120                              # > any page's records at 1 kHz
+            assert len(got) - len(logged) <= per_page + chip_model.T_PROGRAM_ERASE * 1000 + 2, cut
+        board.frame()                                   # the ride starts
+        cut_ride = app.logger.recording.number
+        if cut % 2:
+            board.run(rng.uniform(0.001, 0.4))
+        else:                                           # inside a page program
+            board.run(rng.uniform(0.0, 0.3))
+            while not board.dataflash_chip.busy(board.now()):
+                board.frame()
+            for _ in range(rng.randrange(0, 17)):
+                board.frame()
+            inside += board.dataflash_chip.busy(board.now())
+        del board, app                                  # power lost: no close, no flush
+    assert inside >= 200 and len(kept) >= 300        # the shortest rides left no page
+
+
+def _records(board, ride):
+    rf = ridefile.decode(ride_bytes(board, ride))
+    return [(int(t), tuple(int(v) for v in (*c, m, d, s, f)))
+            for t, c, m, d, s, f in zip(rf.ticks, rf.codes, rf.ma, rf.dac, rf.strategy, rf.faults)]
+
+
+def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, monkeypatch):
+    monkeypatch.setattr(logger_module, "RING", 16)
+    board = board_on(tmp_path, log_hz=1000)
+    board.boot(firmware)
+    app = until_ready(board)
+    log = app.logger
+    numbers = []
+    for _ in range(4):                                  # ~7 pages a ride, 16 in the ring
+        board.run(0.6)
+        numbers.append(log.stop().number)
+        board.run(0.05)
+        log.start(app.ticks)
+    log.stop()
+    board.run(0.05)
+    assert numbers == [1, 2, 3, 4]
+    assert 1 not in log.rides                           # all its pages were taken
+    assert log.flags(log.rides[2]) & C.LOG_OVERWRITTEN
+    assert log.flags(log.rides[4]) == C.LOG_COMPLETE
+    assert sum(len(r.pages) for r in log.rides.values()) == 16
+    listing = {n: (list(r.pages), log.flags(r)) for n, r in log.rides.items()}
+    bytes_of = {n: ride_bytes(board, r) for n, r in log.rides.items()}
+    board.close()
+    again = EmulatedBoard(tmp_path)                     # rebuilt from the pages alone
+    again.boot(firmware)
+    log2 = until_ready(again).logger
+    log2.stop()                                         # log_auto started ride 6
+    assert {n: (list(r.pages), log2.flags(r)) for n, r in log2.rides.items() if n < 6} == listing
+    assert all(ride_bytes(again, log2.rides[n]) == b for n, b in bytes_of.items())
+    chip = again.dataflash_chip
+    assert chip.rewrite_due() == []
+    counts = chip.erase_counts[:16]
+    assert counts.max() - counts.min() <= 1 and chip.erase_counts[16:].max() == 0
+
+
+def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
+    board = board_on(tmp_path, log_hz=500)
+    board.boot(firmware)
+    log = until_ready(board).logger
+    board.run(0.5)
+    log.stop()
+    log.start(0)
+    board.run(0.5)
+    log.stop()
+    assert list(log.rides) == [1, 2] and log.erase(1) and list(log.rides) == [2]
+    assert not log.erase(7)
+    board.run(0.1)
+    board.close()
+    board = EmulatedBoard(tmp_path)
+    board.boot(firmware)
+    log = until_ready(board).logger
+    board.frame()
+    assert list(log.rides) == [2, 3]                    # 3: log_auto at this boot
+    log.stop()
+    assert log.erase(ridelog.ALL) and log.rides == {}
+    board.run(0.1)
+    board.close()
+    board = EmulatedBoard(tmp_path)
+    board.boot(firmware)
+    log = until_ready(board).logger
+    board.frame()
+    assert list(log.rides) == [4]

@@ -1,0 +1,257 @@
+"""``mrs logs``: the board's ride logs — list, download, export, plot, erase, report.
+
+    mrs logs list     (--port URL | --board-dir DIR) [--json]
+    mrs logs download (--port URL | --board-dir DIR) (RIDE ... | --all) --out DIR [--baud B]
+    mrs logs export   RIDE.bin --format csv|parquet|npz [--out FILE]
+    mrs logs plot     RIDE.bin --out FILE.png
+    mrs logs report   RIDE.bin [--json]
+    mrs logs erase    --port URL (RIDE ... | --all) [--yes]
+
+``--port`` is any pyserial URL of a board in app mode; ``--board-dir`` reads a board
+folder's ``dataflash.bin`` (an emulator's, or a dump read out by a programmer) with no
+board attached. A download writes ``ride-NNNN.bin`` (exactly the bytes LOG_READ gives:
+its CRC-32 is LOG_CHECK's) and ``ride-NNNN.npz`` (decoded, as ``export`` makes it); over
+the link it switches to ``--baud`` (default 921600) and back, shows bytes/s and the time
+left, verifies the CRC-32 and resumes from ``ride-NNNN.bin.part`` after an interruption.
+A corrupt page is a warning line naming it; the rest of the ride is still read.
+"""
+import json
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+from protocol import commands as C
+from protocol.commands import Cmd
+from protocol.device import SUPPORTED_BAUDS
+from protocol.transport import Client, LinkError, StatusError
+from tools import download, ride_export, ride_plot, ride_report, ridefile, rides
+from tools.errors import UserError
+
+DOWNLOAD_BAUD = 921600
+
+
+def register(sub):
+    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, erase, report",
+                       description="The board's ride logs (its AT45DB642D DataFlash).")
+    cmds = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+
+    def board_args(q):
+        where = q.add_mutually_exclusive_group(required=True)
+        where.add_argument("--port", metavar="URL", help="pyserial URL of a board in app mode")
+        where.add_argument("--board-dir", metavar="DIR",
+                           help="a board folder: read its dataflash.bin, no board attached")
+        q.add_argument("--timeout", type=float, metavar="S",
+                       help="seconds before a request is sent again (default: from the baud rate)")
+        q.add_argument("--retries", type=int, default=50, metavar="N",
+                       help="times a request is sent again before giving up (default 50)")
+
+    q = cmds.add_parser("list", help="the rides on the board, a line each")
+    board_args(q)
+    q.add_argument("--json", action="store_true", help="print the list as JSON")
+    q.set_defaults(run=list_rides)
+
+    q = cmds.add_parser("download", help="rides into DIR/ride-NNNN.bin (+ .npz), verified")
+    board_args(q)
+    q.add_argument("ride", nargs="*", type=int, metavar="RIDE", help="ride numbers")
+    q.add_argument("--all", action="store_true", help="every ride on the board")
+    q.add_argument("--out", required=True, metavar="DIR", help="where the files go (made if missing)")
+    q.add_argument("--baud", type=int, default=DOWNLOAD_BAUD, metavar="B",
+                   help=f"line rate for the transfer (default {DOWNLOAD_BAUD}; back to 115200 after)")
+    q.set_defaults(run=download_rides)
+
+    q = cmds.add_parser("export", help="a ride file as CSV, Parquet or npz (g, mA, s, codes kept)")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--format", required=True, choices=ride_export.FORMATS)
+    q.add_argument("--out", metavar="FILE", help="default: RIDE beside the .bin, with the format's suffix")
+    q.set_defaults(run=export)
+
+    q = cmds.add_parser("plot", help="a ride file as a PNG: accelerations, current, strategy, PSDs")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--out", required=True, metavar="FILE.png")
+    q.set_defaults(run=plot)
+
+    q = cmds.add_parser("report", help="a ride file's ISO 2631-1 indices, as the bench scores rides")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(run=report)
+
+    q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
+    q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
+    q.add_argument("ride", nargs="*", type=int, metavar="RIDE")
+    q.add_argument("--all", action="store_true", help="every ride")
+    q.add_argument("--yes", action="store_true", help="do not ask")
+    q.add_argument("--timeout", type=float, metavar="S")
+    q.add_argument("--retries", type=int, default=50, metavar="N")
+    q.set_defaults(run=erase)
+
+
+@contextmanager
+def board(args, baud=C.DEFAULT_BAUD):
+    """The rides of --port or --board-dir; link failures become one line."""
+    if getattr(args, "board_dir", None):
+        yield rides.DumpRides(args.board_dir)
+        return
+    if args.retries is not None and not 0 <= args.retries <= 1000:
+        raise UserError("--retries must be 0..1000")
+    if args.timeout is not None and not 0.001 <= args.timeout <= 10:
+        raise UserError("--timeout must be 0.001..10 s")
+    try:
+        with Client(args.port, timeout_s=args.timeout or timeout_for(baud), retries=args.retries) as client:
+            yield rides.BoardRides(client)
+    except (LinkError, StatusError) as e:
+        raise UserError(str(e)) from None
+
+
+def timeout_for(baud):
+    """Long enough for a window of full LOG_READ answers to come back at ``baud``."""
+    return max(0.25, 2 * C.WINDOW * (C.LOG_READ_MAX + 20) * 10 / baud)
+
+
+def list_rides(args):
+    with board(args) as source:
+        entries = source.entries()
+        warnings = source.warnings()
+    for w in warnings:
+        print(f"mrs logs: warning: {w}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"where": str(source.where), "rides": [
+            {"ride": e.ride, "start_s": e.start_s, "duration_s": e.duration_s, "rate_hz": e.rate_hz,
+             "bytes": e.length, "flags": e.flags, "state": e.flag_text} for e in entries]}))
+        return 0
+    if not entries:
+        print(f"no rides on {source.where}")
+        return 0
+    print(f"{'ride':>5}  {'start':>12}  {'duration':>9}  {'rate':>7}  {'size':>9}  flags")
+    for e in entries:
+        print(f"{e.ride:>5}  {'boot+' + format(e.start_s, '.1f') + 's':>12}  {e.duration_s:>8.1f}s  "
+              f"{e.rate_hz:>5}Hz  {e.length / 1024:>7.1f}KB  {e.flag_text}")
+    return 0
+
+
+def _out_dir(path):
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"--out {out}: cannot create ({e.strerror})") from None
+    return out
+
+
+def download_rides(args):
+    out = _out_dir(args.out)
+    if args.baud not in SUPPORTED_BAUDS:
+        raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
+    progress = sys.stderr.isatty()
+    with board(args, args.baud) as source:
+        chosen = rides.pick(source.entries(), args.ride, args.all, source.where)
+        if isinstance(source, rides.DumpRides):
+            for w in source.warnings():
+                print(f"mrs logs: warning: {w}", file=sys.stderr)
+            got = [download.from_dump(source, e, out) for e in chosen]
+        else:
+            with faster(source.client, args.baud):
+                got = []
+                for e in chosen:
+                    try:
+                        got.append(download.from_board(source, e, out, progress))
+                    except KeyboardInterrupt:
+                        part = download.path_for(out, e.ride).with_name(f"ride-{e.ride:04d}.bin.part")
+                        kept = part.stat().st_size if part.exists() else 0
+                        print(f"mrs logs: interrupted: {kept} bytes of ride {e.ride} kept in {part}; "
+                              "run again to resume", file=sys.stderr)
+                        return 130
+    for f in got:
+        note = f", resumed at {f.resumed_at}" if f.resumed_at else ""
+        how = "CRC-32 verified" if isinstance(source, rides.BoardRides) else "from the chip dump"
+        rf = ridefile.decode(f.path.read_bytes(), str(f.path))
+        for w in rf.warnings:
+            print(f"mrs logs: warning: ride {rf.ride}: {w}", file=sys.stderr)
+        ride_export.write(rf, f.path.with_suffix(".npz"), "npz")
+        print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s "
+              f"({how}, crc32 {f.crc32:08x}, fetched {f.fetched}{note})")
+    return 0
+
+
+@contextmanager
+def faster(client, baud):
+    """The link at ``baud`` for the transfer, and back to 115200 after (a board that
+    cannot, or a line that fails on the way back, leaves it where it was: the board
+    falls back by itself 2 s after its last valid frame)."""
+    switched = False
+    if baud != C.DEFAULT_BAUD:
+        try:
+            client.call(Cmd.SET_BAUD, C.SET_BAUD.pack(baud=baud))
+            client.port.baudrate = baud
+            switched = True
+        except StatusError:
+            pass
+    try:
+        yield
+    finally:
+        if switched:
+            client.link.abandon()
+            try:
+                client.call(Cmd.SET_BAUD, C.SET_BAUD.pack(baud=C.DEFAULT_BAUD))
+            except (LinkError, StatusError):
+                pass
+            client.port.baudrate = C.DEFAULT_BAUD
+
+
+def export(args):
+    rf = _load(args.file)
+    out = Path(args.out) if args.out else Path(args.file).with_suffix("." + args.format)
+    ride_export.write(rf, out, args.format)
+    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}")
+    return 0
+
+
+def plot(args):
+    rf = _load(args.file)
+    ride_plot.write(rf, args.out)
+    print(f"plot written to {args.out}")
+    return 0
+
+
+def report(args):
+    rf = _load(args.file)
+    m = ride_report.indices(rf)
+    if args.json:
+        print(json.dumps(m))
+        return 0
+    print(f"ride {m['ride']}: {m['duration_s']:.1f} s, {m['records']} records at {m['log_hz']:.0f} Hz")
+    print(f"  Wk RMS   {m['wk_rms_saddle_ms2']:.3f} m/s²")
+    print(f"  VDV      {m['vdv_saddle']:.2f} m/s^1.75")
+    print(f"  peak     {m['peak_saddle_ms2']:.1f} m/s²   crest factor {m['crest_factor']:.1f}")
+    print(f"  coil     {m['mean_coil_ma']:.0f} mA mean; records with a sensor fault: {m['fault_records']}")
+    return 0
+
+
+def erase(args):
+    with board(args) as source:
+        chosen = rides.pick(source.entries(), args.ride, args.all, source.where)
+        if not chosen:
+            print(f"no rides on {source.where}")
+            return 0
+        names = "every ride" if args.all else "ride " + ", ".join(str(e.ride) for e in chosen)
+        if not args.yes:
+            if not sys.stdin.isatty():
+                raise UserError("erase asks first: answer on a terminal, or give --yes")
+            if input(f"erase {names} on {source.where}? [y/N] ").strip().lower() not in ("y", "yes"):
+                print("nothing erased")
+                return 1
+        try:
+            for ride in ([C.LOG_ALL] if args.all else [e.ride for e in chosen]):
+                source.erase(ride)
+        except StatusError as e:
+            if e.status == C.Status.NOT_ALLOWED:
+                raise UserError("the board is recording: stop the ride first") from None
+            raise
+        print(f"erased {names}")
+    return 0
+
+
+def _load(path):
+    rf = ridefile.load(path)
+    for w in rf.warnings:
+        print(f"mrs logs: warning: {w}", file=sys.stderr)
+    return rf
