@@ -15,6 +15,7 @@ import serial
 from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
+from protocol.device import MEMORY
 from protocol.transport import Client, LinkError, StatusError
 from tools import bench, scenarios
 from tools.cli import main as mrs
@@ -107,7 +108,8 @@ def test_app_mode_answers_the_common_commands(emulator):
             client.call(Cmd.PARAM_COUNT)
         assert err.value.status == Status.UNKNOWN_COMMAND
         stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
-        assert stats["rx_frames"] == 4 and stats["tx_frames"] == 3
+        synced = MEMORY                 # the Client's PINGs that flush the board's memory
+        assert stats["rx_frames"] == synced + 4 and stats["tx_frames"] == synced + 3
 
 
 def run_cli(capsys, *argv):
@@ -145,7 +147,7 @@ def test_silent_board_is_one_line(capsys):
     finally:
         os.close(master)
         os.close(slave)
-    assert code == 2 and "no response to INFO after 4 tries" in err and "\n" not in err
+    assert code == 2 and "no response to PING after 4 tries" in err and "\n" not in err
 
 
 def test_unknown_port_url_scheme(capsys):
