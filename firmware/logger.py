@@ -26,6 +26,7 @@ chip: each step reads the status register's ready bit and comes back on a later 
   page lacks the "last" flag was cut (power loss, watchdog reset). Erasing rides writes
   an erase note, a page of its own in the ring, applied by the scan to the rides before
   it: one program, power-fail safe, and the space is reused when the ring comes round.
+  Any ride but the one being recorded can be erased while recording ("all" keeps it).
 - **Losses.** A power cut loses the records not yet programmed: the page being filled
   (at most one page of records) and, when it falls inside a program (~17 ms), that
   page too. A record that finds the RAM queue full (the chip busy for longer than the
@@ -167,11 +168,13 @@ class Logger:
         return ride
 
     def erase(self, number):
-        """Erase a ride (ridelog.ALL: every ride) with one erase note; False when there is
-        no such ride. Not while recording."""
+        """Erase a ride (ridelog.ALL: every ride but the one being recorded) with one
+        erase note; False when there is no such ride (the one being recorded cannot be:
+        stop it first)."""
+        keep = self.recording.number if self.recording is not None else 0
         if number == ridelog.ALL:
-            gone = list(self.rides)
-        elif number in self.rides:
+            gone = [n for n in self.rides if n != keep]
+        elif number in self.rides and number != keep:
             gone = [number]
         else:
             return False
@@ -183,7 +186,8 @@ class Logger:
             self._checked.pop(n, None)
         if self._check is not None and self._check[0].number in gone:
             self._check = None
-        self._queue_page(ridelog.note(self._seq, number, self._last_number, self._info(0)), NOTE, False)
+        self._queue_page(ridelog.note(self._seq, number, self._last_number, keep, self._info(0)),
+                         NOTE, False)
         return True
 
     # --- encoding ------------------------------------------------------------------------
@@ -379,7 +383,8 @@ class Logger:
         rides, last_number = {}, 0
         for _, page, head in found:
             if head.kind == ridelog.KIND_ERASE:
-                gone = list(rides) if head.ride == ridelog.ALL else [head.ride]
+                gone = [n for n in rides if n != head.first_tick] if head.ride == ridelog.ALL \
+                    else [head.ride]
                 for n in gone:
                     for p in rides.pop(n, Ride(n)).pages:
                         self.owner[p] = 0
@@ -445,7 +450,7 @@ class Logger:
             if self.failed:
                 return Status.IO_ERROR, b""
             yield from wait_ready()
-            if self.recording is not None:
+            if self.recording is not None and number == self.recording.number:
                 return Status.NOT_ALLOWED, b""
             return (Status.OK if self.erase(number) else Status.NOT_FOUND), b""
 

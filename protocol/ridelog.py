@@ -154,11 +154,12 @@ def page(head, info, payload=b""):
     return body + binascii.crc32(body).to_bytes(4, "little")
 
 
-def note(seq, ride, last_ride, info):
-    """An erase note: ``ride`` (or ALL) is erased from the rides before ``seq``;
-    ``last_ride`` (the newest ride number so far, in ``index``) keeps the numbering going
-    after every ride is gone."""
-    return page(Head(KIND_ERASE, 0, ride, seq, last_ride, 0, 0), info)
+def note(seq, ride, last_ride, keep, info):
+    """An erase note: ``ride`` (or ALL but ``keep``, the ride being recorded, 0 for none)
+    is erased from the rides before ``seq``; ``last_ride`` (the newest ride number so
+    far) keeps the numbering going after every ride is gone. In the scan header they
+    stand in ``ride``, ``index`` and ``first_tick``."""
+    return page(Head(KIND_ERASE, 0, ride, seq, last_ride, keep, 0), info)
 
 
 # --- records ------------------------------------------------------------------------------

@@ -244,7 +244,7 @@ def erase(args):
                 source.erase(ride)
         except StatusError as e:
             if e.status == C.Status.NOT_ALLOWED:
-                raise UserError("the board is recording: stop the ride first") from None
+                raise UserError("a ride being recorded cannot be erased: stop it first") from None
             raise
         print(f"erased {names}")
     return 0

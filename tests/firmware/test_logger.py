@@ -171,6 +171,16 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     log = until_ready(board).logger
     board.frame()
     assert list(log.rides) == [2, 3]                    # 3: log_auto at this boot
+    assert not log.erase(3)                             # being recorded
+    board.run(0.3)
+    assert log.erase(ridelog.ALL) and list(log.rides) == [3]
+    board.run(0.3)
+    board.close()                                       # 3 is cut here
+    board = EmulatedBoard(tmp_path)
+    board.boot(firmware)
+    log = until_ready(board).logger
+    board.frame()
+    assert list(log.rides) == [3, 4] and log.flags(log.rides[3]) == C.LOG_CUT
     log.stop()
     assert log.erase(ridelog.ALL) and log.rides == {}
     board.run(0.1)
@@ -179,4 +189,4 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     board.boot(firmware)
     log = until_ready(board).logger
     board.frame()
-    assert list(log.rides) == [4]
+    assert list(log.rides) == [5]

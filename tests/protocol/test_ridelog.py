@@ -163,9 +163,10 @@ def test_any_flipped_bit_is_caught(stream, data):
 
 def test_erase_note_page():
     info = R.Info(0, 1_000_434, 1000, 0)
-    page = R.note(41, R.ALL, 17, info)
+    page = R.note(41, R.ALL, 17, 16, info)
     p = R.decode_page(page)
-    assert (p.head.kind, p.head.ride, p.head.seq, p.head.index, p.records) == (R.KIND_ERASE, 0xFFFF, 41, 17, [])
+    assert (p.head.kind, p.head.ride, p.head.seq, p.head.index, p.head.first_tick, p.records) == \
+        (R.KIND_ERASE, 0xFFFF, 41, 17, 16, [])
     with pytest.raises(R.PageError, match="erased"):
         R.decode_page(b"\xff" * 1056)
     with pytest.raises(R.PageError, match="1056"):

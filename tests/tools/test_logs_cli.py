@@ -1,0 +1,230 @@
+"""``mrs logs`` end to end: rides logged in process on a board folder, then served by an
+``mrs emulator`` process in app mode on a real pty; the tool run as a user runs it.
+Downloads equal the chip's pages, are verified, survive a noisy line and an interrupt;
+corrupt pages and bad input are one line each."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from emulator.board import EmulatedBoard
+from firmware.app import main as firmware
+from protocol import ridelog
+from tests.test_serial import Emulator
+from tools import bench, ridefile, rides, scenarios
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def mrs(*args, timeout=120):
+    p = subprocess.run([sys.executable, "-m", "tools.cli", *map(str, args)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=timeout)
+    assert "Traceback" not in p.stderr, p.stderr
+    return p
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    """A board folder with ride 1 (2 s, stopped: complete) and ride 2 (20 s, cut by a
+    power loss), logged at 200 Hz on iso-c-5."""
+    folder = tmp_path_factory.mktemp("board")
+    board = bench.board_for(folder, scenarios.SCENARIOS["iso-c-5"], 1, bench.user_block(1, "skyhook"))
+    board.boot(firmware)
+    log = board.main_loop.__self__.logger
+    board.run(2.0)
+    log.stop()
+    board.run(0.1)
+    log.start(board.main_loop.__self__.ticks)
+    board.run(20.0)
+    del board, log                                      # power lost mid-ride
+    return folder
+
+
+def chip_ride(folder, number):
+    return rides.DumpRides(folder).data(number)
+
+
+@pytest.fixture(scope="module")
+def served(logged, tmp_path_factory):
+    """The logged folder copied and served by an emulator in app mode (log_auto starts
+    ride 3 at its boot)."""
+    folder = tmp_path_factory.mktemp("served")
+    shutil.copytree(logged, folder, dirs_exist_ok=True)
+    e = Emulator(folder, "--mode", "app")
+    yield e, folder
+    e.stop()
+
+
+def test_list_over_the_link_and_offline_agree(served, logged):
+    e, _ = served
+    p = mrs("logs", "list", "--port", e.url)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].split()[:3] == ["ride", "start", "duration"]
+    assert "complete" in lines[1] and lines[1].split()[0] == "1"
+    assert "cut by power loss" in lines[2] and lines[2].split()[0] == "2"
+    assert "recording" in lines[3] and lines[3].split()[0] == "3"
+    offline = mrs("logs", "list", "--board-dir", logged)
+    assert offline.stdout.splitlines()[1:3] == lines[1:3] and offline.stderr == ""
+    duration = float(lines[2].split()[2].rstrip("s"))
+    assert 19.0 < duration <= 20.0                      # the cut lost at most a page (~0.45 s)
+
+
+def test_download_equals_the_chips_pages_and_is_verified(served, logged, tmp_path):
+    e, _ = served
+    p = mrs("logs", "download", "--port", e.url, "1", "2", "--out", tmp_path / "dl")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.count("CRC-32 verified") == 2
+    for n in (1, 2):
+        assert (tmp_path / "dl" / f"ride-{n:04d}.bin").read_bytes() == chip_ride(logged, n)
+        npz = np.load(tmp_path / "dl" / f"ride-{n:04d}.npz")
+        rf = ridefile.load(tmp_path / "dl" / f"ride-{n:04d}.bin")
+        assert (npz["saddle_z_code"] == rf.codes[:, 4]).all() and len(npz["t_s"]) == len(rf.ticks)
+    assert not list((tmp_path / "dl").glob("*.part"))
+
+
+def test_an_interrupted_download_resumes_with_only_the_rest(served, logged, tmp_path):
+    e, _ = served
+    out = tmp_path / "dl"
+    part = out / "ride-0002.bin.part"
+    args = [sys.executable, "-m", "tools.cli", "logs", "download", "--port", e.url, "2",
+            "--out", out, "--baud", "115200"]              # slow enough to be caught half-way
+    proc = subprocess.Popen([str(a) for a in args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    whole = len(chip_ride(logged, 2))
+    deadline = time.monotonic() + 60
+    while not (part.exists() and part.stat().st_size > whole // 3):
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "Traceback" not in err and "run again to resume" in err
+    kept = part.stat().st_size
+    assert whole // 3 < kept < whole
+    p = mrs("logs", "download", "--port", e.url, "2", "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert f"resumed at {kept}" in p.stdout and f"fetched {whole - kept}" in p.stdout
+    assert (out / "ride-0002.bin").read_bytes() == chip_ride(logged, 2)
+
+
+def test_a_noisy_line_still_gives_the_exact_bytes(logged, tmp_path):
+    folder = tmp_path / "noisy"
+    shutil.copytree(logged, folder)
+    e = Emulator(folder, "--mode", "app", "--drop", "0.01", "--corrupt", "0.01")
+    try:
+        p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path / "dl",
+                "--timeout", "0.05", timeout=300)
+    finally:
+        e.stop()
+    assert p.returncode == 0, p.stderr
+    assert "CRC-32 verified" in p.stdout
+    assert (tmp_path / "dl" / "ride-0001.bin").read_bytes() == chip_ride(logged, 1)
+
+
+def test_a_corrupt_page_is_a_warning_and_the_rest_is_read(logged, tmp_path):
+    folder = tmp_path / "flipped"
+    shutil.copytree(logged, folder)
+    r = rides.DumpRides(folder).logger.rides[2]
+    chip_page = r.pages[3]
+    dump = folder / "dataflash.bin"
+    with open(dump, "r+b") as fh:                       # bits flipped in the payload
+        fh.seek(chip_page * ridelog.PAGE_SIZE + 500)
+        fh.write(b"\x5a\xa5")
+    p = mrs("logs", "list", "--board-dir", folder)
+    assert p.returncode == 0
+    (warning,) = p.stderr.splitlines()
+    assert f"ride 2: page 3 of {len(r.pages)} (chip page {chip_page}) corrupt" in warning
+    p = mrs("logs", "download", "--board-dir", folder, "2", "--out", tmp_path / "dl")
+    assert p.returncode == 0, p.stderr
+    assert any("page 3: corrupt (CRC-32), skipped" in w for w in p.stderr.splitlines())
+    rf = ridefile.load(tmp_path / "dl" / "ride-0002.bin")
+    whole = ridefile.decode(chip_ride(logged, 2))
+    assert len(rf.ticks) == len(whole.ticks) - ridelog.decode_page(
+        chip_ride(logged, 2)[3 * 1056:4 * 1056]).head.records
+    assert set(rf.ticks.tolist()) < set(whole.ticks.tolist())
+
+
+def test_bad_input_is_one_line(served, logged, tmp_path):
+    e, _ = served
+    bin1 = tmp_path / "r1.bin"
+    bin1.write_bytes(chip_ride(logged, 1))
+    (tmp_path / "short.bin").write_bytes(bin1.read_bytes()[:-10])
+    (tmp_path / "foreign.bin").write_bytes(os.urandom(2 * 1056))
+    (tmp_path / "a-file").write_text("x")
+    cases = [
+        (["logs", "download", "--port", e.url, "9", "--out", tmp_path / "dl"], "ride 9 is not on"),
+        (["logs", "export", tmp_path / "short.bin", "--format", "csv"], "not a whole number of 1056-byte pages"),
+        (["logs", "export", tmp_path / "foreign.bin", "--format", "csv"], "no valid ride log page"),
+        (["logs", "plot", tmp_path / "missing.bin", "--out", tmp_path / "x.png"], "cannot read"),
+        (["logs", "download", "--board-dir", logged, "1", "--out", tmp_path / "a-file" / "sub"], "cannot create"),
+        (["logs", "list", "--board-dir", tmp_path], "cannot read"),
+        (["logs", "download", "--port", e.url, "--out", tmp_path / "dl"], "give --all"),
+        (["logs", "erase", "--port", e.url, "1"], "give --yes"),
+    ]
+    for args, message in cases:
+        p = mrs(*args)
+        assert p.returncode == 2, (args, p.stderr)
+        assert message in p.stderr and p.stderr.count("\n") == 1, (args, p.stderr)
+
+
+def test_a_board_in_agent_mode_is_one_line(tmp_path):
+    e = Emulator(tmp_path, "--mode", "agent")
+    try:
+        p = mrs("logs", "list", "--port", e.url)
+    finally:
+        e.stop()
+    assert p.returncode == 2 and "agent mode; ride logs are served in app mode" in p.stderr
+    assert p.stderr.count("\n") == 1
+
+
+def test_erase_export_plot_and_report(served, tmp_path):
+    e, folder = served
+    p = mrs("logs", "download", "--port", e.url, "2", "--out", tmp_path)
+    assert p.returncode == 0, p.stderr
+    ride = tmp_path / "ride-0002.bin"
+    p = mrs("logs", "export", ride, "--format", "csv", "--out", tmp_path / "r.csv")
+    assert p.returncode == 0
+    rows = (tmp_path / "r.csv").read_text().splitlines()
+    rf = ridefile.load(ride)
+    assert len(rows) == 1 + len(rf.ticks)
+    head = rows[0].split(",")
+    first = dict(zip(head, rows[1].split(",")))
+    assert int(first["saddle_z_code"]) == rf.codes[0, 4]
+    assert float(first["saddle_z_g"]) == pytest.approx((rf.codes[0, 4] - rf.zero[0, 4]) / 4089, abs=1e-6)
+    p = mrs("logs", "plot", ride, "--out", tmp_path / "r.png")
+    assert p.returncode == 0 and (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    p = mrs("logs", "report", ride, "--json")
+    assert p.returncode == 0
+    assert '"wk_rms_saddle_ms2"' in p.stdout
+    p = mrs("logs", "erase", "--port", e.url, "1", "--yes")
+    assert p.returncode == 0 and "erased ride 1" in p.stdout
+    listed = mrs("logs", "list", "--port", e.url).stdout
+    assert [line.split()[0] for line in listed.splitlines()[1:]] == ["2", "3"]
+
+
+def test_parquet_without_pyarrow_is_one_line(tmp_path, monkeypatch, capsys, logged):
+    from tools.cli import main
+    bin1 = tmp_path / "r1.bin"
+    bin1.write_bytes(chip_ride(logged, 1))
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    assert main(["logs", "export", str(bin1), "--format", "parquet"]) == 2
+    err = capsys.readouterr().err
+    assert "needs pyarrow: pip install '.[parquet]'" in err and err.count("\n") == 1
+
+
+def test_a_board_folder_dump_is_the_same_board(logged, tmp_path):
+    """The offline view rebuilds the very directory the firmware builds at boot."""
+    shutil.copytree(logged, tmp_path, dirs_exist_ok=True)
+    board = EmulatedBoard(tmp_path)
+    board.boot(firmware)
+    app = board.main_loop.__self__
+    while not app.logger.ready:
+        board.frame()
+    offline = rides.DumpRides(logged).logger.rides
+    assert {n: r.pages for n, r in offline.items()} == {n: r.pages for n, r in app.logger.rides.items()}
