@@ -274,6 +274,11 @@ class EmulatedBoard:
         self._entry = entry
         self._reset_cpu()
 
+    def reset(self):
+        """The reset button: the CPU restarts (RAM lost); the chips, powered, go on."""
+        self.last_reset = "reset"
+        self._reset_cpu()
+
     def _reset_cpu(self):
         self.tick_handler = None
         self.wdt_chip = Watchdog()

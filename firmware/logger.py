@@ -51,6 +51,7 @@ QUEUE_MAX = 64                  # records waiting for the encoder
 IMAGES_MAX = 2                  # encoded pages waiting for the chip
 NEVER = 1 << 62                 # next_tick when not recording
 NOTE = -1                       # owner of a page holding an erase note
+BUSY_PASSES = 1000              # a chip busy longer than this many passes is broken
 
 
 class Ride:
@@ -81,10 +82,10 @@ class Logger:
         self.next_tick = NEVER          # the firmware tick of the next record
         self.dropped = 0
         self.corrupt_pages = []         # pages whose scan header failed its CRC
-        self.failed = self._chip_problem()
+        self.failed = None              # why the chip cannot log, once the scan found out
         self.ready = False              # the directory is built
         self.want = bool(params["log_auto"]) and params["log_hz"] > 0
-        self._scan = self._scanning() if self.failed is None else None
+        self._scan = self._scanning()
         self._queue = deque()
         self._enc = None
         self._k = ridelog.K_START
@@ -102,6 +103,15 @@ class Logger:
         if self.df.status() & 0x01:
             return "the DataFlash is in power-of-two page mode (the log needs 1056-byte pages)"
         return None
+
+    def _until_ready(self, passes=BUSY_PASSES):
+        """Yield until the chip is ready (it may still be programming a page the CPU
+        ordered before a watchdog reset); False if it never is."""
+        for _ in range(passes):
+            if self.df.status() & READY:
+                return True
+            yield
+        return False
 
     # --- the tick's side: RAM only -------------------------------------------------------
     def sample(self, ticks, record):
@@ -123,7 +133,7 @@ class Logger:
                 self._scan = None
                 self.ready = True
             return
-        if not self.ready:
+        if self.failed is not None:
             return
         if self.want and self.recording is None:
             self.want = False
@@ -343,6 +353,12 @@ class Logger:
         is left out and becomes the ring's head), then the first page of each ride for
         its start and rate."""
         ring, found = self.ring, []
+        if not (yield from self._until_ready()):
+            self.failed = "the DataFlash stays busy"
+            return
+        self.failed = self._chip_problem()
+        if self.failed is not None:
+            return
         if self._scan_head(0) or self._scan_head(ring - 1) or self.corrupt_pages:
             self.corrupt_pages.clear()
             for first in range(0, ring, SCAN_PER_PASS):
@@ -416,9 +432,9 @@ class Logger:
 
         def listed(payload):
             first = C.LOG_LIST.unpack(payload)["first"]
+            yield from wait_ready()
             if self.failed:
                 return Status.IO_ERROR, b""
-            yield from wait_ready()
             rides = list(self.rides.values())
             chosen = rides[first:first + C.LOG_LIST_MAX]
             entries = b"".join(C.LOG_ENTRY.pack(ride=r.number, length=r.length, rate_hz=r.rate_hz,
@@ -428,16 +444,16 @@ class Logger:
 
         def read(payload):
             req = C.LOG_READ.unpack(payload)
+            yield from wait_ready()
             if self.failed:
                 return Status.IO_ERROR, b""
-            yield from wait_ready()
             return (yield from self.read(req["ride"], req["offset"], req["length"]))
 
         def check(payload):
             number = C.LOG_RIDE.unpack(payload)["ride"]
+            yield from wait_ready()
             if self.failed:
                 return Status.IO_ERROR, b""
-            yield from wait_ready()
             if number not in self.rides:
                 return Status.NOT_FOUND, b""
             known = self.check(number)
@@ -447,9 +463,9 @@ class Logger:
 
         def erase(payload):
             number = C.LOG_RIDE.unpack(payload)["ride"]
+            yield from wait_ready()
             if self.failed:
                 return Status.IO_ERROR, b""
-            yield from wait_ready()
             if self.recording is not None and number == self.recording.number:
                 return Status.NOT_ALLOWED, b""
             return (Status.OK if self.erase(number) else Status.NOT_FOUND), b""
@@ -458,11 +474,11 @@ class Logger:
             action = C.LOG_CONTROL.unpack(payload)["action"]
             if action not in (C.LOG_STOP, C.LOG_START):
                 return Status.BAD_ARGUMENT, b""
+            yield from wait_ready()
             if self.failed:
                 return Status.IO_ERROR, b""
             if action == C.LOG_START and self.params["log_hz"] == 0:
                 return Status.NOT_ALLOWED, b""
-            yield from wait_ready()
             if action == C.LOG_START:
                 ride = self.start(now_ticks())
             else:

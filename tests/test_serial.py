@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import serial
 
+from firmware.app import main as firmware
 from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
@@ -210,3 +211,28 @@ def test_against_hardware_like_board(emulator, capsys, tmp_path):
     (r,) = json.loads(capsys.readouterr().out)["results"]
     assert r["strategy"] == "onoff" and r["ticks"] == 1000 and r["watchdog_resets"] == 0
     assert r["calibrated"] is False          # a fresh board: its user block is blank
+
+
+def test_the_logger_writes_the_same_flash_through_the_agent(tmp_path):
+    """The firmware's logger on the host, its DataFlash behind AG_FLASH, leaves the chip
+    (pages and wear) byte for byte as the same ride in process does."""
+    name, strategy, seed, duration = "iso-c-5", "skyhook-cont", 2, 3.0
+    e = Emulator(tmp_path / "agent", "--mode", "agent", "--seed", "3")
+    try:
+        with Client(e.url) as client:
+            serial_ride(client, scenarios.SCENARIOS[name], strategy, seed, duration)
+    finally:
+        e.stop()
+    (tmp_path / "local").mkdir()
+    board = bench.board_for(tmp_path / "local", scenarios.SCENARIOS[name], seed,
+                            bench.user_block(seed, strategy))
+    board.boot(firmware)
+    rec = bench.Recording(board, scenarios.SCENARIOS[name], duration)
+    while not rec.complete:
+        board.frame()
+        rec.after_frame()
+    pages = len(board.main_loop.__self__.logger.rides[1].pages)
+    board.close()
+    assert pages >= 5
+    for file in ("dataflash.bin", "dataflash.wear"):
+        assert (tmp_path / "agent" / file).read_bytes() == (tmp_path / "local" / file).read_bytes(), file

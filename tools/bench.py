@@ -265,18 +265,22 @@ PROFILE_RIDES = 5
 
 
 def profile(args):
-    """Real-time factor of one pair at 1 kHz (the median of PROFILE_RIDES rides: the
-    machines are shared), then where its time goes (one more, instrumented ride): the
-    plant and sensors kernel, the board (its frame loop, SPI drivers and chip models)
-    and the firmware's own code."""
+    """Real-time factor of one pair at 1 kHz, logging its ride at the default 200 Hz as
+    a board does, and without logging, side by side (the median of PROFILE_RIDES rides
+    each, alternated: the machines are shared), then where its time goes (one more,
+    instrumented ride, logging): the plant and sensors kernel, the board (its frame
+    loop, SPI drivers and chip models) and the firmware's own code."""
     scenario, strategy, seconds = scenarios.SCENARIOS["iso-c-5"], "skyhook-cont", 10.0
     block = user_block(args.seed, strategy)
-    factors = []
+    quiet = user_block(args.seed, strategy, log_hz=0)
+    factors, quiet_factors = [], []
     for _ in range(PROFILE_RIDES):
-        t0 = time.perf_counter()
-        ride(scenario, strategy, args.seed, seconds, block)
-        factors.append(seconds / (time.perf_counter() - t0))
+        for b, out in ((block, factors), (quiet, quiet_factors)):
+            t0 = time.perf_counter()
+            ride(scenario, strategy, args.seed, seconds, b)
+            out.append(seconds / (time.perf_counter() - t0))
     factor = float(np.median(factors))
+    quiet_factor = float(np.median(quiet_factors))
     spent = {"plant": 0.0, "hal": 0.0, "firmware": 0.0}
 
     def instrument(board):
@@ -299,15 +303,18 @@ def profile(args):
     parts = {"plant": spent["plant"], "firmware": spent["firmware"] - spent["hal"]}
     parts["board"] = total - parts["plant"] - parts["firmware"]
     result = {"scenario": scenario.name, "strategy": strategy, "tick_hz": 1000,
-              "simulated_s": seconds, "realtime_factor": factor,
-              "realtime_factor_rides": factors,
+              "simulated_s": seconds, "log_hz": 200, "realtime_factor": factor,
+              "realtime_factor_rides": factors, "realtime_factor_no_log": quiet_factor,
+              "realtime_factor_no_log_rides": quiet_factors,
               "breakdown_ms_per_simulated_s": {k: 1e3 * v / seconds for k, v in parts.items()},
               "breakdown_share": {k: v / total for k, v in parts.items()}}
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz: real-time factor "
-              f"{factor:.1f}x (median of {len(factors)} rides, {min(factors):.1f}-{max(factors):.1f}x)")
+        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz, logging at 200 Hz: "
+              f"real-time factor {factor:.1f}x (median of {len(factors)} rides, "
+              f"{min(factors):.1f}-{max(factors):.1f}x); without logging {quiet_factor:.1f}x "
+              f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x)")
         for k, v in parts.items():
             print(f"  {k:<9}{1e3 * v / seconds:8.1f} ms per simulated s  {v / total:6.1%}")
     return 0

@@ -190,3 +190,37 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     log = until_ready(board).logger
     board.frame()
     assert list(log.rides) == [5]
+
+
+def test_a_reset_while_the_chip_programs_loses_no_page(tmp_path):
+    """A CPU reset (watchdog, button) leaves the chip powered and busy finishing its
+    program: the new boot waits for ready before it scans, so it finds that page."""
+    board = board_on(tmp_path, log_hz=1000)
+    board.boot(firmware)
+    app = until_ready(board)
+    board.run(0.5)
+    while not board.dataflash_chip.busy(board.now()):
+        board.frame()
+    programming = app.logger._programming[0]
+    board.reset()
+    log = until_ready(board).logger
+    assert log.failed is None and programming in log.rides[1].pages
+    assert log.flags(log.rides[1]) == C.LOG_CUT
+
+
+def test_a_board_without_its_dataflash_answers_io_error(tmp_path, monkeypatch):
+    board = board_on(tmp_path)
+    monkeypatch.setattr(board.dataflash, "ident", lambda: b"\xff\xff\xff")
+    board.boot(firmware)
+    log = until_ready(board).logger
+    assert log.failed == "no AT45DB642D answers" and log.recording is None
+    status, _ = _slices(log.handlers(lambda: 0)[C.Cmd.LOG_LIST](C.LOG_LIST.pack(first=0)))
+    assert status == C.Status.IO_ERROR
+
+
+def _slices(gen):
+    try:
+        while True:
+            next(gen)
+    except StopIteration as done:
+        return done.value

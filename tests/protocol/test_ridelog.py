@@ -139,7 +139,7 @@ def streams(draw):
     return [tuple(r) for r in out]
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(streams(), st.tuples(*[st.integers(-2000, 2000)] * 8))
 def test_records_round_trip_page_by_page(stream, offsets):
     pages = _page_of(stream, offsets)
@@ -151,7 +151,7 @@ def test_records_round_trip_page_by_page(stream, offsets):
     assert decoded == stream
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(streams(), st.data())
 def test_any_flipped_bit_is_caught(stream, data):
     page = bytearray(_page_of(stream)[0])

@@ -97,5 +97,7 @@ def test_profile_json(capsys):
     assert doc["realtime_factor"] > 1
     assert len(doc["realtime_factor_rides"]) == 5
     assert doc["realtime_factor"] == sorted(doc["realtime_factor_rides"])[2]   # the median
+    assert doc["log_hz"] == 200 and len(doc["realtime_factor_no_log_rides"]) == 5
+    assert doc["realtime_factor_no_log"] == sorted(doc["realtime_factor_no_log_rides"])[2]
     assert set(doc["breakdown_share"]) == {"plant", "board", "firmware"}
     assert sum(doc["breakdown_share"].values()) == pytest.approx(1.0)
