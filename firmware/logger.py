@@ -46,8 +46,10 @@ RING = hal.DF_PAGES             # pages of the log area (0 .. RING − 1)
 READY = 0x80
 SCAN_PER_PASS = 8
 WRITE_CHUNK = 128               # bytes per pass into the chip's buffer
+POLL_EVERY = 4                  # passes between looks at the ready bit while a page programs
 READ_CHUNK = 256                # bytes per pass out of the chip for LOG_READ and LOG_CHECK
 QUEUE_MAX = 64                  # records waiting for the encoder
+ENCODE_BATCH = 16                # encoded together: the code stays in the CPU's caches
 IMAGES_MAX = 2                  # encoded pages waiting for the chip
 NEVER = 1 << 62                 # next_tick when not recording
 NOTE = -1                       # owner of a page holding an erase note
@@ -55,12 +57,13 @@ BUSY_PASSES = 1000              # a chip busy longer than this many passes is br
 
 
 class Ride:
-    __slots__ = ("number", "pages", "complete", "overwritten", "start_tick", "rate_hz")
+    __slots__ = ("number", "pages", "complete", "ending", "overwritten", "start_tick", "rate_hz")
 
     def __init__(self, number, start_tick=0, rate_hz=0):
         self.number, self.start_tick, self.rate_hz = number, start_tick, rate_hz
         self.pages = []                 # physical pages, in sequence order, programmed
         self.complete = False
+        self.ending = False             # stopped, its last page not yet on the chip
         self.overwritten = False
 
     @property
@@ -92,6 +95,7 @@ class Logger:
         self._images = deque()
         self._xfer = None               # [page, image, buffer, offset, ride, last]
         self._programming = None        # (page, ride, last) while the chip programs it
+        self._poll_in = 0               # passes until the ready bit is looked at again
         self._buffer = 0
         self._check = None              # [ride, pages, crc, done pages] of LOG_CHECK
         self._checked = {}              # ride → (pages, first page, crc)
@@ -138,9 +142,11 @@ class Logger:
         if self.want and self.recording is None:
             self.want = False
             self.start(ticks)
-        self._encode()
-        self._write()
-        if not self._read_this_pass:
+        if len(self._queue) >= ENCODE_BATCH:
+            self._encode()
+        if self._xfer is not None or self._images or self._programming is not None:
+            self._write()
+        if self._check is not None and not self._read_this_pass:
             self._check_step()
         self._read_this_pass = False
 
@@ -173,6 +179,7 @@ class Logger:
             self._enc = Encoder(self.offsets, self._k)
             self._first_t = 0 if self._last_t is None else self._last_t + self._decimation
         self._finish(last=True)
+        ride.ending = True
         self.recording = None
         self.next_tick = NEVER
         return ride
@@ -243,15 +250,12 @@ class Logger:
     # --- the ring writer ---------------------------------------------------------------------
     def _write(self):
         df = self.df
-        if self._programming is not None and df.status() & READY:
-            page, ride, last = self._programming
-            self._programming = None
-            if ride is not NOTE and ride.number in self.rides:
-                ride.pages.append(page)
-                self.owner[page] = ride.number
-                ride.complete = last
-            elif ride is NOTE:
-                self.owner[page] = NOTE
+        if self._programming is not None:
+            self._poll_in -= 1
+            if self._poll_in > 0 or not df.status() & READY:
+                self._poll_in = self._poll_in or POLL_EVERY
+            else:
+                self._landed()
         if self._xfer is None and self._images:
             self._xfer = [*self._images.popleft(), self._buffer, 0]
         x = self._xfer
@@ -265,8 +269,20 @@ class Logger:
             self._overwrite(page)
             df.program(buffer, page, erase=True)
             self._programming = (page, ride, last)
+            self._poll_in = POLL_EVERY
             self._buffer ^= 1
             self._xfer = None
+
+    def _landed(self):
+        """The page in program is on the chip: it joins its ride (or is a note)."""
+        page, ride, last = self._programming
+        self._programming = None
+        if ride is not NOTE and ride.number in self.rides:
+            ride.pages.append(page)
+            self.owner[page] = ride.number
+            ride.complete = last
+        elif ride is NOTE:
+            self.owner[page] = NOTE
 
     def _overwrite(self, page):
         """The page is about to be erased: whatever owned it loses it."""
@@ -490,7 +506,7 @@ class Logger:
 
     def flags(self, ride):
         """LOG_LIST's flags of a ride."""
-        if ride is self.recording:
+        if ride is self.recording or (ride.ending and not ride.complete):
             return C.LOG_OVERWRITTEN if ride.overwritten else 0
         return ((C.LOG_COMPLETE if ride.complete else C.LOG_CUT)
                 | (C.LOG_OVERWRITTEN if ride.overwritten else 0))

@@ -26,13 +26,14 @@ field, strategy 8). Each later one, per channel (8 codes, then mA):
   the value repeats (nothing follows), 1 it does not;
 - otherwise, or after that 1, the prediction residual r = x − p, zig-zag mapped to
   u ≥ 0 and Rice coded with parameter k: q = u >> k zeros, a one, the k low bits of u;
-  q ≥ 24 escapes: 24 zeros, a one, u in 17 bits. k adapts as A ← A + u − A/16, k =
-  bit_length(A / 32), the same on both sides (LOCO-I's idea, an exponential mean).
+  q ≥ 24 escapes: 24 zeros, a one, u in 19 bits (enough for any int16 input). k adapts
+  as A ← A + u − A/16, k = bit_length(A / 32), the same on both sides (LOCO-I's idea, an
+  exponential mean); a page header keeps k at most 15.
 
 The predictor is a fixed second-order one around the channel's rest code R (zero-g
 code, +1 g on the vertical axes; 0 for the current): p = R + (a1·(x1 − R) + a2·(x2 − R))
 >> 3, with (a1, a2) per channel fitted on bench rides (the axles' hop is fast and
-mean-reverting, the frame's motion smoother) and clamped to int16. Then one bit for the
+mean-reverting, the frame's motion smoother). Then one bit for the
 rest: 0 when the DAC code is the W-Box's code for the current and the strategy and the
 faults are unchanged, else 1 and the three raw (12, 8, 16 bits).
 
@@ -56,7 +57,7 @@ PAYLOAD_BITS = (CRC_AT - HEADER) * 8
 CHANNELS = 9                       # the 8 ADC codes and the current, predicted
 FIELDS = hal.CHANNEL_NAMES + ("ma", "dac", "strategy", "faults")
 QMAX = 24
-ESCAPE_BITS = 17
+ESCAPE_BITS = 19
 K_MAX = 15
 A_SHIFT, K_SHIFT = 4, 5
 # (a1, a2) in eighths per channel: front z, x, bars z, x, saddle z, x, rear z, x, mA
@@ -76,10 +77,6 @@ def rest_codes(offsets):
     read +1 g), and 0 for the current."""
     return tuple(o + (hal.ACCEL_CODES_PER_G if ch % 2 == 0 else 0)
                  for ch, o in enumerate(offsets)) + (0,)
-
-
-def _clamp16(p):
-    return -0x8000 if p < -0x8000 else 0x7FFF if p > 0x7FFF else p
 
 
 # --- the scan header: what the boot scan reads of every page ----------------------------
@@ -170,7 +167,7 @@ class Encoder:
     with) then describe the page."""
 
     def __init__(self, offsets, k=K_START):
-        self.rest = rest_codes(offsets)
+        self.chans = tuple(zip(rest_codes(offsets), *zip(*COEFFS)))   # (R, a1, a2) a channel
         self.k0 = tuple(k)
         self.acc = 0
         self.bits = 0
@@ -186,45 +183,35 @@ class Encoder:
         self.h1 = self.h2 = rec
 
     def add(self, rec):
-        A = self.A[:]
-        h1, h2, rest = self.h1, self.h2, self.rest
-        acc = n = 0
-        for ch in range(CHANNELS):
-            x, a = rec[ch], h1[ch]
-            b = h2[ch]
+        h1 = self.h1
+        acc = 1                             # a leading 1: the record's length is its bit_length − 1
+        A = []
+        for x, a, b, (r, c1, c2), av in zip(rec, h1, self.h2, self.chans, self.A):
             if a == b:
                 if x == a:
                     acc <<= 1
-                    n += 1
+                    A.append(av)
                     continue
                 acc = (acc << 1) | 1
-                n += 1
-            r = rest[ch]
-            c1, c2 = COEFFS[ch]
-            p = r + ((c1 * (a - r) + c2 * (b - r)) >> 3)
-            e = x - (-0x8000 if p < -0x8000 else 0x7FFF if p > 0x7FFF else p)
-            u = e << 1 if e >= 0 else -(e << 1) - 1
-            av = A[ch]
+            e = x - r - ((c1 * (a - r) + c2 * (b - r)) >> 3)
+            u = e << 1 if e >= 0 else ~(e << 1)
             k = (av >> K_SHIFT).bit_length()
-            if k > K_MAX:
-                k = K_MAX
             q = u >> k
             if q < QMAX:
                 acc = (acc << (q + 1 + k)) | (1 << k) | (u & ((1 << k) - 1))
-                n += q + 1 + k
             else:
+                if u >> ESCAPE_BITS:
+                    raise ValueError(f"record {rec} out of the coder's range")
                 acc = (acc << (QMAX + 1 + ESCAPE_BITS)) | (1 << ESCAPE_BITS) | u
-                n += QMAX + 1 + ESCAPE_BITS
-            A[ch] = av + u - (av >> A_SHIFT)
+            A.append(av + u - (av >> A_SHIFT))
         if rec[9] == hal.dac_code(rec[8]) and rec[10] == h1[10] and rec[11] == h1[11]:
             acc <<= 1
-            n += 1
         else:
             acc = (((acc << 1 | 1) << 12 | rec[9] & 0xFFF) << 8 | rec[10] & 0xFF) << 16 | rec[11] & 0xFFFF
-            n += 1 + AUX_BITS
+        n = acc.bit_length() - 1
         if self.bits + n > PAYLOAD_BITS:
             return False
-        self.acc = (self.acc << n) | acc
+        self.acc = (self.acc << n) | (acc ^ (1 << n))
         self.bits += n
         self.records += 1
         self.A, self.h2, self.h1 = A, h1, rec
@@ -240,70 +227,68 @@ class Encoder:
         return tuple(min(K_MAX, (a >> K_SHIFT).bit_length()) for a in self.A)
 
 
-class _Bits:
-    """A page's payload read MSB first (a string of '0'/'1': ``find`` scans unary runs)."""
-
-    def __init__(self, payload, nbits):
-        self.s = bin(int.from_bytes(payload, "big") | (1 << 8 * len(payload)))[3:3 + nbits]
-        self.pos = 0
-
-    def take(self, n):
-        pos = self.pos
-        end = pos + n
-        if end > len(self.s):
-            raise PageError("payload ends inside a record")
-        self.pos = end
-        return int(self.s[pos:end], 2) if n else 0
-
-    def zeros(self, limit):
-        pos = self.pos
-        one = self.s.find("1", pos, pos + limit + 1)
-        if one < 0:
-            raise PageError("bad Rice code")
-        self.pos = one + 1
-        return one - pos
-
-
-def _signed(v):
-    return v - 0x10000 if v & 0x8000 else v
-
-
 def decode_records(payload, nbits, count, offsets, k):
     """The ``count`` records of a payload (lists of the 12 fields)."""
     if count == 0:
         return []
-    bits = _Bits(payload, nbits)
-    rest = rest_codes(offsets)
-    first = [_signed(bits.take(16)) for _ in range(8)] + [_signed(bits.take(16)), bits.take(16),
-                                                          bits.take(8), bits.take(16)]
+    # the payload as a string of '0'/'1': str.find scans a unary run at C speed
+    bits = bin(int.from_bytes(payload, "big") | (1 << 8 * len(payload)))[3:3 + nbits]
+    try:
+        out, end = _decode(bits, count, rest_codes(offsets), k)
+    except (ValueError, IndexError):
+        raise PageError("payload ends inside a record") from None
+    if end != len(bits):
+        raise PageError("payload and records disagree in length")
+    return out
+
+
+def _decode(s, count, rest, k):
+    """Records from the bit string ``s``: the mirror of ``Encoder.add``, in one loop."""
+    find, dac_code = s.find, hal.dac_code
+    key = [int(s[i:i + 16], 2) for i in range(0, 160, 16)]
+    first = [v - 0x10000 if v & 0x8000 else v for v in key[:9]] + \
+        [key[9], int(s[160:168], 2), int(s[168:184], 2)]
+    pos = KEY_BITS
     out = [first]
     A = [1 << (kk + K_SHIFT - 1) for kk in k]
+    chans = tuple((ch, rest[ch], *COEFFS[ch]) for ch in range(CHANNELS))
     h1 = h2 = first
     for _ in range(count - 1):
         rec = [0] * 12
-        for ch in range(CHANNELS):
+        for ch, r, c1, c2 in chans:
             a, b = h1[ch], h2[ch]
-            if a == b and bits.take(1) == 0:
-                rec[ch] = a
-                continue
-            r = rest[ch]
-            c1, c2 = COEFFS[ch]
-            p = _clamp16(r + ((c1 * (a - r) + c2 * (b - r)) >> 3))
+            if a == b:
+                pos += 1
+                if s[pos - 1] == "0":
+                    rec[ch] = a
+                    continue
+            p = r + ((c1 * (a - r) + c2 * (b - r)) >> 3)
             av = A[ch]
-            kk = min(K_MAX, (av >> K_SHIFT).bit_length())
-            q = bits.zeros(QMAX)
-            u = bits.take(ESCAPE_BITS) if q == QMAX else (q << kk) | bits.take(kk)
-            rec[ch] = p + ((u >> 1) if not u & 1 else -((u + 1) >> 1))
+            kk = (av >> K_SHIFT).bit_length()
+            one = find("1", pos, pos + QMAX + 1)
+            if one < 0:
+                raise ValueError("bad Rice code")
+            q, pos = one - pos, one + 1
+            if q == QMAX:
+                u = int(s[pos:pos + ESCAPE_BITS], 2)
+                pos += ESCAPE_BITS
+            elif kk:
+                u = (q << kk) | int(s[pos:pos + kk], 2)
+                pos += kk
+            else:
+                u = q
+            rec[ch] = p + (-((u + 1) >> 1) if u & 1 else u >> 1)
             A[ch] = av + u - (av >> A_SHIFT)
-        if bits.take(1):
-            rec[9], rec[10], rec[11] = bits.take(12), bits.take(8), bits.take(16)
+        if s[pos] == "1":
+            rec[9], rec[10], rec[11] = (int(s[pos + 1:pos + 13], 2), int(s[pos + 13:pos + 21], 2),
+                                        int(s[pos + 21:pos + 37], 2))
+            pos += 1 + AUX_BITS
         else:
-            rec[9], rec[10], rec[11] = hal.dac_code(rec[8]), h1[10], h1[11]
+            pos += 1
+            rec[9], rec[10], rec[11] = dac_code(rec[8]), h1[10], h1[11]
         out.append(rec)
         h2, h1 = h1, rec
-    if bits.pos != nbits:
-        raise PageError("payload longer than its records")
-    return out
+    return out, pos
 
 
 class Page:

@@ -17,8 +17,9 @@ Datasheet facts modelled (DESIGN.md §3, Atmel 3542):
   while busy only the status register and the *other* buffer answer; any other command
   is ignored and SO stays high-impedance (reads 0xFF; ``ignored_busy`` counts them);
 - a buffer-to-page program lands over its busy time: a built-in erase clears the page at
-  once, then the buffer's bytes are programmed in address order in proportion to the
-  time passed, brought up to date whenever the chip is next clocked. A board that loses
+  once, then the buffer's bytes are programmed in address order, an eighth of the page
+  at a time in proportion to the time passed, brought up to date whenever the chip is
+  next clocked. A board that loses
   power meanwhile (dropped without ``close``) leaves the page torn as of then, which is
   how power cuts inside a program are tested; ``flush`` (a clean power-off waits for
   ready) completes it;
@@ -30,6 +31,7 @@ Unknown opcodes and truncated commands are ignored (SO high-impedance, 0xFF). Co
 wear counters and the page-size configuration are persisted in a folder: ``dataflash.bin``
 (the raw pages, as a flash dump) and ``dataflash.wear``; buffers are SRAM and start 0xFF.
 """
+import mmap
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +53,7 @@ T_CHIP_ERASE = 40.0
 T_TRANSFER = 0.0002
 
 SECTORS = 33   # 0a, 0b, 1..31
+LAND_STEPS = 8  # a program lands in eighths of the page
 
 
 def sector_of(page):
@@ -87,7 +90,10 @@ class AT45DB642D:
         wear_words = 2 * PAGES + SECTORS + 1
         if not wear.exists() or wear.stat().st_size != 4 * wear_words:
             np.zeros(wear_words, dtype="<u4").tofile(wear)
-        self._mem = np.memmap(data, dtype=np.uint8, mode="r+", shape=(PAGES, PHYS_PAGE))
+        with open(data, "r+b") as fh:
+            self._map = mmap.mmap(fh.fileno(), size)
+        self._mem = np.frombuffer(self._map, dtype=np.uint8).reshape(PAGES, PHYS_PAGE)
+        self._dirty = None              # (first, last) page written since the last flush
         w = np.memmap(wear, dtype="<u4", mode="r+", shape=(wear_words,))
         self._wear = w
         self.erase_counts = w[:PAGES]
@@ -132,11 +138,15 @@ class AT45DB642D:
         return np.flatnonzero(ops - self._marks.astype(np.int64) > SIBLING_LIMIT).tolist()
 
     def flush(self):
-        """Write what changed back to the files (msync: it costs a whole 8 MB write-back,
-        so a session that only read the chip skips it)."""
+        """Write what changed back to the files: msync of the pages written only (over
+        the whole 8 MB it costs milliseconds), nothing for a session that only read."""
         self._land(float("inf"))
+        if self._dirty is not None:
+            first, last = self._dirty
+            start = first * PHYS_PAGE // mmap.ALLOCATIONGRANULARITY * mmap.ALLOCATIONGRANULARITY
+            self._map.flush(start, (last + 1) * PHYS_PAGE - start)
+            self._dirty = None
         if self._written:
-            self._mem.flush()
             self._wear.flush()
             self._written = False
 
@@ -179,7 +189,8 @@ class AT45DB642D:
         if self._landing is None:
             return
         page, src, done, start, end = self._landing
-        due = len(src) if now >= end else int(len(src) * (now - start) / (end - start))
+        size = len(src)
+        due = size if now >= end else int(LAND_STEPS * (now - start) / (end - start)) * size // LAND_STEPS
         if due > done:
             self._mem[page, done:due] &= src[done:due]
         self._landing = None if due >= len(src) else (page, src, max(done, due), start, end)
@@ -190,6 +201,8 @@ class AT45DB642D:
 
     def _touch(self, pages, erased):
         self._written = True
+        first, last = (pages[0], pages[-1]) if self._dirty is None else self._dirty
+        self._dirty = (min(first, pages[0]), max(last, pages[-1]))
         for p in pages:
             s = sector_of(p)
             self._sector_ops[s] += 1
@@ -211,6 +224,9 @@ class AT45DB642D:
         size = self.page_size
         data = self._mem[page, :size]
         n = len(tx) - 8
+        if byte + n <= size:                    # no wrap at the page's end
+            out[8:] = data[byte:byte + n].tobytes()
+            return
         idx = (byte + np.arange(n)) % size
         out[8:] = data[idx].tobytes()
 
@@ -280,7 +296,11 @@ def _buffer_write(buffer):
         _, byte = self._split(*tx[1:4])
         size = self.page_size
         buf = self.buffers[buffer]
-        for k, b in enumerate(tx[4:]):
+        data = tx[4:]
+        if byte + len(data) <= size:            # the usual write: no wrap at the buffer's end
+            buf[byte:byte + len(data)] = data
+            return
+        for k, b in enumerate(data):
             buf[(byte + k) % size] = b
 
     return write

@@ -10,10 +10,16 @@ rear input is the front one delayed by τ = wheelbase / v (DESIGN.md §4).
   upper limit, which is twice that).
 - ``Profile``: piecewise-linear samples (x_m, z_m), e.g. from a CSV.
 - ``Flat``: z = 0.
+
+The road's matrix products are small (200 harmonics × 64 points): BLAS on one thread.
+A second OpenBLAS thread only spins beside the simulation on a 2-core host (the bench
+rode 13 % faster with one; ``threadpoolctl`` sets it, as OPENBLAS_NUM_THREADS would).
 """
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 GRID_BLOCK = 64
+threadpool_limits(limits=1, user_api="blas")
 ISO8608_GD_N0 = {c: 16e-6 * 4 ** k for k, c in enumerate("ABCDEFGH")}
 N0 = 0.1
 

@@ -140,8 +140,8 @@ def test_unknown_and_truncated_commands_are_ignored(chip):
 @settings(max_examples=30, deadline=None)
 @given(data=st.binary(min_size=1056, max_size=1056), fraction=st.floats(0.0, 0.999))
 def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, data, fraction):
-    """Built-in erase clears the page at once, then the buffer lands in address order
-    with the time passed; a chip dropped (power lost) keeps the page as the last clock
+    """Built-in erase clears the page at once, then the buffer lands in address order,
+    an eighth at a time with the time passed; a chip dropped (power lost) keeps the page as the last clock
     left it, and a new chip on the same files reads that torn page."""
     folder = tmp_path_factory.mktemp("df")
     chip = AT45DB642D(folder)
@@ -154,7 +154,7 @@ def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, dat
     chip.transaction(b"\xd7\x00", t)                    # the firmware polls the ready bit
     del chip                                            # power lost: no flush, no close
     torn = AT45DB642D(folder).page(5)
-    due = int(1056 * fraction)
+    due = int(8 * fraction) * 132                       # it lands in eighths of the page
     assert torn[:due] == data[:due] and torn[due:] == b"\xff" * (1056 - due)
 
 
