@@ -28,8 +28,10 @@ chip: each step reads the status register's ready bit and comes back on a later 
   it: one program, power-fail safe, and the space is reused when the ring comes round.
   Any ride but the one being recorded can be erased while recording ("all" keeps it).
 - **Losses.** A power cut loses the records not yet programmed: the page being filled
-  (at most one page of records) and, when it falls inside a program (~17 ms), that
-  page too. A record that finds the RAM queue full (the chip busy for longer than the
+  (at most one page of records, with the up to 15 waiting to be encoded: the encoder
+  takes 16 at a time, so that its code stays in the CPU's cache) and, when it falls
+  while the page before is being written (copied into the chip's buffer and programmed,
+  about 30 ms), that page too. A record that finds the RAM queue full (the chip busy for longer than the
   queue lasts) is counted in ``dropped``; the ride goes on in a new page.
 """
 import binascii

@@ -64,9 +64,9 @@ def test_a_logged_ride_is_the_firmwares_own_codes_tick_by_tick(tmp_path, log_hz)
 def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
     """500 cuts: the board is dropped without close (its RAM and the page in the making
     lost), a new one boots on the same files. Every earlier ride reads back bit-exact;
-    the cut ride is flagged, holds a prefix of what the firmware sampled, and lost at
-    most one page of records (plus those of one program time, when the cut fell inside
-    it)."""
+    the cut ride is flagged, holds a prefix of what the firmware sampled, and lost only
+    what was not yet on the chip: at most a page of records, those logged while the page
+    before was being written, and those waiting for the encoder."""
     block = bench.user_block(1, "skyhook", log_hz=1000)
     monkeypatch.setattr(logger_module, "RING", 2048)
     sampled = {}
@@ -80,6 +80,11 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
     (tmp_path / "userblock.bin").write_bytes(block)
     kept = {}                                           # ride → its bytes when checked
     cut_ride, inside = None, 0
+    per_page = 110                                      # records a page holds at 1 kHz, at least
+    # ticks (= records at 1 kHz) a page's write takes: its copy into the chip's buffer,
+    # its program, and the passes between looks at the ready bit
+    write_window = (ridelog.PAGE_SIZE // logger_module.WRITE_CHUNK + 1 +
+                    chip_model.T_PROGRAM_ERASE * 1000 + logger_module.POLL_EVERY)
     for cut in range(500):
         board = EmulatedBoard(tmp_path, ride=scenarios.SCENARIOS["iso-c-5"].ride(), seed=cut)
         board.boot(firmware)
@@ -96,8 +101,9 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             if ride is not None:
                 assert app.logger.flags(ride) == C.LOG_CUT
                 kept[cut_ride] = ride_bytes(board, ride)
-            per_page = 120                              # > any page's records at 1 kHz
-            assert len(got) - len(logged) <= per_page + chip_model.T_PROGRAM_ERASE * 1000 + 2, cut
+            if ride is not None:
+                per_page = max(per_page, max(_page_records(board, ride)))
+            assert len(got) - len(logged) <= per_page + write_window + logger_module.ENCODE_BATCH, cut
         board.frame()                                   # the ride starts
         cut_ride = app.logger.recording.number
         if cut % 2:
@@ -111,6 +117,11 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             inside += board.dataflash_chip.busy(board.now())
         del board, app                                  # power lost: no close, no flush
     assert inside >= 200 and len(kept) >= 300        # the shortest rides left no page
+
+
+def _page_records(board, ride):
+    return [ridelog.decode_page(board.dataflash_chip.page(p)).head.records for p in ride.pages
+            if ridelog.intact(board.dataflash_chip.page(p))]
 
 
 def _records(board, ride):
