@@ -13,11 +13,13 @@
    with an empty chip, against the same boot of the tree in ``--baseline DIR`` (a
    checkout from before the logger) in subprocesses, alternated;
 4. the download of that full chip at 921600 baud over a pty from ``mrs emulator``
-   (``mrs logs download --all``): seconds against the wire's own limit (92160 B/s).
+   (``mrs logs download --all``) against the wire's own limit (92160 B/s): the transfer
+   (as the tool reports it: first request to verified file) and the whole command.
 """
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -148,10 +150,11 @@ def download(folder):
                 raise SystemExit(p.stderr)
             size = sum(f.stat().st_size for f in Path(out).glob("ride-*.bin"))
             verified = p.stdout.count("CRC-32 verified")
+            transfer = sum(float(m) for m in re.findall(r" in ([0-9.]+) s \(", p.stdout))
     finally:
         proc.terminate()
         proc.communicate(timeout=30)
-    return seconds, size, verified
+    return seconds, transfer, size, verified
 
 
 def main():
@@ -191,14 +194,16 @@ def main():
               (f"; ratio {boots['this tree'] / boots['baseline']:.2f}" if "baseline" in boots else ""),
               flush=True)
         if not args.skip_download:
-            seconds, size, verified = download(folder)
+            seconds, transfer, size, verified = download(folder)
             wire = size / 92160
-            out["download"] = {"seconds": seconds, "bytes": size, "wire_seconds": wire,
-                               "ratio_to_wire": seconds / wire, "bytes_per_s": size / seconds,
-                               "verified_rides": verified}
-            print(f"download of {size} bytes at 921600 baud: {seconds:.1f} s, wire limit {wire:.1f} s: "
-                  f"{seconds / wire:.3f}x ({size / seconds:.0f} B/s, {size / seconds / 92160:.1%} of "
-                  f"92160), {verified} rides CRC-32 verified", flush=True)
+            out["download"] = {"command_s": seconds, "transfer_s": transfer, "bytes": size,
+                               "wire_s": wire, "transfer_to_wire": transfer / wire,
+                               "command_to_wire": seconds / wire, "verified_rides": verified}
+            print(f"download of {size} bytes at 921600 baud: the wire's limit {wire:.1f} s; the "
+                  f"transfer (first request to verified file) {transfer:.1f} s = {transfer / wire:.3f}x "
+                  f"({size / transfer / 92160:.1%} of 92160 B/s); the whole command (start-up, list, "
+                  f"decoding into the .npz) {seconds:.1f} s = {seconds / wire:.3f}x; {verified} rides "
+                  "CRC-32 verified", flush=True)
     if args.json:
         print(json.dumps(out))
 

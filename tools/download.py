@@ -41,6 +41,7 @@ class Fetched:
     fetched: int                # bytes asked for in this run (the rest came from the part file)
     resumed_at: int
     crc32: int
+    seconds: float = 0.0        # from the first request to the verified file
 
 
 def path_for(out, ride):
@@ -59,6 +60,7 @@ def from_board(rides, entry, out, progress=True):
     """A ride over the link into its file, resuming a part file; verified by LOG_CHECK."""
     path = path_for(out, entry.ride)
     part = path.with_name(path.name + ".part")
+    started = time.monotonic()
     for attempt in range(2):
         known = rides.check(entry.ride)             # starts the board's background check
         have = part.stat().st_size if part.exists() else 0
@@ -88,7 +90,7 @@ def from_board(rides, entry, out, progress=True):
         crc = binascii.crc32(part.read_bytes()[:known[0]])
         if crc == known[1]:
             part.replace(path)
-            return Fetched(path, known[0], fetched, resumed_at, crc)
+            return Fetched(path, known[0], fetched, resumed_at, crc, time.monotonic() - started)
         part.unlink()
     raise UserError(f"ride {entry.ride}: CRC-32 {crc:08x} of the bytes received is not the "
                     f"board's {known[1]:08x}, twice")

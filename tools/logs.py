@@ -167,8 +167,9 @@ def download_rides(args):
         for w in rf.warnings:
             print(f"mrs logs: warning: ride {rf.ride}: {w}", file=sys.stderr)
         ride_export.write(rf, f.path.with_suffix(".npz"), "npz")
+        speed = f" in {f.seconds:.1f} s ({f.fetched / f.seconds:.0f} B/s)" if f.seconds else ""
         print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s "
-              f"({how}, crc32 {f.crc32:08x}, fetched {f.fetched}{note})")
+              f"({how}, crc32 {f.crc32:08x}, fetched {f.fetched}{speed}{note})")
     return 0
 
 

@@ -1,6 +1,8 @@
 """``mrs logs export``: a decoded ride (``tools.ridefile``) as CSV, Parquet or NumPy's
 npz, in physical units with the raw codes kept: one row per record, columns t_s, tick,
-each channel in g and as its ADC code, ma, dac, strategy, faults.
+each channel in g and as its ADC code, ma, dac, strategy, faults. The npz holds each
+column in the narrowest type that keeps it (an hour at 200 Hz is about 50 MB), written
+uncompressed: a download writes one beside every ride.
 
 Parquet goes through pyarrow, an optional extra (``pip install '.[parquet]'``).
 """
@@ -30,14 +32,30 @@ def write(rf, path, fmt):
         if fmt == "csv":
             _csv(cols, path)
         elif fmt == "npz":
-            np.savez_compressed(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
-                                start_tick=rf.start_tick, **cols)
+            np.savez(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
+                     start_tick=rf.start_tick, **_compact(cols))
         elif fmt == "parquet":
             _parquet(cols, path)
         else:
             raise UserError(f"--format {fmt}: valid formats are {', '.join(FORMATS)}")
     except OSError as e:
         raise UserError(f"{path}: cannot write ({e.strerror})") from None
+
+
+def _compact(cols):
+    """The columns in the narrowest types that hold them (g as float32: a code is
+    1/4089 g, far coarser than float32's resolution)."""
+    kinds = {"tick": np.int32, "ma": np.int16, "dac": np.int16, "strategy": np.uint8,
+             "faults": np.uint16}
+    out = {}
+    for name, v in cols.items():
+        if name.endswith("_g"):
+            out[name] = v.astype(np.float32)
+        elif name.endswith("_code"):
+            out[name] = v.astype(np.int16)
+        else:
+            out[name] = v.astype(kinds.get(name, v.dtype))
+    return out
 
 
 def _csv(cols, path):

@@ -11,6 +11,8 @@ Physical units: time in s from the ride's start; accelerations in g of specific 
 zero-g code and 4089 codes per g (312 mV/g into the ADS8345 at VREF 2.5 V); current in
 mA. The raw codes are kept beside them.
 """
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +23,7 @@ from protocol import ridelog
 from tools.errors import UserError
 
 PAGE = ridelog.PAGE_SIZE
+BLOCK_PAGES = 512               # pages a worker decodes at a time (a long ride: every core)
 
 
 @dataclass
@@ -55,37 +58,56 @@ class RideFile:
 
 
 def decode(data, name="ride"):
-    """A RideFile from a ride's bytes; UserError for what is not one."""
+    """A RideFile from a ride's bytes; UserError for what is not one. Pages decode on
+    their own, so a long ride is decoded by every core, a block of pages each."""
     if len(data) == 0 or len(data) % PAGE:
         raise UserError(f"{name}: {len(data)} bytes is not a whole number of {PAGE}-byte "
                         "pages (truncated, or not a ride file)")
-    pages, warnings = [], []
+    count = len(data) // PAGE
+    blocks = [(data[i * PAGE:min(count, i + BLOCK_PAGES) * PAGE], i) for i in range(0, count, BLOCK_PAGES)]
+    workers = min(len(blocks), os.cpu_count() or 1)
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            parts = list(pool.map(_block, *zip(*blocks)))
+    else:
+        parts = [_block(*b) for b in blocks]
+    heads = [h for part in parts for h in part[0]]
+    warnings = [w for part in parts for w in part[1]]
+    if not heads:
+        raise UserError(f"{name}: no valid ride log page in {count} (not a ride file?)")
+    rides = {h.ride for h, _ in heads}
+    if len(rides) > 1:
+        raise UserError(f"{name}: pages of several rides ({', '.join(map(str, sorted(rides)))})")
+    ticks, rec, zero = (np.concatenate([part[k] for part in parts]) for k in (2, 3, 4))
+    first = heads[0][1]
+    return RideFile(ride=heads[0][0].ride, start_tick=first.start_tick, period_ns=first.period_ns,
+                    rate_hz=first.rate_hz, version=first.version, ticks=ticks,
+                    codes=rec[:, :8].astype(np.int16), zero=zero, ma=rec[:, 8], dac=rec[:, 9],
+                    strategy=rec[:, 10], faults=rec[:, 11], pages=count,
+                    last=bool(heads[-1][0].flags & ridelog.LAST), warnings=warnings)
+
+
+def _block(data, first):
+    """The ride pages of a block of pages from page ``first`` on: ((head, info) each,
+    warnings, ticks, records (N, 12), zero-g codes (N, 8))."""
+    heads, warnings, ticks, recs, zero = [], [], [], [], []
     for i in range(len(data) // PAGE):
         try:
             page = ridelog.decode_page(data[i * PAGE:(i + 1) * PAGE])
         except ridelog.PageError as e:
-            warnings.append(f"page {i}: corrupt ({e}), skipped")
+            warnings.append(f"page {first + i}: corrupt ({e}), skipped")
             continue
-        if page.head.kind == ridelog.KIND_RIDE:
-            pages.append(page)
-    if not pages:
-        raise UserError(f"{name}: no valid ride log page in {len(data) // PAGE} (not a ride file?)")
-    rides = {p.head.ride for p in pages}
-    if len(rides) > 1:
-        raise UserError(f"{name}: pages of several rides ({', '.join(map(str, sorted(rides)))})")
-    ticks, recs, zero = [], [], []
-    for p in pages:
-        n = len(p.records)
-        ticks.append(p.head.first_tick + p.info.decimation * np.arange(n, dtype=np.int64))
-        recs.extend(p.records)
-        zero.append(np.tile(np.array(p.info.offsets, dtype=np.int32), (n, 1)))
-    rec = np.array(recs, dtype=np.int64).reshape(-1, len(ridelog.FIELDS))
-    first = pages[0].info
-    return RideFile(ride=pages[0].head.ride, start_tick=first.start_tick, period_ns=first.period_ns,
-                    rate_hz=first.rate_hz, version=first.version, ticks=np.concatenate(ticks),
-                    codes=rec[:, :8].astype(np.int16), zero=np.concatenate(zero), ma=rec[:, 8],
-                    dac=rec[:, 9], strategy=rec[:, 10], faults=rec[:, 11], pages=len(data) // PAGE,
-                    last=bool(pages[-1].head.flags & ridelog.LAST), warnings=warnings)
+        if page.head.kind != ridelog.KIND_RIDE:
+            continue
+        n = len(page.records)
+        heads.append((page.head, page.info))
+        ticks.append(page.head.first_tick + page.info.decimation * np.arange(n, dtype=np.int64))
+        recs.extend(page.records)
+        zero.append(np.tile(np.array(page.info.offsets, dtype=np.int32), (n, 1)))
+    empty = np.zeros(0, dtype=np.int64)
+    return (heads, warnings, np.concatenate(ticks) if ticks else empty,
+            np.array(recs, dtype=np.int64).reshape(-1, len(ridelog.FIELDS)),
+            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32))
 
 
 def load(path):

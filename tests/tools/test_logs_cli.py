@@ -228,3 +228,30 @@ def test_a_board_folder_dump_is_the_same_board(logged, tmp_path):
         board.frame()
     offline = rides.DumpRides(logged).logger.rides
     assert {n: r.pages for n, r in offline.items()} == {n: r.pages for n, r in app.logger.rides.items()}
+
+
+def test_an_emulator_riding_a_scenario_logs_a_moving_bike(tmp_path):
+    rode, still = tmp_path / "rode", tmp_path / "still"
+    moving = Emulator(rode, "--mode", "app", "--scenario", "iso-c-5", "--loop")
+    resting = Emulator(still, "--mode", "app")
+    try:
+        time.sleep(2.5)
+        for e, out in ((moving, rode / "dl"), (resting, still / "dl")):
+            p = mrs("logs", "download", "--port", e.url, "--all", "--out", out)
+            assert p.returncode == 0, p.stderr
+    finally:
+        moving.stop()
+        resting.stop()
+    axle = [ridefile.load(out / "ride-0001.bin").g[:, 0] for out in (rode / "dl", still / "dl")]
+    assert axle[0].std() > 0.3 > 0.02 > axle[1].std()   # g of the front axle: riding, at rest
+    assert abs(np.median(axle[1]) - 1.0) < 0.05           # at rest it reads 1 g
+
+
+def test_scenario_flags_are_checked(capsys, tmp_path):
+    from tools.cli import main
+    for args, message in ((["--mode", "agent", "--scenario", "iso-c-5"], "--scenario is for app mode"),
+                          (["--loop"], "--loop goes with --scenario"),
+                          (["--scenario", "nowhere"], "unknown scenario 'nowhere'")):
+        assert main(["emulator", "--board-dir", str(tmp_path), *args]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1
