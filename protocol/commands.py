@@ -184,3 +184,28 @@ LOG_CONTROL = Layout(("action", "B"))
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
 SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")
+
+
+# what an OK response to each command carries, to tell a frame that passed its CRC-16 by
+# chance on a noisy line (a dropped byte, 1 in 65536) from a real answer: a response
+# whose length its layout cannot have is no answer
+RESPONSES = {
+    Cmd.INFO: INFO, Cmd.RESET: EMPTY, Cmd.SET_BAUD: EMPTY, Cmd.LINK_STATS: LINK_STATS,
+    Cmd.LOG_LIST: LOG_LISTED, Cmd.LOG_READ: LOG_DATA, Cmd.LOG_CHECK: LOG_CHECKED,
+    Cmd.LOG_ERASE: EMPTY, Cmd.LOG_CONTROL: LOG_RIDE, Cmd.AG_START: AG_STARTED,
+    Cmd.AG_STEP: AG_STEPPED, Cmd.AG_LCD: EMPTY, Cmd.AG_FLASH: AG_FLASHED, Cmd.SIM_RIDE: EMPTY,
+    Cmd.SIM_RESULT: SIM_RESULTED,
+}
+
+
+def plausible(cmd, request, status, payload):
+    """Whether a response's payload can be the answer to ``request`` (an error carries
+    none; a PING echoes; the others have their layout's length)."""
+    if status != Status.OK:
+        return not payload
+    if cmd == Cmd.PING:
+        return payload == request
+    layout = RESPONSES.get(cmd)
+    if layout is None:
+        return True
+    return len(payload) >= layout.size if layout.tail else len(payload) == layout.size

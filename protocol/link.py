@@ -12,12 +12,15 @@ bytes in, completed requests out. Time (seconds, any monotonic origin) is passed
 - RESET and SET_BAUD are not idempotent: each waits until nothing is in flight, and
   nothing is sent after it until it completes;
 - responses to a request no longer in flight (a late answer to a retry) are counted in
-  ``stale`` and dropped; events go to ``events``.
+  ``stale`` and dropped; events go to ``events``;
+- a response that cannot be the answer (``commands.plausible``: the wrong length for its
+  layout, a PING that does not echo) is a frame whose CRC-16 held by chance on a noisy
+  line: it is counted in ``implausible`` and its request sent again at once, same seq.
 """
 from collections import deque
 from dataclasses import dataclass
 
-from protocol.commands import WINDOW, Cmd, Kind, command_name
+from protocol.commands import WINDOW, Cmd, Kind, command_name, plausible
 from protocol.frame import Decoder, Frame, encode
 
 EXCLUSIVE = (Cmd.RESET, Cmd.SET_BAUD)
@@ -53,6 +56,7 @@ class Link:
         self.sent_frames = 0
         self.resent_frames = 0
         self.stale = 0
+        self.implausible = 0
 
     def request(self, cmd, payload=b""):
         """Queue a request; it goes out on a later ``send``."""
@@ -100,6 +104,10 @@ class Link:
                           if r.seq == frame.seq and r.cmd == frame.cmd), None)
             if match is None:
                 self.stale += 1
+                continue
+            if not plausible(frame.cmd, match.payload, frame.status, frame.payload):
+                self.implausible += 1
+                match.sent_at = float("-inf")
                 continue
             # responses come in order: an older request sent before this one and still
             # waiting lost its request or its answer, so it goes again at the next send

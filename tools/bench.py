@@ -27,7 +27,7 @@ from emulator.plant import layout as L
 from firmware.app import main as firmware
 from firmware.params import STRATEGIES, Params
 from tools import metrics, scenarios
-from tools.errors import UserError
+from tools.errors import UserError, folder
 
 SETTLE_S = 0.5
 JSON_KEYS = ("wk_rms_saddle_ms2", "vdv_saddle", "peak_saddle_ms2", "rear_travel_max_m",
@@ -208,11 +208,7 @@ def run(args):
         return profile(args)
     chosen, strategies = choose(args)
     if args.out:
-        out = Path(args.out)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise UserError(f"--out {out}: cannot create ({e.strerror})") from None
+        folder(args.out, "--out")
     results = suite(chosen, strategies, args.seed, args.duration, args.jobs,
                     progress=not args.json)
     if args.json:

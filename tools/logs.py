@@ -25,7 +25,7 @@ from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import Client, LinkError, StatusError
 from tools import download, ride_export, ride_plot, ride_report, ridefile, rides
-from tools.errors import UserError
+from tools.errors import UserError, folder
 
 DOWNLOAD_BAUD = 921600
 
@@ -128,17 +128,8 @@ def list_rides(args):
     return 0
 
 
-def _out_dir(path):
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UserError(f"--out {out}: cannot create ({e.strerror})") from None
-    return out
-
-
 def download_rides(args):
-    out = _out_dir(args.out)
+    out = folder(args.out, "--out")
     if args.baud not in SUPPORTED_BAUDS:
         raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
     progress = sys.stderr.isatty()

@@ -17,6 +17,7 @@ from protocol import commands as C
 from protocol import ridelog
 from protocol.commands import Cmd, Mode, Status
 from protocol.transport import StatusError
+from tools import modes
 from tools.errors import UserError
 
 PAGE = ridelog.PAGE_SIZE
@@ -133,14 +134,7 @@ class BoardRides:
     def __init__(self, client):
         self.client = client
         self.where = client.url
-        info = C.INFO.unpack(client.call(Cmd.INFO))
-        if info["mode"] != Mode.APP:
-            try:
-                mode = Mode(info["mode"]).name.lower()
-            except ValueError:
-                mode = f"an unknown ({info['mode']})"
-            raise UserError(f"{client.url}: the board is in {mode} mode; ride logs are served "
-                            "in app mode (mrs emulator --mode app)")
+        modes.require(client, Mode.APP, "ride logs are served in app mode: mrs emulator --mode app")
 
     def entries(self):
         out, first, total = [], 0, None

@@ -11,22 +11,15 @@ quiet line.
 import hal
 from protocol import commands as C
 from protocol.commands import Cmd, Mode
+from tools import modes
 from tools.errors import UserError
 
 CHUNK = 128              # AG_NVM, AG_FLASH data and SIM_RESULT: small frames get through a noisy line
 
 
 def require_agent(client):
-    """INFO; a board in another mode is the user's mistake, said in one line."""
-    info = C.INFO.unpack(client.call(Cmd.INFO))
-    if info["mode"] != Mode.AGENT:
-        try:
-            mode = Mode(info["mode"]).name.lower()
-        except ValueError:
-            mode = f"an unknown ({info['mode']})"
-        raise UserError(f"{client.url}: the board is in {mode} mode, not agent "
-                        "(start it with: mrs emulator --mode agent)")
-    return info
+    """INFO of a board in agent mode (one line for one that is not)."""
+    return modes.require(client, Mode.AGENT, "start it with: mrs emulator --mode agent")
 
 
 class SerialBoard:

@@ -18,7 +18,6 @@ as the bench makes it. Without ``--scenario`` the bike stands still.
 """
 import sys
 import tempfile
-from pathlib import Path
 
 from emulator.agent import Agent
 from emulator.board import EmulatedBoard
@@ -29,7 +28,7 @@ from firmware import calibration, link
 from firmware.app import main as firmware
 from protocol.commands import Mode
 from protocol.device import SUPPORTED_BAUDS
-from tools import bench, scenarios
+from tools import bench, errors, scenarios
 from tools.errors import UserError
 
 
@@ -120,12 +119,7 @@ def check(args):
         raise UserError("--loop goes with --scenario NAME")
     if args.scenario is not None:
         scenarios.pick([args.scenario])
-    folder = Path(args.board_dir)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UserError(f"--board-dir {folder}: cannot create ({e.strerror})") from None
-    return folder
+    return errors.folder(args.board_dir, "--board-dir")
 
 
 def run(args):

@@ -7,7 +7,7 @@ import pytest
 
 from emulator.wire import Wire
 from protocol import commands as C
-from protocol.commands import Cmd, Status
+from protocol.commands import Cmd, Kind, Status
 from protocol.device import Responder
 from protocol.frame import Frame, encode
 from protocol.link import Link, LinkTimeout
@@ -173,3 +173,22 @@ def test_set_baud_holds_when_the_host_follows():
     board.receive(encode(Frame(1, Cmd.SET_BAUD, 0, 0, C.SET_BAUD.pack(baud=460800))), now_ms=0)
     board.receive(encode(Frame(2, Cmd.PING, 0, 0, b"")), now_ms=1500)
     assert not board.poll(5000) and board.baud == 460800
+
+
+def test_an_answer_that_cannot_be_one_is_dropped_and_its_request_sent_again():
+    """A frame whose CRC-16 held by chance (a byte dropped on a noisy line: 1 in 65536)
+    has the wrong length for its command: it completes nothing, the request goes again
+    with its seq, and the board's real answer (from its memory) completes it."""
+    b = Bench()
+    step = b.link.request(Cmd.AG_STEP, C.AG_STEP.pack(tick=0, dac=0, dac_pd=0, wdt_kick=0))
+    ping = b.link.request(Cmd.PING, b"echo")
+    wire = b.link.send(0.0)
+    good = C.AG_STEPPED.pack(tick=1, adc=(0,) * 8, buttons=0, flags=0, missed=0)
+    short = encode(Frame(step.seq, Cmd.AG_STEP, Kind.RESPONSE, Status.OK, good[:-1]))
+    wrong = encode(Frame(ping.seq, Cmd.PING, Kind.RESPONSE, Status.OK, b"ecHo"))
+    assert b.link.receive(short + wrong) == [] and b.link.implausible == 2
+    again = b.link.send(0.001)                          # at once, not at the timeout
+    assert again == wire
+    done = b.link.receive(encode(Frame(step.seq, Cmd.AG_STEP, Kind.RESPONSE, Status.OK, good)) +
+                          encode(Frame(ping.seq, Cmd.PING, Kind.RESPONSE, Status.OK, b"echo")))
+    assert done == [step, ping] and step.response.payload == good

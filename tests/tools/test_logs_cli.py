@@ -179,7 +179,7 @@ def test_a_board_in_agent_mode_is_one_line(tmp_path):
         p = mrs("logs", "list", "--port", e.url)
     finally:
         e.stop()
-    assert p.returncode == 2 and "agent mode; ride logs are served in app mode" in p.stderr
+    assert p.returncode == 2 and "in agent mode, not app (ride logs are served in app mode" in p.stderr
     assert p.stderr.count("\n") == 1
 
 
