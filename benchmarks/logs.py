@@ -123,7 +123,7 @@ def rebuild(folder):
     return spi, host, len(app.logger.rides)
 
 
-def empty_boot(trees, rounds=5, boots=20):
+def empty_boot(trees, rounds=9, boots=20):
     """Median boot time of each tree (subprocesses, alternated)."""
     out = {name: [] for name in trees}
     for _ in range(rounds):

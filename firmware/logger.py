@@ -31,8 +31,9 @@ chip: each step reads the status register's ready bit and comes back on a later 
   (at most one page of records, with the up to 15 waiting to be encoded: the encoder
   takes 16 at a time, so that its code stays in the CPU's cache) and, when it falls
   while the page before is being written (copied into the chip's buffer and programmed,
-  about 30 ms), that page too. A record that finds the RAM queue full (the chip busy for longer than the
-  queue lasts) is counted in ``dropped``; the ride goes on in a new page.
+  about 30 ms), that page too. A record that finds the RAM queue full (the chip busy
+  for longer than the queue lasts) is counted in ``dropped``; the ride goes on in a new
+  page.
 """
 import binascii
 from collections import deque
@@ -51,7 +52,7 @@ WRITE_CHUNK = 128               # bytes per pass into the chip's buffer
 POLL_EVERY = 4                  # passes between looks at the ready bit while a page programs
 READ_CHUNK = 256                # bytes per pass out of the chip for LOG_READ and LOG_CHECK
 QUEUE_MAX = 64                  # records waiting for the encoder
-ENCODE_BATCH = 16                # encoded together: the code stays in the CPU's caches
+ENCODE_BATCH = 16               # encoded together: the code stays in the CPU's caches
 IMAGES_MAX = 2                  # encoded pages waiting for the chip
 NEVER = 1 << 62                 # next_tick when not recording
 NOTE = -1                       # owner of a page holding an erase note
@@ -74,9 +75,9 @@ class Ride:
 
 
 class Logger:
-    def __init__(self, dataflash, params, period_ns, offsets, ring=None):
+    def __init__(self, dataflash, params, period_ns, offsets):
         self.df = dataflash
-        self.ring = ring or RING
+        self.ring = RING
         self.params = params
         self.tick_hz = params["tick_hz"]
         self.period_ns = period_ns
@@ -95,11 +96,11 @@ class Logger:
         self._enc = None
         self._k = ridelog.K_START
         self._images = deque()
-        self._xfer = None               # [page, image, buffer, offset, ride, last]
+        self._xfer = None               # [page, image, ride, last, buffer, offset] being copied
         self._programming = None        # (page, ride, last) while the chip programs it
         self._poll_in = 0               # passes until the ready bit is looked at again
         self._buffer = 0
-        self._check = None              # [ride, pages, crc, done pages] of LOG_CHECK
+        self._check = None              # [ride, pages, crc, pages done, byte] of LOG_CHECK
         self._checked = {}              # ride → (pages, first page, crc)
         self._read_this_pass = False
 
@@ -339,10 +340,12 @@ class Logger:
         if not ride.pages:
             return 0, 0
         c = self._check
-        if c is None or c[0] is not ride or c[1][0] != ride.pages[0]:
-            self._check = [ride, list(ride.pages), 0, 0, 0]
+        if c is not None and c[0] is ride and c[1][0] == ride.pages[0]:
+            c[1] = list(ride.pages)                 # it grew: the check goes on to its end
+        elif done is not None and done[1] == ride.pages[0]:
+            self._check = [ride, list(ride.pages), done[2], done[0], 0]   # on from the last check
         else:
-            c[1] = list(ride.pages)
+            self._check = [ride, list(ride.pages), 0, 0, 0]
         return None
 
     def _check_step(self):
