@@ -200,11 +200,13 @@ RESPONSES = {
 
 def plausible(cmd, request, status, payload):
     """Whether a response's payload can be the answer to ``request`` (an error carries
-    none; a PING echoes; the others have their layout's length)."""
+    none; a PING echoes as many bytes — not necessarily the same: a board answering
+    from its memory of an earlier session echoes that session's, and sending the same
+    seq again could never mend that; the others have their layout's length)."""
     if status != Status.OK:
         return not payload
     if cmd == Cmd.PING:
-        return payload == request
+        return len(payload) == len(request)
     layout = RESPONSES.get(cmd)
     if layout is None:
         return True

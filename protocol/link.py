@@ -14,8 +14,8 @@ bytes in, completed requests out. Time (seconds, any monotonic origin) is passed
 - responses to a request no longer in flight (a late answer to a retry) are counted in
   ``stale`` and dropped; events go to ``events``;
 - a response that cannot be the answer (``commands.plausible``: the wrong length for its
-  layout, a PING that does not echo) is a frame whose CRC-16 held by chance on a noisy
-  line: it is counted in ``implausible`` and its request sent again at once, same seq.
+  layout or for a PING's echo) is a frame whose CRC-16 held by chance on a noisy line:
+  it is counted in ``implausible`` and its request sent again at once, same seq.
 """
 from collections import deque
 from dataclasses import dataclass

@@ -185,10 +185,46 @@ def test_an_answer_that_cannot_be_one_is_dropped_and_its_request_sent_again():
     wire = b.link.send(0.0)
     good = C.AG_STEPPED.pack(tick=1, adc=(0,) * 8, buttons=0, flags=0, missed=0)
     short = encode(Frame(step.seq, Cmd.AG_STEP, Kind.RESPONSE, Status.OK, good[:-1]))
-    wrong = encode(Frame(ping.seq, Cmd.PING, Kind.RESPONSE, Status.OK, b"ecHo"))
+    wrong = encode(Frame(ping.seq, Cmd.PING, Kind.RESPONSE, Status.OK, b"ech"))
     assert b.link.receive(short + wrong) == [] and b.link.implausible == 2
     again = b.link.send(0.001)                          # at once, not at the timeout
     assert again == wire
     done = b.link.receive(encode(Frame(step.seq, Cmd.AG_STEP, Kind.RESPONSE, Status.OK, good)) +
                           encode(Frame(ping.seq, Cmd.PING, Kind.RESPONSE, Status.OK, b"echo")))
     assert done == [step, ping] and step.response.payload == good
+
+
+def test_a_new_session_pushes_out_what_the_board_remembers_of_the_last(monkeypatch):
+    """The host's seqs start anywhere; the board remembers 16 answers by (seq, cmd). A
+    new session whose PINGs land on the seqs of the last session's answers gets those
+    answers back (their nonces, not its own): its sync goes another round until every
+    answer is its own, and the request after it is executed, not answered from memory."""
+    from protocol import transport
+
+    class Port:                                         # the board behind a pyserial-like port
+        def __init__(self, board):
+            self.board, self.pending = board, b""
+            self.in_waiting = 0
+
+        def write(self, data):
+            self.pending += self.board.receive(data)
+
+        def read(self, n=1):
+            out, self.pending = self.pending[:n], self.pending[n:]
+            self.in_waiting = len(self.pending)
+            return out
+
+        def close(self):
+            pass
+    board = Responder({Cmd.INFO: lambda p: (Status.OK, C.INFO.pack(
+        proto=1, mode=1, board_id=0x4D52, hw_rev=1, fw_major=0, fw_minor=7, fw_patch=0,
+        serial=0, df_pages=8192, df_page_size=1056, max_payload=1024, name=b"x"))})
+    seqs = iter([40, 41])                               # the second starts on the first's seqs
+    monkeypatch.setattr(transport.random, "randrange", lambda n: next(seqs))
+    first = transport.Client("test://", port=Port(board))
+    first.call(Cmd.INFO)
+    second = transport.Client("test://", port=Port(board))
+    assert second.link._seq == 41 + 2 * 16               # a second round: the first was stale
+    executed = board.duplicates
+    second.call(Cmd.INFO)
+    assert board.duplicates == executed                  # answered fresh, not from memory
