@@ -150,7 +150,7 @@ def download(folder):
                 raise SystemExit(p.stderr)
             size = sum(f.stat().st_size for f in Path(out).glob("ride-*.bin"))
             verified = p.stdout.count("CRC-32 verified")
-            transfer = sum(float(m) for m in re.findall(r" in ([0-9.]+) s \(", p.stdout))
+            transfer = sum(float(m) for m in re.findall(r" fetched in ([0-9.]+) s", p.stdout))
     finally:
         proc.terminate()
         proc.communicate(timeout=30)

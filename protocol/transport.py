@@ -23,6 +23,7 @@ from protocol.device import MEMORY
 from protocol.link import Link, LinkTimeout
 
 POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
+SYNC_TIMEOUT_S, SYNC_TRIES = 0.25, 5
 
 
 class LinkError(Exception):
@@ -74,7 +75,16 @@ class Client:
 
     def sync(self, rounds=4):
         """Rounds of MEMORY PINGs with fresh nonces until one comes back all fresh: the
-        board then remembers only those."""
+        board then remembers only those. The first PING alone comes first, with at most
+        SYNC_TRIES sends of SYNC_TIMEOUT_S: no board at all is said within seconds, whatever
+        patience the caller gave the link for long transfers."""
+        link = self.link
+        patience = link.timeout_s, link.retries
+        link.timeout_s, link.retries = min(link.timeout_s, SYNC_TIMEOUT_S), min(link.retries, SYNC_TRIES)
+        try:
+            self.call(Cmd.PING, os.urandom(8))
+        finally:
+            link.timeout_s, link.retries = patience
         for _ in range(rounds):
             nonces = [os.urandom(8) for _ in range(MEMORY)]
             if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:

@@ -15,9 +15,11 @@ retry storms, silent corruption):
   has grown meanwhile and the rest is fetched up to that length; the file's CRC-32 must
   equal the board's ("CRC-32 verified"), else the ride is fetched once more from the
   start, then given up with a one-line error;
-- the part file becomes ``ride-NNNN.bin`` only when verified.
+- the part file becomes ``ride-NNNN.bin`` only when verified; a ride downloaded before
+  (a ride still recording then has grown since) goes on from the file already there.
 """
 import binascii
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +44,7 @@ class Fetched:
     resumed_at: int
     crc32: int
     seconds: float = 0.0        # from the first request to the verified file
+    resent: int = 0             # requests the line made the link send again
 
 
 def path_for(out, ride):
@@ -60,7 +63,10 @@ def from_board(rides, entry, out, progress=True):
     """A ride over the link into its file, resuming a part file; verified by LOG_CHECK."""
     path = path_for(out, entry.ride)
     part = path.with_name(path.name + ".part")
-    started = time.monotonic()
+    if path.exists() and not part.exists():
+        shutil.copyfile(path, part)     # downloaded before (it may have grown since): go on from
+        # a copy, so that the verified file stays until a newer one is verified too
+    started, resent = time.monotonic(), rides.client.link.resent_frames
     for attempt in range(2):
         known = rides.check(entry.ride)             # starts the board's background check
         have = part.stat().st_size if part.exists() else 0
@@ -90,7 +96,8 @@ def from_board(rides, entry, out, progress=True):
         crc = binascii.crc32(part.read_bytes()[:known[0]])
         if crc == known[1]:
             part.replace(path)
-            return Fetched(path, known[0], fetched, resumed_at, crc, time.monotonic() - started)
+            return Fetched(path, known[0], fetched, resumed_at, crc, time.monotonic() - started,
+                           rides.client.link.resent_frames - resent)
         part.unlink()
     raise UserError(f"ride {entry.ride}: CRC-32 {crc:08x} of the bytes received is not the "
                     f"board's {known[1]:08x}, twice")

@@ -9,6 +9,8 @@ class UserError(Exception):
 def folder(path, option):
     """``path`` made if missing (with its parents); one line naming ``option`` if it cannot be."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{option} {path}: is a file, not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:

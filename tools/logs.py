@@ -6,6 +6,7 @@
     mrs logs plot     RIDE.bin --out FILE.png
     mrs logs report   RIDE.bin [--json]
     mrs logs erase    --port URL (RIDE ... | --all) [--yes]
+    mrs logs start    --port URL        (LOG_CONTROL: a new ride; "stop" ends the one recorded)
 
 ``--port`` is any pyserial URL of a board in app mode; ``--board-dir`` reads a board
 folder's ``dataflash.bin`` (an emulator's, or a dump read out by a programmer) with no
@@ -33,7 +34,8 @@ DOWNLOAD_BAUD = 921600
 def register(sub):
     p = sub.add_parser("logs", help="ride logs: list, download, export, plot, erase, report",
                        description="The board's ride logs (its AT45DB642D DataFlash).")
-    cmds = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    cmds = p.add_subparsers(dest="action", required=True,
+                            metavar="{list,download,export,plot,report,erase,start,stop}")
 
     def board_args(q):
         where = q.add_mutually_exclusive_group(required=True)
@@ -75,14 +77,24 @@ def register(sub):
     q.add_argument("--json", action="store_true")
     q.set_defaults(run=report)
 
+    def port_args(q):
+        q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
+        q.add_argument("--timeout", type=float, metavar="S",
+                       help="seconds before a request is sent again (default 0.25)")
+        q.add_argument("--retries", type=int, default=50, metavar="N",
+                       help="times a request is sent again before giving up (default 50)")
+
     q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
-    q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
+    port_args(q)
     q.add_argument("ride", nargs="*", type=int, metavar="RIDE")
-    q.add_argument("--all", action="store_true", help="every ride")
+    q.add_argument("--all", action="store_true", help="every ride but the one being recorded")
     q.add_argument("--yes", action="store_true", help="do not ask")
-    q.add_argument("--timeout", type=float, metavar="S")
-    q.add_argument("--retries", type=int, default=50, metavar="N")
     q.set_defaults(run=erase)
+
+    for action, text in (("start", "start recording a new ride"), ("stop", "stop the ride being recorded")):
+        q = cmds.add_parser(action, help=text)
+        port_args(q)
+        q.set_defaults(run=control)
 
 
 @contextmanager
@@ -115,8 +127,9 @@ def list_rides(args):
         print(f"mrs logs: warning: {w}", file=sys.stderr)
     if args.json:
         print(json.dumps({"where": str(source.where), "rides": [
-            {"ride": e.ride, "start_s": e.start_s, "duration_s": e.duration_s, "rate_hz": e.rate_hz,
-             "bytes": e.length, "flags": e.flags, "state": e.flag_text} for e in entries]}))
+            {"ride": e.ride, "start_s": round(e.start_s, 3), "duration_s": round(e.duration_s, 3),
+             "rate_hz": e.rate_hz, "bytes": e.length, "flags": e.flags, "state": e.flag_text}
+            for e in entries]}))
         return 0
     if not entries:
         print(f"no rides on {source.where}")
@@ -151,16 +164,23 @@ def download_rides(args):
                         print(f"mrs logs: interrupted: {kept} bytes of ride {e.ride} kept in {part}; "
                               "run again to resume", file=sys.stderr)
                         return 130
+    recording = {e.ride for e in chosen if e.flag_text.startswith("recording")}
     for f in got:
-        note = f", resumed at {f.resumed_at}" if f.resumed_at else ""
-        how = "CRC-32 verified" if isinstance(source, rides.BoardRides) else "from the chip dump"
         rf = ridefile.decode(f.path.read_bytes(), str(f.path))
         for w in rf.warnings:
             print(f"mrs logs: warning: ride {rf.ride}: {w}", file=sys.stderr)
-        ride_export.write(rf, f.path.with_suffix(".npz"), "npz")
-        speed = f" in {f.seconds:.1f} s ({f.fetched / f.seconds:.0f} B/s)" if f.seconds else ""
-        print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s "
-              f"({how}, crc32 {f.crc32:08x}, fetched {f.fetched}{speed}{note})")
+        npz = f.path.with_suffix(".npz")
+        ride_export.write(rf, npz, "npz")
+        still = " (still recording: what was logged so far)" if rf.ride in recording else ""
+        if isinstance(source, rides.BoardRides):
+            how = f"CRC-32 verified ({f.crc32:08x}); {f.fetched} bytes fetched in {f.seconds:.1f} s"
+            how += f" ({f.fetched / f.seconds / 1024:.1f} KB/s)" if f.seconds and f.fetched else ""
+            how += f", {f.resent} requests sent again" if f.resent else ""
+            how += f", resumed at {f.resumed_at}" if f.resumed_at else ""
+        else:
+            how = f"from the chip dump (CRC-32 {f.crc32:08x})"
+        print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s{still}; "
+              f"{how}; decoded into {npz.name}")
     return 0
 
 
@@ -210,21 +230,32 @@ def report(args):
     if args.json:
         print(json.dumps(m))
         return 0
-    print(f"ride {m['ride']}: {m['duration_s']:.1f} s, {m['records']} records at {m['log_hz']:.0f} Hz")
+    print(f"ride {m['ride']}: {m['duration_s']:.1f} s, {m['records']} records at {m['rate_hz']:.1f} Hz")
     print(f"  Wk RMS   {m['wk_rms_saddle_ms2']:.3f} m/s²")
     print(f"  VDV      {m['vdv_saddle']:.2f} m/s^1.75")
     print(f"  peak     {m['peak_saddle_ms2']:.1f} m/s²   crest factor {m['crest_factor']:.1f}")
     print(f"  coil     {m['mean_coil_ma']:.0f} mA mean; records with a sensor fault: {m['fault_records']}")
+    railed = [f"{name} {share:.0%}" for name, share in m["at_rail"].items() if share >= 0.01]
+    if railed:
+        print(f"  at the sensor's rail (saturated, not a fault): {', '.join(railed)} of the time")
     return 0
 
 
 def erase(args):
     with board(args) as source:
-        chosen = rides.pick(source.entries(), args.ride, args.all, source.where)
+        entries = source.entries()
+        chosen = rides.pick(entries, args.ride, args.all, source.where)
+        live = [e.ride for e in entries if e.flag_text.startswith("recording")]
+        if args.all:
+            chosen = [e for e in chosen if e.ride not in live]
+        elif any(e.ride in live for e in chosen):
+            raise UserError(f"ride {live[0]} is being recorded: stop it first (mrs logs stop)")
         if not chosen:
-            print(f"no rides on {source.where}")
+            print(f"no ride to erase on {source.where}")
             return 0
-        names = "every ride" if args.all else "ride " + ", ".join(str(e.ride) for e in chosen)
+        names = "ride " + ", ".join(str(e.ride) for e in chosen)
+        if args.all:
+            names = "every ride" + (f" but ride {live[0]} (being recorded)" if live else "")
         if not args.yes:
             if not sys.stdin.isatty():
                 raise UserError("erase asks first: answer on a terminal, or give --yes")
@@ -236,9 +267,26 @@ def erase(args):
                 source.erase(ride)
         except StatusError as e:
             if e.status == C.Status.NOT_ALLOWED:
-                raise UserError("a ride being recorded cannot be erased: stop it first") from None
+                raise UserError("a ride being recorded cannot be erased: stop it first (mrs logs stop)") from None
             raise
         print(f"erased {names}")
+    return 0
+
+
+def control(args):
+    """LOG_CONTROL: start a ride, or stop the one being recorded."""
+    action = C.LOG_START if args.action == "start" else C.LOG_STOP
+    with board(args) as source:
+        try:
+            ride = C.LOG_RIDE.unpack(source.call(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=action)))["ride"]
+        except StatusError as e:
+            if e.status == C.Status.NOT_ALLOWED:
+                raise UserError("logging is off on this board (its log_hz parameter is 0)") from None
+            raise
+    if action == C.LOG_START:
+        print(f"recording ride {ride}")
+    else:
+        print(f"ride {ride} stopped" if ride else "no ride was recorded")
     return 0
 
 

@@ -1,7 +1,8 @@
-"""``mrs logs plot``: a logged ride on one PNG — the vertical and the longitudinal
-accelerations (g) over time, the coil current with the strategy beside it, and the
-power spectral densities (Welch) of the saddle's and the axles' vertical accelerations,
-where the wheel hop and the frame's modes show."""
+"""``mrs logs plot``: a logged ride on one PNG — the frame's vertical accelerations
+(saddle, bars), the axles' (where a ±2 g sensor saturates on hits), the longitudinal
+ones, the coil current with the strategy beside it, and the power spectral densities
+(Welch) of the saddle's and the axles' vertical accelerations, where the wheel hop and
+the frame's modes show. A channel keeps its colour in every panel."""
 import matplotlib
 
 matplotlib.use("Agg")
@@ -9,32 +10,46 @@ import matplotlib.pyplot as plt  # noqa: E402
 from scipy import signal  # noqa: E402
 
 import hal  # noqa: E402
+from firmware.params import STRATEGIES  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 
 G = 9.80665
+COLOURS = dict(zip(hal.SITES, ("tab:orange", "tab:green", "tab:blue", "tab:red")))
+
+
+def _colour(ch):
+    return COLOURS[hal.SITES[ch // 2]]
 
 
 def write(rf, path):
     t, g = rf.t, rf.g
-    fig, ax = plt.subplots(4, 1, figsize=(11, 12), constrained_layout=True)
-    for ch in range(0, 8, 2):
-        ax[0].plot(t, g[:, ch], lw=0.6, label=hal.CHANNEL_NAMES[ch])
-    ax[0].set(ylabel="vertical (g)", title=f"ride {rf.ride}: {rf.duration_s:.1f} s at {rf.rate_hz} Hz")
-    for ch in range(1, 8, 2):
-        ax[1].plot(t, g[:, ch], lw=0.6, label=hal.CHANNEL_NAMES[ch])
-    ax[1].set(ylabel="longitudinal (g)")
-    ax[2].plot(t, rf.ma, lw=0.6, color="tab:red")
-    ax[2].set(ylabel="coil current (mA)", xlabel="t (s)")
-    strat = ax[2].twinx()
-    strat.step(t, rf.strategy, where="post", lw=0.8, color="tab:gray")
-    strat.set_ylabel("strategy (index)")
+    fig, ax = plt.subplots(5, 1, figsize=(11, 14), constrained_layout=True)
+    panels = ((0, (hal.CH_SADDLE_Z, hal.CH_BARS_Z), "frame, vertical (g)"),
+              (1, (hal.CH_FRONT_Z, hal.CH_REAR_Z), "axles, vertical (g)"),
+              (2, (hal.CH_FRONT_X, hal.CH_BARS_X, hal.CH_SADDLE_X, hal.CH_REAR_X), "longitudinal (g)"))
+    for row, channels, label in panels:
+        for ch in channels:
+            ax[row].plot(t, g[:, ch], lw=0.5, color=_colour(ch), label=hal.CHANNEL_NAMES[ch])
+        ax[row].set(ylabel=label)
+    ax[0].set_title(f"ride {rf.ride}: {rf.duration_s:.1f} s at {rf.rate_hz} Hz")
+    ax[3].plot(t, rf.ma, lw=0.6, color="tab:purple")
+    ax[3].set(ylabel="coil current (mA)")
+    used = sorted(set(rf.strategy.tolist()))
+    strat = ax[3].twinx()
+    strat.step(t, rf.strategy, where="post", lw=1.0, color="tab:gray")
+    strat.set_yticks(used, [STRATEGIES[s] if s < len(STRATEGIES) else str(s) for s in used])
+    strat.set_ylim(min(used) - 0.5, max(used) + 0.5)
+    strat.set_ylabel("strategy", color="tab:gray")
+    for a in ax[:4]:
+        a.set_xlim(t[0], t[-1])
+    ax[3].set_xlabel("t (s)")
     fs = rf.rate_hz
     nper = min(len(t), max(16, int(4 * fs)))
     for ch in (hal.CH_SADDLE_Z, hal.CH_FRONT_Z, hal.CH_REAR_Z):
         f, p = signal.welch((g[:, ch] - g[:, ch].mean()) * G, fs=fs, nperseg=nper)
-        ax[3].loglog(f[1:], p[1:], lw=0.8, label=hal.CHANNEL_NAMES[ch])
-    ax[3].set(xlabel="frequency (Hz)", ylabel="PSD ((m/s²)²/Hz)")
-    for a in (ax[0], ax[1], ax[3]):
+        ax[4].loglog(f[1:], p[1:], lw=0.8, color=_colour(ch), label=hal.CHANNEL_NAMES[ch])
+    ax[4].set(xlabel="frequency (Hz)", ylabel="PSD ((m/s²)²/Hz)")
+    for a in (ax[0], ax[1], ax[2], ax[4]):
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
     try:

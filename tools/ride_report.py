@@ -33,7 +33,12 @@ def indices(rf):
     fine = signal.resample_poly(a, up.numerator, up.denominator) if up != 1 else a
     out = metrics.saddle(fine, fs * up.numerator / up.denominator)
     out["peak_saddle_ms2"] = float(np.abs(a).max())
-    out.update(ride=rf.ride, duration_s=rf.duration_s, log_hz=fs, records=len(rf.ticks),
+    # a sensor at its output's end of range holds the same code: the share of records
+    # at the extreme codes each channel reached (a hard hit saturates a ±2 g sensor)
+    rails = (rf.codes == rf.codes.max(axis=0)) | (rf.codes == rf.codes.min(axis=0))
+    out.update(ride=rf.ride, duration_s=rf.duration_s, rate_hz=fs, records=len(rf.ticks),
                fault_records=int(np.count_nonzero(rf.faults)),
-               mean_coil_ma=float(rf.ma.mean()))
+               mean_coil_ma=float(rf.ma.mean()),
+               at_rail={name: float(rails[:, ch].mean()) if rails[:, ch].sum() > 2 else 0.0
+                        for ch, name in enumerate(hal.CHANNEL_NAMES)})
     return out

@@ -132,10 +132,13 @@ class AT45DB642D:
         """A page's addressable contents (for tests and tools)."""
         return bytes(self._mem[page, :self.page_size])
 
+    def since_rewrite(self):
+        """Per page, the operations its sector saw since the page was last rewritten."""
+        return self._sector_ops.astype(np.int64)[_SECTOR_OF] - self._marks.astype(np.int64)
+
     def rewrite_due(self):
         """Pages past the sibling-rewrite limit of their sector."""
-        ops = self._sector_ops.astype(np.int64)[_SECTOR_OF]
-        return np.flatnonzero(ops - self._marks.astype(np.int64) > SIBLING_LIMIT).tolist()
+        return np.flatnonzero(self.since_rewrite() > SIBLING_LIMIT).tolist()
 
     def flush(self):
         """Write what changed back to the files: msync of the pages written only (over

@@ -138,8 +138,8 @@ def test_unknown_and_truncated_commands_are_ignored(chip):
 
 
 @settings(max_examples=30, deadline=None)
-@given(data=st.binary(min_size=1056, max_size=1056), fraction=st.floats(0.0, 0.999))
-def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, data, fraction):
+@given(data=st.binary(min_size=1056, max_size=1056), eighth=st.integers(0, 7))
+def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, data, eighth):
     """Built-in erase clears the page at once, then the buffer lands in address order,
     an eighth at a time with the time passed; a chip dropped (power lost) keeps the page as the last clock
     left it, and a new chip on the same files reads that torn page."""
@@ -150,11 +150,11 @@ def test_a_power_cut_inside_a_program_leaves_the_page_torn(tmp_path_factory, dat
     chip.flush()                                        # page 5 all zeros, landed
     write_buffer(chip, 0, data, now=1.0)
     chip.transaction(b"\x83" + addr(5), 1.0)
-    t = 1.0 + fraction * df.T_PROGRAM_ERASE
+    t = 1.0 + (eighth + 0.5) / 8 * df.T_PROGRAM_ERASE    # inside the program's eighth-th eighth
     chip.transaction(b"\xd7\x00", t)                    # the firmware polls the ready bit
     del chip                                            # power lost: no flush, no close
     torn = AT45DB642D(folder).page(5)
-    due = int(8 * fraction) * 132                       # it lands in eighths of the page
+    due = eighth * 132                                  # it lands in eighths of the page
     assert torn[:due] == data[:due] and torn[due:] == b"\xff" * (1056 - due)
 
 

@@ -11,6 +11,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Status
 from protocol.link import Link
 from tests.firmware.test_logger import board_on, ride_bytes, until_ready
+from tools import ridefile
 
 
 class Host:
@@ -52,7 +53,7 @@ def listing(host):
 
 def read_all(host, ride, length):
     step = C.LOG_READ_MAX                               # a 1024-byte payload less the offset
-    chunks = host.calls([(Cmd.LOG_READ, C.LOG_READ.pack(ride=ride, offset=o, length=1024))
+    chunks = host.calls([(Cmd.LOG_READ, C.LOG_READ.pack(ride=ride, offset=o, length=min(step, length - o)))
                          for o in range(0, length, step)])
     out = b""
     for status, payload in chunks:
@@ -60,6 +61,7 @@ def read_all(host, ride, length):
         reply = C.LOG_DATA.unpack(payload)
         assert reply["offset"] == len(out)
         out += reply["data"]
+    assert len(out) == length
     return out
 
 
@@ -78,7 +80,7 @@ def test_read_while_logging_and_check_what_was_read(logging_board):
     board.run(1.0)
     total, (entry,) = listing(host)
     assert total == 1 and entry["ride"] == 1 and entry["flags"] == 0 and entry["rate_hz"] == 1000
-    assert entry["length"] > 8 * 1056 and entry["length"] % 1056 == 0
+    assert entry["length"] == app.logger.rides[1].length > 8 * 1056
     data = read_all(host, 1, entry["length"])           # the ride goes on meanwhile
     assert data == ride_bytes(board, app.logger.rides[1])[:len(data)]
     assert app.overruns == 0 and board.timer_ticks == board.frames
@@ -91,12 +93,20 @@ def test_read_while_logging_and_check_what_was_read(logging_board):
         status, payload = host.call(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=1))
         if status == Status.OK:
             break
+    assert status == Status.OK
     checked = C.LOG_CHECKED.unpack(payload)
     _, (entry,) = listing(host)
     assert entry["flags"] == C.LOG_COMPLETE and checked["length"] == entry["length"]
     whole = read_all(host, 1, entry["length"])
-    assert whole[:len(data)] == data
+    assert whole[:len(data)] == data and whole == ride_bytes(board, app.logger.rides[1])
     assert checked["crc32"] == binascii.crc32(whole)
+    rf = ridefile.decode(whole)
+    assert rf.last and not rf.warnings
+    end = C.LOG_READ.pack(ride=1, offset=len(whole), length=16)
+    past = C.LOG_READ.pack(ride=1, offset=len(whole) + 1, length=16)
+    (s_end, p_end), (s_past, _) = host.calls([(Cmd.LOG_READ, end), (Cmd.LOG_READ, past)])
+    assert s_end == Status.OK and C.LOG_DATA.unpack(p_end) == {"offset": len(whole), "data": b""}
+    assert s_past == Status.OUT_OF_RANGE
     assert host.worst_bus_s < 0.6 * board.period.seconds and app.overruns == 0
 
 
@@ -115,6 +125,8 @@ def test_control_erase_and_bad_requests(logging_board):
     logging_board.run(0.2)
     ctl(C.LOG_STOP)
     assert status(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=7)) == Status.BAD_ARGUMENT
+    st, payload = host.call(Cmd.LOG_READ, C.LOG_READ.pack(ride=1, offset=0, length=1024))
+    assert st == Status.OK and len(C.LOG_DATA.unpack(payload)["data"]) == C.LOG_READ_MAX == 1020
     assert status(Cmd.LOG_READ, C.LOG_READ.pack(ride=9, offset=0, length=16)) == Status.NOT_FOUND
     assert status(Cmd.LOG_READ, C.LOG_READ.pack(ride=1, offset=10 ** 8, length=16)) == Status.OUT_OF_RANGE
     assert status(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=9)) == Status.NOT_FOUND

@@ -12,6 +12,7 @@ from emulator.chips import at45db642d as chip_model
 from firmware import logger as logger_module
 from firmware.app import main as firmware
 from firmware.logger import Logger
+from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol import ridelog
 from tools import bench, ridefile, scenarios
@@ -36,8 +37,13 @@ def until_ready(board, limit_s=3.0):
 
 
 @pytest.mark.parametrize("log_hz", [200, 1000])
-def test_a_logged_ride_is_the_firmwares_own_codes_tick_by_tick(tmp_path, log_hz):
+def test_a_logged_ride_is_the_firmwares_own_codes_tick_by_tick(tmp_path, log_hz, monkeypatch):
+    sampled = []
+    sample = Logger.sample
+    monkeypatch.setattr(Logger, "sample", lambda self, ticks, rec: sampled.append(ticks) or
+                        sample(self, ticks, rec))
     board = board_on(tmp_path, "iso-d-5", strategy="skyhook-cont", log_hz=log_hz)
+    sampled.clear()                                     # the calibration board's
     scans, writes = [], []
     scan, write = board.adc.scan, board.dac.write
     board.adc.scan = lambda: scans.append(scan()) or scans[-1]
@@ -51,14 +57,14 @@ def test_a_logged_ride_is_the_firmwares_own_codes_tick_by_tick(tmp_path, log_hz)
     rf = ridefile.decode(ride_bytes(board, ride))
     assert not rf.warnings and rf.last and rf.rate_hz == log_hz
     decimation = 1000 // log_hz
-    assert (rf.ticks == rf.ticks[0] + decimation * ridefile.np.arange(len(rf.ticks))).all()
-    assert len(rf.ticks) >= 2.3 * log_hz
+    assert rf.ticks[0] == 0 and (rf.ticks == decimation * ridefile.np.arange(len(rf.ticks))).all()
+    assert len(rf.ticks) == len(sampled) >= 2.4 * log_hz  # every record the tick gave, to the stop
     for j, t in enumerate(rf.ticks):
         tick = ride.start_tick + int(t)                 # the firmware's tick (1 = first scan)
         assert list(rf.codes[j]) == list(scans[tick - 1]), j
         assert rf.dac[j] == writes[tick - 1] == hal.dac_code(rf.ma[j])
     assert len(set(rf.ma.tolist())) > 10                # skyhook-cont moves the current
-    assert (rf.strategy == 5).all() and (rf.faults == 0).all()
+    assert (rf.strategy == STRATEGIES.index("skyhook-cont")).all() and (rf.faults == 0).all()
 
 
 def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
@@ -85,6 +91,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
     # its program, and the passes between looks at the ready bit
     write_window = (ridelog.PAGE_SIZE // logger_module.WRITE_CHUNK + 1 +
                     chip_model.T_PROGRAM_ERASE * 1000 + logger_module.POLL_EVERY)
+    assert write_window <= 32 and logger_module.ENCODE_BATCH <= 16   # what the docs promise
     for cut in range(500):
         board = EmulatedBoard(tmp_path, ride=scenarios.SCENARIOS["iso-c-5"].ride(), seed=cut)
         board.boot(firmware)
@@ -93,6 +100,8 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
         for number, data in kept.items():
             assert ride_bytes(board, rides[number]) == data, (cut, number)
             assert app.logger.flags(rides[number]) == C.LOG_CUT
+        for ride in rides.values():                     # no torn page is listed in any ride
+            assert all(ridelog.intact(board.dataflash_chip.page(p)) for p in ride.pages), cut
         if cut_ride is not None and cut_ride in sampled:
             got = sampled.pop(cut_ride)                 # a ride that left no page leaves its number
             ride = rides.get(cut_ride)
@@ -126,6 +135,7 @@ def _page_records(board, ride):
 
 def _records(board, ride):
     rf = ridefile.decode(ride_bytes(board, ride))
+    assert not rf.warnings
     return [(int(t), tuple(int(v) for v in (*c, m, d, s, f)))
             for t, c, m, d, s, f in zip(rf.ticks, rf.codes, rf.ma, rf.dac, rf.strategy, rf.faults)]
 
@@ -159,7 +169,9 @@ def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, mo
     assert {n: (list(r.pages), log2.flags(r)) for n, r in log2.rides.items() if n < 6} == listing
     assert all(ride_bytes(again, log2.rides[n]) == b for n, b in bytes_of.items())
     chip = again.dataflash_chip
-    assert chip.rewrite_due() == []
+    # the sibling-rewrite rule: between two rewrites of a page its sector saw at most one
+    # pass of the ring (16 pages here, against the datasheet's 10 000)
+    assert chip.since_rewrite()[:16].max() <= 16 and chip.rewrite_due() == []
     counts = chip.erase_counts[:16]
     assert counts.max() - counts.min() <= 1 and chip.erase_counts[16:].max() == 0
 
@@ -170,7 +182,7 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     log = until_ready(board).logger
     board.run(0.5)
     log.stop()
-    log.start(0)
+    log.start(board.main_loop.__self__.ticks)
     board.run(0.5)
     log.stop()
     assert list(log.rides) == [1, 2] and log.erase(1) and list(log.rides) == [2]

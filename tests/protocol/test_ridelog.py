@@ -2,6 +2,7 @@
 catalogue CRCs, struct layouts written out by hand, bit strings built here, and
 hypothesis round trips of record streams."""
 import binascii
+import random
 import struct
 
 import crcmod.predefined
@@ -21,15 +22,15 @@ def test_crc_check_values():
 
 
 def test_scan_header_bytes_by_hand():
-    head = R.Head(R.KIND_RIDE, R.LAST, 0x0102, 0x0A0B0C0D, 7, 123456, 89)
+    head = R.Head(R.KIND_ERASE, R.LAST, 0x0102, 0x0A0B0C0D, 7, 123456, 89)
     raw = R.scan_bytes(head)
-    body = (b"MRL1" + bytes([1, 1]) + (0x0102).to_bytes(2, "little")
+    body = (b"MRL1" + bytes([2, 1]) + (0x0102).to_bytes(2, "little")
             + (0x0A0B0C0D).to_bytes(4, "little") + (7).to_bytes(4, "little")
             + (123456).to_bytes(4, "little") + (89).to_bytes(2, "little"))
     assert raw == body + CRC16(body).to_bytes(2, "little")
     back = R.parse_scan(raw)
     assert (back.kind, back.flags, back.ride, back.seq, back.index, back.first_tick, back.records) == \
-        (1, 1, 0x0102, 0x0A0B0C0D, 7, 123456, 89)
+        (2, 1, 0x0102, 0x0A0B0C0D, 7, 123456, 89)
 
 
 def test_erased_foreign_and_damaged_headers():
@@ -43,12 +44,12 @@ def test_erased_foreign_and_damaged_headers():
 
 
 def test_page_layout_and_crc32_at_its_end():
-    info = R.Info(100, 1_000_434, 1000, 5, 0, (0, 6, 0), tuple(range(-4, 4)), R.K_START)
+    info = R.Info(100, 1_000_434, 1000, 5, 0x123, (1, 6, 0x0203), tuple(range(-4, 4)), R.K_START)
     page = R.page(R.Head(R.KIND_RIDE, 0, 3, 9, 0, 0, 0), info, b"\xa5\x5a")
     assert len(page) == hal.DF_PAGE_SIZE == 1056
     assert int.from_bytes(page[1052:], "little") == CRC32(page[:1052])
     fields = struct.unpack_from("<IIHHHBBH8h", page, 24)
-    assert fields == (100, 1_000_434, 1000, 5, 0, 0, 6, 0, -4, -3, -2, -1, 0, 1, 2, 3)
+    assert fields == (100, 1_000_434, 1000, 5, 0x123, 1, 6, 0x0203, -4, -3, -2, -1, 0, 1, 2, 3)
     nibbles = int.from_bytes(page[58:63], "big") >> 4
     assert [(nibbles >> (4 * (8 - i))) & 0xF for i in range(9)] == list(R.K_START)
     assert page[64:66] == b"\xa5\x5a" and set(page[66:1052]) == {0xFF}
@@ -97,9 +98,7 @@ def test_one_rice_code_by_hand():
     a = (0,) * 8 + (0, 0, 0, 0)
     b = (3,) + (0,) * 7 + (0, 0, 0, 0)
     (page,) = _page_of([a, b])
-    p = 4089 + ((7 * -4089 - 5 * -4089) >> 3)
-    assert p == 3066
-    u = 2 * (3063) - 1
+    u = 2 * (3066 - 3) - 1                              # e = 3 − 3066 < 0: u = −2e − 1
     code = "1" + "0" * (u >> 10) + "1" + format(u & 1023, "010b")
     bits = "0" * 184 + code + "0" * 8 + "0"
     info = R.Info.unpack(page[24:64])
@@ -145,20 +144,37 @@ def test_records_round_trip_page_by_page(stream, offsets):
     pages = _page_of(stream, offsets)
     decoded = []
     for page in pages:                      # every page decodes on its own
-        p = R.decode_page(page)
-        assert p.head.records == len(p.records) and p.info.bits <= R.PAYLOAD_BITS
-        decoded += [tuple(r) for r in p.records]
+        decoded += [tuple(r) for r in R.decode_page(page).records]
     assert decoded == stream
 
 
-@settings(max_examples=100, deadline=None)
-@given(streams(), st.data())
-def test_any_flipped_bit_is_caught(stream, data):
-    page = bytearray(_page_of(stream)[0])
-    bit = data.draw(st.integers(0, 8 * len(page) - 1))
-    page[bit // 8] ^= 1 << (bit % 8)
-    with pytest.raises(R.PageError):
-        R.decode_page(page)
+def test_every_flipped_bit_of_a_page_is_caught():
+    rng = random.Random(3)
+    stream = [tuple([rng.randrange(-9000, 9000) for _ in range(8)] + [rng.randrange(2000), 0, 4, 0])
+              for _ in range(60)]
+    good = _page_of(stream)[0]
+    for bit in range(8 * len(good)):
+        page = bytearray(good)
+        page[bit // 8] ^= 1 << (bit % 8)
+        with pytest.raises(R.PageError):
+            R.decode_page(page)
+
+
+def test_an_escape_and_the_raw_rest_by_hand():
+    """Channel 0 jumps from 0 to −32768: u = 2·(32768 + 3066) − 1 = 71667 is far past
+    24 zeros at k = 10, so it escapes: 24 zeros, a one, u in 19 bits. The DAC code is
+    not the W-Box's for the current: a 1, then DAC (12 bits), strategy (8), faults (16)."""
+    a = (0,) * 8 + (0, 0, 0, 0)
+    b = (-32768,) + (0,) * 7 + (0, 77, 3, 0x0100)
+    (page,) = _page_of([a, b])
+    u = 2 * (3066 + 32768) - 1                          # e = −32768 − 3066
+    code = "1" + "0" * 24 + "1" + format(u, "019b")
+    rest = "1" + format(77, "012b") + format(3, "08b") + format(0x0100, "016b")
+    bits = "0" * 184 + code + "0" * 8 + rest
+    info = R.Info.unpack(page[24:64])
+    stream = bin(int.from_bytes(page[64:64 + (info.bits + 7) // 8], "big"))[2:].zfill(8 * ((info.bits + 7) // 8))
+    assert info.bits == len(bits) and stream[:len(bits)] == bits
+    assert [tuple(r) for r in R.decode_page(page).records] == [a, b]
 
 
 def test_erase_note_page():

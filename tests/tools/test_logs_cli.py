@@ -2,6 +2,7 @@
 ``mrs emulator`` process in app mode on a real pty; the tool run as a user runs it.
 Downloads equal the chip's pages, are verified, survive a noisy line and an interrupt;
 corrupt pages and bad input are one line each."""
+import json
 import os
 import shutil
 import signal
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def mrs(*args, timeout=120):
     p = subprocess.run([sys.executable, "-m", "tools.cli", *map(str, args)], cwd=ROOT,
-                       capture_output=True, text=True, timeout=timeout)
+                       capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
     assert "Traceback" not in p.stderr, p.stderr
     return p
 
@@ -47,7 +48,15 @@ def logged(tmp_path_factory):
 
 
 def chip_ride(folder, number):
-    return rides.DumpRides(folder).data(number)
+    """A ride's pages read straight off the dump, found without the firmware's scan:
+    every page whose CRC-32 holds, those of the ride in sequence order."""
+    dump = (Path(folder) / "dataflash.bin").read_bytes()
+    pages = [dump[i:i + ridelog.PAGE_SIZE] for i in range(0, len(dump), ridelog.PAGE_SIZE)]
+    mine = sorted((ridelog.parse_scan(p).seq, p) for p in pages
+                  if p[:4] == ridelog.MAGIC and ridelog.intact(p) and ridelog.parse_scan(p).ride == number
+                  and ridelog.parse_scan(p).kind == ridelog.KIND_RIDE)
+    assert [ridelog.parse_scan(p).index for _, p in mine] == list(range(len(mine)))
+    return b"".join(p for _, p in mine)
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +81,11 @@ def test_list_over_the_link_and_offline_agree(served, logged):
     assert "recording" in lines[3] and lines[3].split()[0] == "3"
     offline = mrs("logs", "list", "--board-dir", logged)
     assert offline.stdout.splitlines()[1:3] == lines[1:3] and offline.stderr == ""
-    duration = float(lines[2].split()[2].rstrip("s"))
-    assert 19.0 < duration <= 20.0                      # the cut lost at most a page (~0.45 s)
+    listed = {r["ride"]: r for r in json.loads(mrs("logs", "list", "--port", e.url, "--json").stdout)["rides"]}
+    assert listed[1]["duration_s"] == pytest.approx(2.0, abs=0.006)   # stopped: every record kept
+    assert 19.0 < listed[2]["duration_s"] <= 20.0       # the cut lost at most a page (~0.45 s)
+    for n in (1, 2):
+        assert listed[n]["bytes"] == len(chip_ride(logged, n))
 
 
 def test_download_equals_the_chips_pages_and_is_verified(served, logged, tmp_path):
@@ -109,7 +121,7 @@ def test_an_interrupted_download_resumes_with_only_the_rest(served, logged, tmp_
     assert whole // 3 < kept < whole
     p = mrs("logs", "download", "--port", e.url, "2", "--out", out)
     assert p.returncode == 0, p.stderr
-    assert f"resumed at {kept}" in p.stdout and f"fetched {whole - kept}" in p.stdout
+    assert f"resumed at {kept}" in p.stdout and f"{whole - kept} bytes fetched" in p.stdout
     assert (out / "ride-0002.bin").read_bytes() == chip_ride(logged, 2)
 
 
@@ -119,11 +131,11 @@ def test_a_noisy_line_still_gives_the_exact_bytes(logged, tmp_path):
     e = Emulator(folder, "--mode", "app", "--drop", "0.01", "--corrupt", "0.01")
     try:
         p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path / "dl",
-                "--timeout", "0.05", timeout=300)
+                "--timeout", "0.2", timeout=300)
     finally:
         e.stop()
     assert p.returncode == 0, p.stderr
-    assert "CRC-32 verified" in p.stdout
+    assert "CRC-32 verified" in p.stdout and "requests sent again" in p.stdout
     assert (tmp_path / "dl" / "ride-0001.bin").read_bytes() == chip_ride(logged, 1)
 
 
@@ -183,8 +195,17 @@ def test_a_board_in_agent_mode_is_one_line(tmp_path):
     assert p.stderr.count("\n") == 1
 
 
-def test_erase_export_plot_and_report(served, tmp_path):
-    e, folder = served
+def test_erase_export_plot_and_report(logged, tmp_path):
+    folder = tmp_path / "board"
+    shutil.copytree(logged, folder)                     # it erases: a board of its own
+    e = Emulator(folder, "--mode", "app")
+    try:
+        _erase_export_plot_and_report(e, tmp_path)
+    finally:
+        e.stop()
+
+
+def _erase_export_plot_and_report(e, tmp_path):
     p = mrs("logs", "download", "--port", e.url, "2", "--out", tmp_path)
     assert p.returncode == 0, p.stderr
     ride = tmp_path / "ride-0002.bin"
@@ -201,11 +222,23 @@ def test_erase_export_plot_and_report(served, tmp_path):
     assert p.returncode == 0 and (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     p = mrs("logs", "report", ride, "--json")
     assert p.returncode == 0
-    assert '"wk_rms_saddle_ms2"' in p.stdout
+    m = json.loads(p.stdout)
+    assert m["records"] == len(rf.ticks) and m["rate_hz"] == pytest.approx(200, rel=0.001)
+    assert m["wk_rms_saddle_ms2"] > 0.5 and m["vdv_saddle"] > m["wk_rms_saddle_ms2"]
+    p = mrs("logs", "erase", "--port", e.url, "3", "--yes")
+    assert p.returncode == 2 and "ride 3 is being recorded: stop it first (mrs logs stop)" in p.stderr
     p = mrs("logs", "erase", "--port", e.url, "1", "--yes")
     assert p.returncode == 0 and "erased ride 1" in p.stdout
     listed = mrs("logs", "list", "--port", e.url).stdout
     assert [line.split()[0] for line in listed.splitlines()[1:]] == ["2", "3"]
+    p = mrs("logs", "erase", "--port", e.url, "--all", "--yes")
+    assert p.returncode == 0 and "erased every ride but ride 3 (being recorded)" in p.stdout
+    p = mrs("logs", "stop", "--port", e.url)
+    assert p.returncode == 0 and "ride 3 stopped" in p.stdout
+    p = mrs("logs", "start", "--port", e.url)
+    assert p.returncode == 0 and "recording ride 4" in p.stdout
+    listed = mrs("logs", "list", "--port", e.url, "--json").stdout
+    assert [(r["ride"], r["state"]) for r in json.loads(listed)["rides"]] == [(3, "complete"), (4, "recording")]
 
 
 def test_parquet_without_pyarrow_is_one_line(tmp_path, monkeypatch, capsys, logged):
