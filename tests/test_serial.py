@@ -109,7 +109,7 @@ def test_app_mode_answers_the_common_commands(emulator):
             client.call(Cmd.PARAM_COUNT)
         assert err.value.status == Status.UNKNOWN_COMMAND
         stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
-        synced = MEMORY                 # the Client's PINGs that flush the board's memory
+        synced = 1 + MEMORY             # the Client's PINGs: one alone, then a memory's worth
         assert stats["rx_frames"] == synced + 4 and stats["tx_frames"] == synced + 3
 
 

@@ -219,12 +219,12 @@ def test_a_new_session_pushes_out_what_the_board_remembers_of_the_last(monkeypat
     board = Responder({Cmd.INFO: lambda p: (Status.OK, C.INFO.pack(
         proto=1, mode=1, board_id=0x4D52, hw_rev=1, fw_major=0, fw_minor=7, fw_patch=0,
         serial=0, df_pages=8192, df_page_size=1056, max_payload=1024, name=b"x"))})
-    seqs = iter([40, 41])                               # the second starts on the first's seqs
+    seqs = iter([40, 42])                               # the second starts on the first's seqs
     monkeypatch.setattr(transport.random, "randrange", lambda n: next(seqs))
     first = transport.Client("test://", port=Port(board))
     first.call(Cmd.INFO)
     second = transport.Client("test://", port=Port(board))
-    assert second.link._seq == 41 + 2 * 16               # a second round: the first was stale
+    assert second.link._seq == 42 + 1 + 2 * 16           # its first PING, then two rounds
     executed = board.duplicates
     second.call(Cmd.INFO)
     assert board.duplicates == executed                  # answered fresh, not from memory
