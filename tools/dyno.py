@@ -68,16 +68,14 @@ def run(args):
 
 
 def plot(result, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from tools import figures
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UserError(f"--plot {path}: cannot create the folder ({e.strerror})") from None
     last = result.last
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    fig, (ax1, ax2) = figures.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     for i, v in enumerate(result.volts):
         f = result.force[last, i]
         ax1.plot(result.x[last] * 1000, f, label=f"{v:g} V")
@@ -89,9 +87,4 @@ def plot(result, path):
         ax.axhline(0, color="k", lw=0.5)
     ax2.legend(title="command")
     fig.suptitle(f"{result.damper}: {result.amplitude_m * 1000:g} mm at {result.freq_hz:g} Hz, last cycle")
-    try:
-        fig.savefig(path, dpi=110)
-    except OSError as e:
-        raise UserError(f"--plot {path}: cannot write ({e.strerror})") from None
-    finally:
-        plt.close(fig)
+    figures.save(fig, path, "--plot ")

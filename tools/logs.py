@@ -25,7 +25,7 @@ from protocol import commands as C
 from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import Client, LinkError, StatusError
-from tools import download, ride_export, ride_plot, ride_report, ridefile, rides
+from tools import download, ride_export, ride_report, ridefile, rides
 from tools.errors import UserError, folder
 
 DOWNLOAD_BAUD = 921600
@@ -37,15 +37,22 @@ def register(sub):
     cmds = p.add_subparsers(dest="action", required=True,
                             metavar="{list,download,export,plot,report,erase,start,stop}")
 
+    def link_args(q):
+        q.add_argument("--timeout", type=float, metavar="S",
+                       help="seconds before a request is sent again (default: from the baud rate)")
+        q.add_argument("--retries", type=int, default=50, metavar="N",
+                       help="times a request is sent again before giving up (default 50)")
+
     def board_args(q):
         where = q.add_mutually_exclusive_group(required=True)
         where.add_argument("--port", metavar="URL", help="pyserial URL of a board in app mode")
         where.add_argument("--board-dir", metavar="DIR",
                            help="a board folder: read its dataflash.bin, no board attached")
-        q.add_argument("--timeout", type=float, metavar="S",
-                       help="seconds before a request is sent again (default: from the baud rate)")
-        q.add_argument("--retries", type=int, default=50, metavar="N",
-                       help="times a request is sent again before giving up (default 50)")
+        link_args(q)
+
+    def port_args(q):
+        q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
+        link_args(q)
 
     q = cmds.add_parser("list", help="the rides on the board, a line each")
     board_args(q)
@@ -76,13 +83,6 @@ def register(sub):
     q.add_argument("file", metavar="RIDE.bin")
     q.add_argument("--json", action="store_true")
     q.set_defaults(run=report)
-
-    def port_args(q):
-        q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
-        q.add_argument("--timeout", type=float, metavar="S",
-                       help="seconds before a request is sent again (default 0.25)")
-        q.add_argument("--retries", type=int, default=50, metavar="N",
-                       help="times a request is sent again before giving up (default 50)")
 
     q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
     port_args(q)
@@ -218,6 +218,7 @@ def export(args):
 
 
 def plot(args):
+    from tools import ride_plot                 # matplotlib: only when plotting
     rf = _load(args.file)
     ride_plot.write(rf, args.out)
     print(f"plot written to {args.out}")

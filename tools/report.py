@@ -1,13 +1,9 @@
 """The bench's report: report.md with the indices of every pair and one PNG per scenario
 (saddle acceleration and rear travel over time, the Wk-weighted acceleration PSD, damper
 force against stroke velocity), strategies overlaid."""
-import matplotlib
+from scipy import signal
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from scipy import signal  # noqa: E402
-
-from tools import metrics  # noqa: E402
+from tools import figures, metrics
 
 COLUMNS = (("wk_rms_saddle_ms2", "Wk RMS m/s²", "{:.3f}"), ("vdv_saddle", "VDV m/s^1.75", "{:.2f}"),
            ("peak_saddle_ms2", "peak m/s²", "{:.1f}"), ("crest_factor", "crest", "{:.1f}"),
@@ -41,7 +37,7 @@ def write(results, out, seed):
 
 
 def plot(rows, path):
-    fig, ax = plt.subplots(2, 2, figsize=(13, 8), constrained_layout=True)
+    fig, ax = figures.subplots(2, 2, figsize=(13, 8), constrained_layout=True)
     top = 0.0
     for r in rows:
         fs = 1.0 / (r.t[1] - r.t[0])
@@ -62,5 +58,4 @@ def plot(rows, path):
         a.grid(True, alpha=0.3)
     ax[0, 1].legend(fontsize=7, ncol=2)
     fig.suptitle(rows[0].scenario)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    figures.save(fig, path, dpi=90)

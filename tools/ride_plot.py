@@ -3,15 +3,11 @@
 ones, the coil current with the strategy beside it, and the power spectral densities
 (Welch) of the saddle's and the axles' vertical accelerations, where the wheel hop and
 the frame's modes show. A channel keeps its colour in every panel."""
-import matplotlib
+from scipy import signal
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from scipy import signal  # noqa: E402
-
-import hal  # noqa: E402
-from firmware.params import STRATEGIES  # noqa: E402
-from tools.errors import UserError  # noqa: E402
+import hal
+from firmware.params import STRATEGIES
+from tools import figures
 
 G = 9.80665
 COLOURS = dict(zip(hal.SITES, ("tab:orange", "tab:green", "tab:blue", "tab:red")))
@@ -23,7 +19,7 @@ def _colour(ch):
 
 def write(rf, path):
     t, g = rf.t, rf.g
-    fig, ax = plt.subplots(5, 1, figsize=(11, 14), constrained_layout=True)
+    fig, ax = figures.subplots(5, 1, figsize=(11, 14), constrained_layout=True)
     panels = ((0, (hal.CH_SADDLE_Z, hal.CH_BARS_Z), "frame, vertical (g)"),
               (1, (hal.CH_FRONT_Z, hal.CH_REAR_Z), "axles, vertical (g)"),
               (2, (hal.CH_FRONT_X, hal.CH_BARS_X, hal.CH_SADDLE_X, hal.CH_REAR_X), "longitudinal (g)"))
@@ -52,10 +48,4 @@ def write(rf, path):
     for a in (ax[0], ax[1], ax[2], ax[4]):
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
-    try:
-        fig.savefig(path, dpi=110)
-    except OSError as e:
-        raise UserError(f"{path}: cannot write ({e.strerror})") from None
-    finally:
-        plt.close(fig)
-    return path
+    return figures.save(fig, path)

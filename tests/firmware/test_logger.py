@@ -177,6 +177,17 @@ def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, mo
 
 
 def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
+    def reboot(board):
+        """Power off cleanly and on again; the new board once its directory is built and
+        log_auto has started its ride."""
+        board.run(0.1)
+        board.close()
+        board = EmulatedBoard(tmp_path)
+        board.boot(firmware)
+        log = until_ready(board).logger
+        board.frame()
+        return board, log
+
     board = board_on(tmp_path, log_hz=500)
     board.boot(firmware)
     log = until_ready(board).logger
@@ -187,31 +198,17 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     log.stop()
     assert list(log.rides) == [1, 2] and log.erase(1) and list(log.rides) == [2]
     assert not log.erase(7)
-    board.run(0.1)
-    board.close()
-    board = EmulatedBoard(tmp_path)
-    board.boot(firmware)
-    log = until_ready(board).logger
-    board.frame()
+    board, log = reboot(board)
     assert list(log.rides) == [2, 3]                    # 3: log_auto at this boot
     assert not log.erase(3)                             # being recorded
     board.run(0.3)
     assert log.erase(ridelog.ALL) and list(log.rides) == [3]
-    board.run(0.3)
-    board.close()                                       # 3 is cut here
-    board = EmulatedBoard(tmp_path)
-    board.boot(firmware)
-    log = until_ready(board).logger
-    board.frame()
+    board.run(0.2)
+    board, log = reboot(board)                          # 3 is cut here
     assert list(log.rides) == [3, 4] and log.flags(log.rides[3]) == C.LOG_CUT
     log.stop()
     assert log.erase(ridelog.ALL) and log.rides == {}
-    board.run(0.1)
-    board.close()
-    board = EmulatedBoard(tmp_path)
-    board.boot(firmware)
-    log = until_ready(board).logger
-    board.frame()
+    board, log = reboot(board)
     assert list(log.rides) == [5]
 
 
