@@ -25,7 +25,7 @@ from tqdm import tqdm
 from emulator.board import EmulatedBoard
 from emulator.plant import layout as L
 from firmware.app import main as firmware
-from firmware.params import STRATEGIES, Params
+from firmware.params import BY_NAME, STRATEGIES, Params
 from tools import metrics, scenarios
 from tools.errors import UserError, folder
 
@@ -261,14 +261,15 @@ PROFILE_RIDES = 5
 
 
 def profile(args):
-    """Real-time factor of one pair at 1 kHz, logging its ride at the default 200 Hz as
-    a board does, and without logging, side by side (the median of PROFILE_RIDES rides
+    """Real-time factor of one pair at 1 kHz, logging its ride at the default rate as a
+    board does, and without logging, side by side (the median of PROFILE_RIDES rides
     each, alternated: the machines are shared), then where its time goes (one more,
     instrumented ride, logging): the plant and sensors kernel, the board (its frame
     loop, SPI drivers and chip models) and the firmware's own code."""
     scenario, strategy, seconds = scenarios.SCENARIOS["iso-c-5"], "skyhook-cont", 10.0
     block = user_block(args.seed, strategy)
     quiet = user_block(args.seed, strategy, log_hz=0)
+    log_hz = BY_NAME["log_hz"].default
     factors, quiet_factors = [], []
     for _ in range(PROFILE_RIDES):
         for b, out in ((block, factors), (quiet, quiet_factors)):
@@ -299,7 +300,7 @@ def profile(args):
     parts = {"plant": spent["plant"], "firmware": spent["firmware"] - spent["hal"]}
     parts["board"] = total - parts["plant"] - parts["firmware"]
     result = {"scenario": scenario.name, "strategy": strategy, "tick_hz": 1000,
-              "simulated_s": seconds, "log_hz": 200, "realtime_factor": factor,
+              "simulated_s": seconds, "log_hz": log_hz, "realtime_factor": factor,
               "realtime_factor_rides": factors, "realtime_factor_no_log": quiet_factor,
               "realtime_factor_no_log_rides": quiet_factors,
               "breakdown_ms_per_simulated_s": {k: 1e3 * v / seconds for k, v in parts.items()},
@@ -307,7 +308,7 @@ def profile(args):
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz, logging at 200 Hz: "
+        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz, logging at {log_hz} Hz: "
               f"real-time factor {factor:.1f}x (median of {len(factors)} rides, "
               f"{min(factors):.1f}-{max(factors):.1f}x); without logging {quiet_factor:.1f}x "
               f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x)")

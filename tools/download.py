@@ -34,6 +34,7 @@ from tools.errors import UserError
 MIN_CHUNK, MAX_CHUNK = 32, C.LOG_READ_MAX
 CLEAN_RUN = 16                  # answers without a resend before the request size doubles
 CHECK_POLL_S = 0.05
+CHECK_WAIT_S = 120              # a full chip's CRC takes the board under 40 s
 
 
 @dataclass
@@ -82,9 +83,14 @@ def from_board(rides, entry, out, progress=True):
             while True:
                 fetched += _fetch(rides.client, entry.ride, have, length, fh, bar)
                 have = length
+                asked = time.monotonic()
                 while known is None or known[0] < length:
                     known = rides.check(entry.ride)
                     if known is None:
+                        if time.monotonic() - asked > CHECK_WAIT_S:
+                            raise UserError(f"ride {entry.ride}: the board has not worked out its "
+                                            f"CRC-32 in {CHECK_WAIT_S} s (a ride being recorded over "
+                                            "its own start?); the bytes are kept in " + part.name)
                         time.sleep(CHECK_POLL_S)
                 if known[0] == have:
                     break

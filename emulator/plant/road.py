@@ -12,8 +12,9 @@ rear input is the front one delayed by τ = wheelbase / v (DESIGN.md §4).
 - ``Flat``: z = 0.
 
 The road's matrix products are small (200 harmonics × 64 points): BLAS on one thread.
-A second OpenBLAS thread only spins beside the simulation on a 2-core host (the bench
-rode 13 % faster with one; ``threadpoolctl`` sets it, as OPENBLAS_NUM_THREADS would).
+A second OpenBLAS thread only spins beside the simulation on a 2-core host (bench rides
+with OPENBLAS_NUM_THREADS=1 against without, alternated, medians: 52.4x against 45.7x
+real time); ``threadpoolctl`` sets the same from within.
 """
 import numpy as np
 from threadpoolctl import threadpool_limits
