@@ -43,6 +43,8 @@ INPUT_CHUNK_TICKS = 1000
 # clock is half of Timer A's output, which runs at perclk/2 with divisor 1 (Rabbit 3000
 # User's Manual, serial ports and Timer A): perclk/4 = 7.37 MHz, 1.085 µs a byte
 DF_SPI_BYTE_S = 8 * 4 / PERCLK_HZ
+NOISY = object()                # an injected fault: noise on the sensor's output
+NOISY_V = 0.05                  # its rms: 160 mg at 312 mV/g
 
 
 @kernel
@@ -248,6 +250,7 @@ class EmulatedBoard:
         self.frames = 0
         self._chunk = None
         self.sensor_faults = {}
+        self._fault_rng = np.random.default_rng([seed, 0x464C54])
         self._entry = None
         self._work = integrator.scratch()
         self._codes = np.zeros(8, dtype=np.int64)
@@ -341,7 +344,7 @@ class EmulatedBoard:
         if self.sensor_faults:
             vin = self._volts.tolist()
             for ch, volts in self.sensor_faults.items():
-                vin[ch] = volts
+                vin[ch] = volts if volts is not NOISY else vin[ch] + self._fault_rng.normal(0.0, NOISY_V)
             self.ads.set_inputs(vin)
         else:
             self.ads.set_inputs(self._volts, self._codes.tolist())
@@ -361,16 +364,18 @@ class EmulatedBoard:
     # --- what a person at the bench sees and does ------------------------------------------
     def inject_fault(self, channel, kind):
         """Break one accelerometer output: "stuck" (holds its present volts),
-        "disconnected" (the ADC input pulled to 0 V), "railed" (shorted to 5 V), or
-        None to mend it."""
+        "disconnected" (the ADC input pulled to 0 V), "railed" (shorted to 5 V), "noisy"
+        (a bad ground: NOISY_V rms of white noise on it, seeded), or None to mend it."""
         if kind is None:
             self.sensor_faults.pop(channel, None)
         elif kind == "stuck":
             self.sensor_faults[channel] = float(self.ads.vin[channel])
         elif kind in ("disconnected", "railed"):
             self.sensor_faults[channel] = 0.0 if kind == "disconnected" else 5.0
+        elif kind == "noisy":
+            self.sensor_faults[channel] = NOISY
         else:
-            raise ValueError(f"unknown fault {kind!r}; valid: stuck, disconnected, railed")
+            raise ValueError(f"unknown fault {kind!r}; valid: stuck, disconnected, railed, noisy")
 
     def lcd_text(self):
         return self.lcd_chip.text()

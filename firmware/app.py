@@ -14,7 +14,9 @@ The main loop serves the serial link (``firmware.link``, with the logger's LOG_*
 commands), runs the logger's pass over the DataFlash, kicks the watchdog only while
 ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and
 switches the strategy when its parameter changes. Calibration runs on request
-(``request_calibration``): SAMPLES ticks at rest, then the offsets go to Nvm.
+(``request_calibration``): SAMPLES ticks at rest, then, from the main loop, the offsets go
+to Nvm if the samples are those of live sensors at rest (``calibration``), else the old
+ones stay and ``calibration_message`` says which channel failed and how.
 """
 import hal
 from firmware import calibration, control
@@ -43,6 +45,7 @@ class App:
         self.strategy_index = self.params["strategy"]
         self.strategy = control.make(STRATEGIES[self.strategy_index], self.params, self.period_ns)
         self.calibrating = None
+        self.calibration_message = "" if self.calibrated else "not calibrated"
         self.ticks = 0
         self.overruns = 0
         self.missed_in_row = 0
@@ -76,8 +79,8 @@ class App:
         else:
             self.missed_in_row = 0
         codes = board.adc.scan()
-        if self.calibrating is not None:
-            self._calibrate(codes)
+        if self.calibrating is not None and not self.calibrating.done:
+            self.calibrating.add(codes)
         healthy = self.monitor.check(codes)
         signals = self.pipeline.step(codes)
         ma = self.strategy.command(signals) if healthy else self.params["failsafe_ma"]
@@ -88,19 +91,25 @@ class App:
             self.logger.sample(self.ticks, (*codes, self.ma, self.code, self.strategy_index,
                                             self.faults))
 
-    def _calibrate(self, codes):
-        cal = self.calibrating
-        cal.add(codes)
-        if cal.done:
-            self.offsets = cal.offsets()
-            calibration.save(self.board.nvm, self.offsets)
-            self.calibrated = True
-            self.calibrating = None
-            self.pipeline = Pipeline(self.offsets, self.period_ns, self.params["tick_hz"])
-            self.monitor = SensorMonitor(self.offsets)
-            self.logger.set_offsets(self.offsets)
+    def _calibrated(self):
+        """The samples are in (main loop: the user block is written here, not in the
+        tick): save the offsets, or keep the old ones and say why not."""
+        offsets, why = self.calibrating.result()
+        self.calibrating = None
+        if offsets is None:
+            self.calibration_message = why
+            return
+        calibration.save(self.board.nvm, offsets)
+        self.offsets = offsets
+        self.calibrated = True
+        self.calibration_message = "calibrated"
+        self.pipeline = Pipeline(self.offsets, self.period_ns, self.params["tick_hz"])
+        self.monitor = SensorMonitor(self.offsets)
+        self.logger.set_offsets(self.offsets)
 
     def main_loop(self):
+        if self.calibrating is not None and self.calibrating.done:
+            self._calibrated()
         self.link.poll(self.ticks)
         self.logger.poll(self.ticks)
         if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST and \

@@ -3,6 +3,24 @@
 At rest the vertical axes read +1 g and the longitudinal ones 0 g (the bike level on its
 wheels), so each channel's offset is its mean code over ``SAMPLES`` ticks minus that
 expectation. The record in the user block: magic, the 8 offsets (int16) and a CRC-32.
+
+Before anything is saved the samples must look like a live sensor on a bike at rest;
+otherwise the calibration is refused, naming the first channel that fails, and the old
+one is kept:
+
+- *railed*: a sample at the ADC's top (≥ 32000: the input shorted to 5 V);
+- *disconnected*: a sample at its bottom (≤ −32000: the input pulled to 0 V);
+- *stuck*: every sample the same code (a live sensor's noise, ~20 codes rms, moves it);
+- *noisy*: samples spread more than NOISY_RMS (≈ 25 mg rms) on one or two channels;
+  on three or more it is the bike that moves (*moving*);
+- *offset*: a zero-g code beyond MAX_OFFSET (≈ 0.3 g: the part's tolerance is 0.1 g,
+  its gain's 5 % of the 1 g the vertical axes feel): a sensor mounted wrong, or a bike
+  not level.
+
+A record whose offsets are beyond MAX_OFFSET does not load either (an older firmware
+could save one), so no offset the pipeline ever sees can overflow its int16.
+Integers only: the spread is the mean square of each sample's distance from the first
+one, clamped to ±2000 codes so that the sums fit an int32.
 """
 import binascii
 import struct
@@ -15,12 +33,19 @@ NVM_OFFSET = 1024
 MAGIC = 0x4D524331              # "MRC1"
 RECORD = struct.Struct("<I8hI")
 EXPECTED = tuple(hal.ACCEL_CODES_PER_G if ch % 2 == 0 else 0 for ch in range(8))  # Z, X, …
+RAIL = 32000
+MAX_OFFSET = 1200
+NOISY_RMS = 100
+SPREAD_CLAMP = 2000
+MOVING_CHANNELS = 3
 
 
 def load(nvm):
-    """The stored offsets, or None when there is no valid record."""
+    """The stored offsets, or None when there is no valid, plausible record."""
     magic, *offsets, crc = RECORD.unpack(nvm.read(NVM_OFFSET, RECORD.size))
     if magic != MAGIC or crc != binascii.crc32(struct.pack("<8h", *offsets)):
+        return None
+    if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
         return None
     return offsets
 
@@ -30,15 +55,32 @@ def save(nvm, offsets):
 
 
 class Calibration:
-    """Sums SAMPLES scans, then gives the offsets (sans-IO: feed it scans, read ``done``)."""
+    """Sums SAMPLES scans, then gives the offsets or why not (sans-IO: feed it scans,
+    read ``done``, then ``result``)."""
 
     def __init__(self):
         self.sums = [0] * 8
+        self.first = None
+        self.dev = [0] * 8                  # Σ (code − first), clamped
+        self.dev2 = [0] * 8                 # Σ (code − first)²
+        self.low = [0x7FFF] * 8
+        self.high = [-0x8000] * 8
         self.n = 0
 
     def add(self, codes):
+        if self.first is None:
+            self.first = list(codes)
         for ch in range(8):
-            self.sums[ch] += codes[ch]
+            c = codes[ch]
+            self.sums[ch] += c
+            d = c - self.first[ch]
+            d = -SPREAD_CLAMP if d < -SPREAD_CLAMP else SPREAD_CLAMP if d > SPREAD_CLAMP else d
+            self.dev[ch] += d
+            self.dev2[ch] += d * d
+            if c < self.low[ch]:
+                self.low[ch] = c
+            if c > self.high[ch]:
+                self.high[ch] = c
         self.n += 1
 
     @property
@@ -48,3 +90,27 @@ class Calibration:
     def offsets(self):
         half = 1 << (SAMPLES_SHIFT - 1)
         return [((s + half) >> SAMPLES_SHIFT) - e for s, e in zip(self.sums, EXPECTED)]
+
+    def result(self):
+        """(offsets, None) when the samples are a live sensor at rest, else (None, why):
+        why names the channel and what is wrong with it, in 16 characters at most."""
+        names = hal.CHANNEL_NAMES
+        for ch in range(8):
+            if self.high[ch] >= RAIL:
+                return None, f"{names[ch]} railed"
+            if self.low[ch] <= -RAIL:
+                return None, f"{names[ch]} discon."
+            if self.high[ch] == self.low[ch]:
+                return None, f"{names[ch]} stuck"
+        spread = [(self.dev2[ch] >> SAMPLES_SHIFT) - (self.dev[ch] >> SAMPLES_SHIFT) ** 2
+                  for ch in range(8)]
+        noisy = [ch for ch in range(8) if spread[ch] > NOISY_RMS * NOISY_RMS]
+        if len(noisy) >= MOVING_CHANNELS:
+            return None, "bike moving"
+        if noisy:
+            return None, f"{names[noisy[0]]} noisy"
+        offsets = self.offsets()
+        for ch in range(8):
+            if not -MAX_OFFSET <= offsets[ch] <= MAX_OFFSET:
+                return None, f"{names[ch]} offset"
+        return offsets, None
