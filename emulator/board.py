@@ -150,8 +150,9 @@ class _DataFlash:
         self._x(b"\x81" + self._addr(page))
 
 
-class _Nvm:
-    """The RCM3000 flash user block, kept in ``userblock.bin``."""
+class UserBlock:
+    """The RCM3000 flash user block, kept in ``userblock.bin`` (``hal.Nvm``; the tools
+    open a board folder's with it too)."""
 
     def __init__(self, path):
         self._path = path
@@ -237,7 +238,7 @@ class EmulatedBoard:
         self.sensors.settle(obs[0], self.plant.S[0, L.PHI], self._g)
         self._volts = self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g)
         self.ads.set_inputs(self._volts)
-        self.nvm = _Nvm(folder / "userblock.bin")
+        self.nvm = UserBlock(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
         self.dataflash = _DataFlash(self)
         self.dataflash_spi_s = 0.0              # SPI time spent on the DataFlash, all told

@@ -13,13 +13,14 @@ the 8 codes, the current, the DAC code, the strategy and the faults.
 The main loop serves the serial link (``firmware.link``, with the logger's LOG_*
 commands), runs the logger's pass over the DataFlash, kicks the watchdog only while
 ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and
-switches the strategy when its parameter changes. Calibration runs on request
+makes the strategy again when a parameter changed (PARAM_SET, ``firmware.param_service``,
+or the menu): a change takes effect between two ticks. Calibration runs on request
 (``request_calibration``): SAMPLES ticks at rest, then, from the main loop, the offsets go
 to Nvm if the samples are those of live sensors at rest (``calibration``), else the old
 ones stay and ``calibration_message`` says which channel failed and how.
 """
 import hal
-from firmware import calibration, control
+from firmware import calibration, control, param_service
 from firmware.calibration import Calibration
 from firmware.link import Link
 from firmware.logger import Logger
@@ -55,6 +56,8 @@ class App:
         self.link = Link(board.uart, self.period_ns)
         self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets)
         self.link.serve(self.logger.handlers(lambda: self.ticks))
+        self.link.serve(param_service.handlers(self.params, board.nvm))
+        self.params_version = self.params.version
         board.watchdog.start(self.params["watchdog"])
 
     @property
@@ -116,7 +119,8 @@ class App:
                 not self.link.resetting:
             self.kicked_at = self.ticks
             self.board.watchdog.kick()
-        if self.params["strategy"] != self.strategy_index:
+        if self.params.version != self.params_version:     # a gain or the strategy changed
+            self.params_version = self.params.version
             self.strategy_index = self.params["strategy"]
             self.strategy = control.make(self.strategy_name, self.params, self.period_ns)
 

@@ -31,7 +31,7 @@ TABLE = (
     Param(8, "onoff_off_mg", U16, 0, 2000, 80, "mg", doc="on-off: acceleration to go soft again"),
     Param(9, "sky_gain", U16, 0, 20000, 500, "uA/mm/s", doc="skyhook-cont: mA per m/s of frame velocity"),
     Param(10, "ground_gain", U16, 0, 20000, 1500, "uA/mm/s", doc="groundhook: mA per m/s of wheel velocity"),
-    Param(11, "hybrid_alpha", U16, 0, 1000, 700, "1/1000", -3, doc="hybrid: share of skyhook"),
+    Param(11, "hybrid_alpha", U16, 0, 1000, 700, "", -3, doc="hybrid: share of skyhook (0..1)"),
     Param(12, "speed", U16, 0, 20000, 0, "mm/s", doc="preview: riding speed, 0 = estimate it"),
     Param(13, "wheelbase", U16, 500, 1500, 1070, "mm", doc="preview: front to rear axle"),
     Param(14, "preview_mg", U16, 100, 5000, 1200, "mg", doc="preview: axle acceleration that means a hit"),
@@ -58,10 +58,13 @@ class OutOfRange(ValueError):
 
 
 class Params:
-    """The values in RAM; ``set`` checks bounds, ``save``/``load`` use the user block."""
+    """The values in RAM; ``set`` checks bounds, ``save``/``load`` use the user block.
+    ``version`` counts the changes, so that what caches a value (a strategy's gains)
+    knows to take it again."""
 
     def __init__(self):
         self.values = {p.name: p.default for p in TABLE}
+        self.version = 0
 
     def __getitem__(self, name):
         return self.values[name]
@@ -70,10 +73,13 @@ class Params:
         p = BY_NAME[name]
         if not p.min <= value <= p.max:
             raise OutOfRange(f"{name} = {value} outside {p.min}..{p.max}")
-        self.values[name] = value
+        if self.values[name] != value:
+            self.values[name] = value
+            self.version += 1
 
     def defaults(self):
         self.values = {p.name: p.default for p in TABLE}
+        self.version += 1
 
     def _record(self):
         body = struct.pack("<" + "i" * len(TABLE), *(self.values[p.name] for p in TABLE))
@@ -103,5 +109,6 @@ class Params:
                 if all(p.min <= v <= p.max for p, v in zip(TABLE, vals)):
                     self.defaults()
                     self.values.update((p.name, v) for p, v in zip(TABLE, vals))
+                    self.version += 1
                     return True
         return False

@@ -172,6 +172,12 @@ AG_LCD = Layout(("op", "B"), ("row", "B"), ("col", "B"), tail="text")
 AG_FLASH = Layout(("op", "B"), ("buffer", "B"), ("page", "H"), ("offset", "H"), tail="data")
 AG_FLASHED = Layout(("status", "B"), tail="data")
 AG_NVM = Layout(("op", "B"), ("offset", "H"), ("length", "H"), tail="data")
+PARAM_COUNT = Layout(("count", "H"))
+PARAM_DESC = Layout(("index", "H"))
+PARAM_DESCRIBED = Layout(("id", "H"), ("type", "B"), ("scale_exp", "b"), ("min", "i"), ("max", "i"),
+                         ("default", "i"), ("unit", "8s"), ("name", "16s"))
+PARAM_ID = Layout(("id", "H"))
+PARAM_VALUE = Layout(("id", "H"), ("value", "i"))
 LOG_LIST = Layout(("first", "H"))
 LOG_LISTED = Layout(("total", "H"), ("n", "B"), tail="entries")
 LOG_ENTRY = Layout(("ride", "H"), ("length", "I"), ("rate_hz", "H"), ("flags", "B"),
@@ -191,6 +197,8 @@ SIM_RESULTED = Layout(("total", "I"), tail="data")
 # whose length its layout cannot have is no answer
 RESPONSES = {
     Cmd.INFO: INFO, Cmd.RESET: EMPTY, Cmd.SET_BAUD: EMPTY, Cmd.LINK_STATS: LINK_STATS,
+    Cmd.PARAM_COUNT: PARAM_COUNT, Cmd.PARAM_DESC: PARAM_DESCRIBED, Cmd.PARAM_GET: PARAM_VALUE,
+    Cmd.PARAM_SET: PARAM_VALUE, Cmd.PARAM_SAVE: EMPTY, Cmd.PARAM_DEFAULTS: EMPTY,
     Cmd.LOG_LIST: LOG_LISTED, Cmd.LOG_READ: LOG_DATA, Cmd.LOG_CHECK: LOG_CHECKED,
     Cmd.LOG_ERASE: EMPTY, Cmd.LOG_CONTROL: LOG_RIDE, Cmd.AG_START: AG_STARTED,
     Cmd.AG_STEP: AG_STEPPED, Cmd.AG_LCD: EMPTY, Cmd.AG_FLASH: AG_FLASHED, Cmd.SIM_RIDE: EMPTY,

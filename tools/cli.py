@@ -5,13 +5,14 @@ A user's mistake (unknown name, bad file, out-of-range value) is a ``UserError``
 ``ParamError``: one line on stderr and exit code 2, never a traceback.
 """
 import argparse
+import os
 import sys
 
 from emulator.plant.params import ParamError
-from tools import bench, dyno, logs, run, serve
+from tools import bench, dyno, logs, param, run, serve
 from tools.errors import UserError
 
-COMMANDS = (bench, dyno, serve, run, logs)
+COMMANDS = (bench, dyno, serve, run, logs, param)
 
 
 def parser():
@@ -32,6 +33,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"mrs {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:                 # the output went into `head` and the like
+        sys.stdout = open(os.devnull, "w")
+        return 0
 
 
 if __name__ == "__main__":
