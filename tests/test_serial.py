@@ -106,7 +106,7 @@ def test_app_mode_answers_the_common_commands(emulator):
         data = bytes(range(256)) * 4
         assert client.call(Cmd.PING, data) == data
         with pytest.raises(StatusError) as err:
-            client.call(Cmd.PARAM_COUNT)
+            client.call(0x7F)                       # no such command
         assert err.value.status == Status.UNKNOWN_COMMAND
         stats = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))
         synced = 1 + MEMORY             # the Client's PINGs: one alone, then a memory's worth
