@@ -29,6 +29,7 @@ from protocol.commands import Cmd, Mode, Status
 from protocol.device import Responder
 
 MAX_DATA = 1024
+LCD_INIT = 2            # AG_LCD op 2, this project's extension: initialise the controller
 
 
 class Agent:
@@ -107,6 +108,8 @@ class Agent:
         req = C.AG_LCD.unpack(payload)
         if req["op"] == 0:
             self.board.lcd.clear()
+        elif req["op"] == LCD_INIT:
+            self.board.lcd.init()
         elif req["op"] == 1:
             if req["row"] >= hal.LCD_ROWS or req["col"] >= hal.LCD_COLS:
                 return Status.OUT_OF_RANGE, b""

@@ -173,10 +173,13 @@ class UserBlock:
 
 
 class _Lcd:
-    """HD44780 driver: initialises the controller at boot, waits on its busy flag."""
+    """HD44780 driver: waits on the busy flag before each byte (bus time). The chip keeps
+    its power and contents across a CPU reset; the firmware initialises it (``init``)."""
 
     def __init__(self, board):
         self._b = board
+
+    def init(self):
         for instr in (0x38, 0x0C, 0x06, 0x01):   # 8-bit, 2 lines; display on; increment; clear
             self._put(0, instr)
 

@@ -10,8 +10,9 @@ watchdog, and returns the main loop. Every tick:
 The tick also hands the ride logger (``firmware.logger``) its record when one is due:
 the 8 codes, the current, the DAC code, the strategy and the faults.
 
-The main loop serves the serial link (``firmware.link``, with the logger's LOG_*
-commands), runs the logger's pass over the DataFlash, kicks the watchdog only while
+The main loop serves the serial link (``firmware.link``, with the logger's LOG_*, the
+parameters' PARAM_*, the panel's LCD_READ and BUTTON, and TELEMETRY), runs the logger's
+pass over the DataFlash and the panel's (LCD and buttons, ``firmware.ui``), kicks the watchdog only while
 ticks keep coming, none was missed in a burst (overrun) and no reset was asked for, and
 makes the strategy again when a parameter changed (PARAM_SET, ``firmware.param_service``,
 or the menu): a change takes effect between two ticks. Calibration runs on request
@@ -27,6 +28,9 @@ from firmware.logger import Logger
 from firmware.params import STRATEGIES, Params
 from firmware.safety import FAULT_OVERRUN, CoilLimiter, SensorMonitor
 from firmware.sensing import Pipeline
+from firmware.telemetry import Telemetry
+from firmware.ui.panel import Panel
+from protocol.commands import Cmd
 
 OVERRUN_BURST = 3           # ticks missed in a row that stop the watchdog kicks
 
@@ -53,11 +57,17 @@ class App:
         self.kicked_at = 0
         self.ma = 0
         self.code = 0
+        self.last_codes = [0] * hal.ADC_CHANNELS
+        self.serial = 0                 # unprogrammed (INFO reports the same)
         self.link = Link(board.uart, self.period_ns)
         self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets)
         self.link.serve(self.logger.handlers(lambda: self.ticks))
         self.link.serve(param_service.handlers(self.params, board.nvm))
         self.params_version = self.params.version
+        self.panel = Panel(self)
+        self.link.serve(self.panel.handlers(self.now_ms))
+        self.telemetry = Telemetry(self.link, self.params["tick_hz"])
+        self.link.serve({Cmd.TELEMETRY: self.telemetry.handler})
         board.watchdog.start(self.params["watchdog"])
 
     @property
@@ -68,8 +78,17 @@ class App:
     def strategy_name(self):
         return STRATEGIES[self.strategy_index]
 
+    def now_ms(self):
+        """The firmware's time: its ticks in ms."""
+        return self.ticks * self.period_ns // 1_000_000
+
     def request_calibration(self):
         self.calibrating = Calibration()
+
+    def clear_faults(self):
+        """Unlatch the sensor faults (the menu's Faults page): the monitor starts afresh."""
+        self.monitor = SensorMonitor(self.offsets)
+        self.missed_in_row = 0
 
     def tick(self):
         board = self.board
@@ -81,7 +100,7 @@ class App:
             self.ticks += missed
         else:
             self.missed_in_row = 0
-        codes = board.adc.scan()
+        codes = self.last_codes = board.adc.scan()
         if self.calibrating is not None and not self.calibrating.done:
             self.calibrating.add(codes)
         healthy = self.monitor.check(codes)
@@ -115,6 +134,8 @@ class App:
             self._calibrated()
         self.link.poll(self.ticks)
         self.logger.poll(self.ticks)
+        self.panel.poll(self.now_ms())
+        self.telemetry.poll(self)
         if self.ticks != self.kicked_at and self.missed_in_row < OVERRUN_BURST and \
                 not self.link.resetting:
             self.kicked_at = self.ticks

@@ -5,7 +5,8 @@ docs/logs.md the reference).
 Sans-IO like ``firmware.link``: the tick hands it records (``sample``, RAM only: it never
 touches the chip), the main loop runs ``poll`` once per pass, and every DataFlash
 transaction is a slice small enough to leave the tick on time (the chip's bus is a
-serial port at 7.37 MHz: 1 KB is more than a 1 kHz tick). Nothing ever waits for the
+serial port at 7.37 MHz: 1 KB is more than a 1 kHz tick). A pass's SPI, with the ADC's
+scan, a LOG_READ slice and the LCD's, stays under 0.6 ms of a 1 kHz tick. Nothing ever waits for the
 chip: each step reads the status register's ready bit and comes back on a later pass.
 
 - **Ring.** Pages are written in one order around the log area, each with a chip-wide
@@ -48,9 +49,9 @@ from protocol.ridelog import PAGE_SIZE, Encoder, Head, Info, PageError
 RING = hal.DF_PAGES             # pages of the log area (0 .. RING − 1)
 READY = 0x80
 SCAN_PER_PASS = 8
-WRITE_CHUNK = 128               # bytes per pass into the chip's buffer
+WRITE_CHUNK = 112               # bytes per pass into the chip's buffer
 POLL_EVERY = 4                  # passes between looks at the ready bit while a page programs
-READ_CHUNK = 256                # bytes per pass out of the chip for LOG_READ and LOG_CHECK
+READ_CHUNK = 192                # bytes per pass out of the chip for LOG_READ and LOG_CHECK
 QUEUE_MAX = 64                  # records waiting for the encoder
 ENCODE_BATCH = 16               # encoded together: the code stays in the CPU's caches
 IMAGES_MAX = 2                  # encoded pages waiting for the chip
@@ -136,10 +137,10 @@ class Logger:
         if self._scan is not None:
             try:
                 next(self._scan)
-            except StopIteration:
-                self._scan = None
+                return
+            except StopIteration:           # the directory is built: log_auto's ride starts
+                self._scan = None           # in this same pass, before any LOG_LIST sees it
                 self.ready = True
-            return
         if self.failed is not None:
             return
         if self.want and self.recording is None:

@@ -81,6 +81,11 @@ class Params:
         self.values = {p.name: p.default for p in TABLE}
         self.version += 1
 
+    def restore(self, values):
+        """Back to values taken before (a copy of ``values``)."""
+        self.values = dict(values)
+        self.version += 1
+
     def _record(self):
         body = struct.pack("<" + "i" * len(TABLE), *(self.values[p.name] for p in TABLE))
         return RECORD.pack(MAGIC, binascii.crc32(body), *(self.values[p.name] for p in TABLE))

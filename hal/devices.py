@@ -73,7 +73,10 @@ class Nvm(Protocol):
 
 
 class Lcd(Protocol):
-    """16×2 character display."""
+    """16×2 character display (HD44780): the firmware initialises it at every boot."""
+
+    def init(self) -> None:
+        """8-bit bus, two lines, display on, cursor off, increment, cleared."""
 
     def clear(self) -> None: ...
 

@@ -178,6 +178,11 @@ PARAM_DESCRIBED = Layout(("id", "H"), ("type", "B"), ("scale_exp", "b"), ("min",
                          ("default", "i"), ("unit", "8s"), ("name", "16s"))
 PARAM_ID = Layout(("id", "H"))
 PARAM_VALUE = Layout(("id", "H"), ("value", "i"))
+LCD_STATE = Layout(("rows", "B"), ("cols", "B"), ("cur_row", "B"), ("cur_col", "B"), tail="text")
+BUTTON = Layout(("mask", "B"), ("hold_ms", "H"))
+TELEMETRY = Layout(("rate_hz", "H"))
+TELEMETRY_EVENT = Layout(("tick", "I"), ("strategy", "B"), ("faults", "H"), ("dac", "H"),
+                         ("coil_ma", "H"), ("accel", "8h"))
 LOG_LIST = Layout(("first", "H"))
 LOG_LISTED = Layout(("total", "H"), ("n", "B"), tail="entries")
 LOG_ENTRY = Layout(("ride", "H"), ("length", "I"), ("rate_hz", "H"), ("flags", "B"),
@@ -199,6 +204,7 @@ RESPONSES = {
     Cmd.INFO: INFO, Cmd.RESET: EMPTY, Cmd.SET_BAUD: EMPTY, Cmd.LINK_STATS: LINK_STATS,
     Cmd.PARAM_COUNT: PARAM_COUNT, Cmd.PARAM_DESC: PARAM_DESCRIBED, Cmd.PARAM_GET: PARAM_VALUE,
     Cmd.PARAM_SET: PARAM_VALUE, Cmd.PARAM_SAVE: EMPTY, Cmd.PARAM_DEFAULTS: EMPTY,
+    Cmd.LCD_READ: LCD_STATE, Cmd.BUTTON: EMPTY, Cmd.TELEMETRY: EMPTY,
     Cmd.LOG_LIST: LOG_LISTED, Cmd.LOG_READ: LOG_DATA, Cmd.LOG_CHECK: LOG_CHECKED,
     Cmd.LOG_ERASE: EMPTY, Cmd.LOG_CONTROL: LOG_RIDE, Cmd.AG_START: AG_STARTED,
     Cmd.AG_STEP: AG_STEPPED, Cmd.AG_LCD: EMPTY, Cmd.AG_FLASH: AG_FLASHED, Cmd.SIM_RIDE: EMPTY,

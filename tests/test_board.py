@@ -120,6 +120,7 @@ def test_dataflash_nvm_lcd_and_buttons_through_the_hal(tmp_path):
     board.run(0.05)
     assert df.read_page(17, 0, 6) == b"ride 1"
     board.nvm.write(100, b"calib")
+    board.lcd.init()
     board.lcd.write(0, 0, "MRS ready")
     board.lcd.write(1, 10, "1000Hz")
     assert board.lcd_text() == ["MRS ready       ", "          1000Hz"]

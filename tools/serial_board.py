@@ -149,6 +149,9 @@ class _Lcd:
     def __init__(self, b):
         self._b = b
 
+    def init(self):
+        self._b.client.call(Cmd.AG_LCD, C.AG_LCD.pack(op=2, row=0, col=0))
+
     def clear(self):
         self._b.client.call(Cmd.AG_LCD, C.AG_LCD.pack(op=0, row=0, col=0))
 

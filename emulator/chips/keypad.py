@@ -16,6 +16,8 @@ class Keypad:
         self.bounce_s, self.chatter_s, self.seed = bounce_s, chatter_s, seed
         self._times = {b: [] for b in BUTTONS}
         self._states = {b: [] for b in BUTTONS}
+        self._settled_at = 0.0          # from then on nothing changes: the level is …
+        self._settled = 0               # … this
 
     def press(self, mask, at_s, hold_s):
         """Press the buttons of ``mask`` at ``at_s`` for ``hold_s``."""
@@ -28,6 +30,8 @@ class Keypad:
         i = bisect.bisect_right(self._times[b], t)
         self._times[b].insert(i, t)
         self._states[b].insert(i, state)
+        self._settled_at = max(self._settled_at, t + self.bounce_s)
+        self._settled = sum(key * states[-1] for key, states in self._states.items() if states)
 
     def _chatter(self, b, k, slot):
         h = hashlib.blake2b(f"{self.seed}:{b}:{k}:{slot}".encode(), digest_size=1).digest()[0]
@@ -35,6 +39,8 @@ class Keypad:
 
     def level(self, now):
         """Raw levels (a bit mask) at time ``now``."""
+        if now >= self._settled_at:             # after the last press and its chatter
+            return self._settled
         mask = 0
         for b in BUTTONS:
             k = bisect.bisect_right(self._times[b], now) - 1

@@ -104,7 +104,9 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             assert all(ridelog.intact(board.dataflash_chip.page(p)) for p in ride.pages), cut
         if cut_ride is not None and cut_ride in sampled:
             got = sampled.pop(cut_ride)                 # a ride that left no page leaves its number
-            ride = rides.get(cut_ride)
+            ride = rides.get(cut_ride)                  # … to the ride this boot starts
+            if ride is app.logger.recording:
+                ride = None
             logged = [] if ride is None else _records(board, ride)
             assert logged == got[:len(logged)], cut
             if ride is not None:
@@ -113,8 +115,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             if ride is not None:
                 per_page = max(per_page, max(_page_records(board, ride)))
             assert len(got) - len(logged) <= per_page + write_window + logger_module.ENCODE_BATCH, cut
-        board.frame()                                   # the ride starts
-        cut_ride = app.logger.recording.number
+        cut_ride = app.logger.recording.number          # started with the directory
         if cut % 2:
             board.run(rng.uniform(0.001, 0.4))
         else:                                           # inside a page program

@@ -260,7 +260,8 @@ def test_a_board_folder_dump_is_the_same_board(logged, tmp_path):
     while not app.logger.ready:
         board.frame()
     offline = rides.DumpRides(logged).logger.rides
-    assert {n: r.pages for n, r in offline.items()} == {n: r.pages for n, r in app.logger.rides.items()}
+    booted = {n: r.pages for n, r in app.logger.rides.items() if r is not app.logger.recording}
+    assert {n: r.pages for n, r in offline.items()} == booted and len(booted) == 2
 
 
 def test_an_emulator_riding_a_scenario_logs_a_moving_bike(tmp_path):
