@@ -388,6 +388,10 @@ class EmulatedBoard:
         """Press buttons (hal.BTN_*) for ``hold_s``, now or at ``at_s``."""
         self.keypad.press(mask, self.now() if at_s is None else at_s, hold_s)
 
+    def release(self, mask):
+        """Lift the finger off buttons (hal.BTN_*) now, however long it meant to hold them."""
+        self.keypad.release(mask, self.now())
+
     def close(self):
         self.dataflash_chip.flush()
 

@@ -26,6 +26,15 @@ class Keypad:
                 self._add(b, at_s, 1)
                 self._add(b, at_s + hold_s, 0)
 
+    def release(self, mask, at_s):
+        """Lift the finger off the buttons of ``mask`` at ``at_s`` (a press planned to
+        last longer ends there, with its chatter)."""
+        for b in BUTTONS:
+            if mask & b:
+                k = bisect.bisect_right(self._times[b], at_s)
+                del self._times[b][k:], self._states[b][k:]
+                self._add(b, at_s, 0)
+
     def _add(self, b, t, state):
         i = bisect.bisect_right(self._times[b], t)
         self._times[b].insert(i, t)

@@ -19,7 +19,7 @@ rendering two lines. Integers only, like the rest of the firmware.
     about      firmware version and board serial
     ask        leaving the menu with edits not saved: OK saves them, BACK drops them
 
-A note (``saved``, ``calibrating…``) shows for NOTE_MS on the page that made it.
+A note (``saved``, ``taken``) shows for NOTE_MS on the page that made it.
 """
 import hal
 from firmware import version
@@ -71,7 +71,10 @@ class Menu:
         self.now = now_ms
         if repeats and key not in (UP, DOWN):
             return
-        getattr(self, "_" + self.screen)(key, repeats)
+        screen = self.screen
+        getattr(self, "_" + screen)(key, repeats)
+        if self.screen != screen:
+            self.note = ""                              # a note belongs to its page
 
     def _note(self, text):
         self.note, self.note_until = text, self.now + NOTE_MS
@@ -88,7 +91,6 @@ class Menu:
         elif key == OK:
             self.screen = ITEMS[self.item].lower()
             self.choice = self.app.params["strategy"]
-            self.note = ""
 
     def _strategy(self, key, repeats):
         if key in (UP, DOWN):
