@@ -16,7 +16,9 @@ the host reboots its firmware, which sends AG_START again. Time only moves on AG
 the run is deterministic whatever the link does (this is the emulated board's choice;
 real hardware keeps its own timer, PROTOCOL.md §6).
 
-``SIM_RIDE`` (re)builds the board on a ride: ``make_board(scenario, seed)`` is given by
+``SIM_PRESS`` presses the emulated keypad (its contacts bounce) and ``SIM_LCD`` reads
+what the HD44780 shows, for the panel's tests over the link. ``SIM_RIDE`` (re)builds the
+board on a ride: ``make_board(scenario, seed)`` is given by
 the tool that starts the agent (the emulator cannot know the bench's scenarios), and
 ``score(board, frames)`` turns the frames recorded since into the JSON ``SIM_RESULT``
 returns. Both answer UNKNOWN_COMMAND when the starter gives none.
@@ -43,6 +45,7 @@ class Agent:
             Cmd.AG_START: self._start, Cmd.AG_STEP: self._step, Cmd.AG_LCD: self._lcd,
             Cmd.AG_FLASH: self._flash, Cmd.AG_NVM: self._nvm,
             Cmd.SIM_RIDE: self._ride, Cmd.SIM_RESULT: self._result,
+            Cmd.SIM_PRESS: self._press, Cmd.SIM_LCD: self._glass,
         })
         self.tick = None
         self.recorder = None
@@ -188,6 +191,22 @@ class Agent:
             return Status.OUT_OF_RANGE, b""
         chunk = self._result_json[offset:offset + min(req["length"], MAX_DATA - 4)]
         return Status.OK, C.SIM_RESULTED.pack(total=total, data=chunk)
+
+
+    def _press(self, payload):
+        if self.make_board is None:
+            return Status.UNKNOWN_COMMAND, b""
+        req = C.SIM_PRESS.unpack(payload)
+        if not req["mask"] or req["mask"] & ~0xF:
+            return Status.BAD_ARGUMENT, b""
+        self.board.press(req["mask"], hold_s=req["hold_ms"] / 1000)
+        return Status.OK, b""
+
+    def _glass(self, payload):
+        if self.make_board is None:
+            return Status.UNKNOWN_COMMAND, b""
+        C.EMPTY.unpack(payload)
+        return Status.OK, C.SIM_LCD.pack(text="".join(self.board.lcd_text()).encode("ascii", "replace"))
 
 
 def _no_handler():

@@ -8,8 +8,10 @@ values, ``unpack`` checks the length and returns a dict; a wrong length raises
 Commands 0x58-0x5F are this project's extension for emulated boards (PROTOCOL.md leaves
 the choice to the project, docs/protocol.md records it): ``SIM_RIDE`` chooses what the
 emulated bike rides and ``SIM_RESULT`` reads the ride's indices back, so a host-side
-firmware run over the agent link can be scored like an in-process one. Real hardware
-answers UNKNOWN_COMMAND.
+firmware run over the agent link can be scored like an in-process one; ``SIM_PRESS``
+puts the rider's finger on the emulated keypad and ``SIM_LCD`` reads the LCD's glass,
+so that the panel can be tried over the agent link too. Real hardware answers
+UNKNOWN_COMMAND.
 """
 import struct
 from enum import IntEnum
@@ -69,6 +71,8 @@ class Cmd(IntEnum):
     AG_NVM = 0x54
     SIM_RIDE = 0x58
     SIM_RESULT = 0x59
+    SIM_PRESS = 0x5A
+    SIM_LCD = 0x5B
 
 
 def command_name(cmd):
@@ -195,6 +199,8 @@ LOG_CONTROL = Layout(("action", "B"))
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
 SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")
+SIM_PRESS = Layout(("mask", "B"), ("hold_ms", "H"))
+SIM_LCD = Layout(tail="text")
 
 
 # what an OK response to each command carries, to tell a frame that passed its CRC-16 by
@@ -208,7 +214,7 @@ RESPONSES = {
     Cmd.LOG_LIST: LOG_LISTED, Cmd.LOG_READ: LOG_DATA, Cmd.LOG_CHECK: LOG_CHECKED,
     Cmd.LOG_ERASE: EMPTY, Cmd.LOG_CONTROL: LOG_RIDE, Cmd.AG_START: AG_STARTED,
     Cmd.AG_STEP: AG_STEPPED, Cmd.AG_LCD: EMPTY, Cmd.AG_FLASH: AG_FLASHED, Cmd.SIM_RIDE: EMPTY,
-    Cmd.SIM_RESULT: SIM_RESULTED,
+    Cmd.SIM_RESULT: SIM_RESULTED, Cmd.SIM_PRESS: EMPTY, Cmd.SIM_LCD: SIM_LCD,
 }
 
 

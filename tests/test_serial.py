@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import serial
 
+import hal
 from firmware.app import main as firmware
 from firmware.params import STRATEGIES
 from protocol import commands as C
@@ -21,6 +22,7 @@ from protocol.transport import Client, LinkError, StatusError
 from tools import bench, scenarios
 from tools.cli import main as mrs
 from tools.run import serial_ride
+from tools.serial_board import SerialBoard
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -236,3 +238,32 @@ def test_the_logger_writes_the_same_flash_through_the_agent(tmp_path):
     assert pages >= 5
     for file in ("dataflash.bin", "dataflash.wear"):
         assert (tmp_path / "agent" / file).read_bytes() == (tmp_path / "local" / file).read_bytes(), file
+
+
+def test_the_panel_runs_on_the_host_through_the_agent(tmp_path):
+    """The firmware on the host draws the menu on the board's LCD through AG_LCD and
+    reads the keys pressed on the board from AG_STEP's buttons."""
+    e = Emulator(tmp_path, "--mode", "agent")
+    try:
+        with Client(e.url) as client:
+            board = SerialBoard(client)
+            board.boot(firmware)
+            app = board.main_loop.__self__
+
+            def run(seconds):
+                for _ in range(int(seconds * 1000)):
+                    board.frame()
+
+            def glass():
+                text = C.SIM_LCD.unpack(client.call(Cmd.SIM_LCD))["text"].decode()
+                return [text[:16], text[16:]]
+            run(0.3)
+            assert glass() == [f"{app.strategy_name:<16}", "".join(app.panel.display.shown)[16:]]
+            for key in (hal.BTN_OK, hal.BTN_DOWN, hal.BTN_OK):         # menu, Parameters, enter
+                client.call(Cmd.SIM_PRESS, C.SIM_PRESS.pack(mask=key, hold_ms=60))
+                run(0.15)
+            assert glass() == ["strategy        ", f"{app.strategy_name:<16}"]
+            assert app.panel.display.shown == glass()
+            board.finish()
+    finally:
+        e.stop()
