@@ -1,0 +1,117 @@
+"""``mrs tune`` against ``mrs emulator --mode app`` on a pty: driven headless by Textual's
+pilot, and as a person would in tmux (send-keys, capture-pane). The mirrored LCD follows
+the board's menu, a parameter edited in the side panel is refused outside its bounds,
+taken inside them, saved with ``s`` and still there after the board's power cycle."""
+import asyncio
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from emulator.board import UserBlock
+from firmware.params import Params
+from protocol.transport import Client
+from tests.test_serial import Emulator
+from tools import parameters, tune
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def lcd_of(app):
+    return str(app.query_one("#lcd").content).splitlines()
+
+
+def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
+    e = Emulator(tmp_path, "--mode", "app")
+
+    async def session():
+        client = Client(e.url)
+        app = tune.app_class()(tune.Link(parameters.BoardParams(client)))
+        async with app.run_test(size=(120, 32)) as pilot:
+            async def until(check, what, seconds=10):
+                for _ in range(int(seconds * 20)):
+                    if check():
+                        return
+                    await pilot.pause(0.05)
+                raise AssertionError(f"{what}: the LCD shows {lcd_of(app)}")
+            await until(lambda: lcd_of(app)[0].startswith("skyhook"), "home")
+            await pilot.press("enter")
+            await until(lambda: lcd_of(app) == [">Strategy       ", " Parameters     "], "menu")
+            await pilot.press("down", "enter")
+            await until(lambda: lcd_of(app)[0].startswith("strategy"), "parameters")
+            await until(lambda: len(app.rows) == 22, "the parameter rows")
+            assert str(app.query_one("#ma_label").content).startswith("coil current")
+            await pilot.press("tab")                    # the parameter panel
+            row = next(i for i, r in enumerate(app.rows) if r.name == "soft_ma")
+            await pilot.press(*["down"] * row, "enter")
+            edit = app.screen
+            edit.query_one("#value").value = "2500"
+            await pilot.press("enter")
+            assert "soft_ma 2500: out of range 0 .. 2000 mA" in str(edit.query_one("#why").content)
+            edit.query_one("#value").value = "150"
+            await pilot.press("enter")
+            await until(lambda: any(r.name == "soft_ma" and r.value == 150 for r in app.rows), "the edit")
+            await pilot.press("q")
+        client.close()
+    try:
+        asyncio.run(session())
+    finally:
+        e.stop()
+
+
+def tmux(*args):
+    return subprocess.run(["tmux", *args], capture_output=True, text=True, timeout=10)
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux to drive a terminal")
+def test_in_tmux_a_rider_session_and_a_saved_gain_survive_a_power_cycle(tmp_path):
+    session = f"mrs-tune-{time.monotonic_ns()}"
+    e = Emulator(tmp_path, "--mode", "app")
+    try:
+        cmd = f"cd {ROOT} && {sys.executable} -m tools.cli tune --port {e.url}"
+        assert tmux("new-session", "-d", "-s", session, "-x", "120", "-y", "32", cmd).returncode == 0
+
+        def screen():
+            return tmux("capture-pane", "-p", "-t", session).stdout
+
+        def until(text, seconds=15):
+            for _ in range(int(seconds * 10)):
+                if text in screen():
+                    return
+                time.sleep(0.1)
+            raise AssertionError(f"{text!r} not on the screen:\n{screen()}")
+
+        def keys(*names):
+            for name in names:
+                tmux("send-keys", "-t", session, name)
+                time.sleep(0.4)                         # a BUTTON press takes ~130 ms
+        until("┃ skyhook")
+        keys("Enter")
+        until("┃ >Strategy")
+        keys("Down", "Enter")
+        until("┃ strategy")
+        keys("Tab")                                     # the side panel: sky_gain +300
+        rows = [p.name for p in parameters.table.TABLE]
+        keys(*["Down"] * rows.index("sky_gain"), "Enter")
+        until("sky_gain (0 .. 20000 uA/mm/s)")
+        keys("C-u")
+        tmux("send-keys", "-t", session, "800", "Enter")
+        until("800      uA/mm/s")
+        keys("s")
+        until("parameters saved on the board")
+        keys("q")
+    finally:
+        tmux("kill-session", "-t", session)
+        e.stop()
+    stored = Params()
+    assert stored.load(UserBlock(tmp_path / "userblock.bin")) and stored["sky_gain"] == 800
+    again = Emulator(tmp_path, "--mode", "app")         # the board powered again
+    try:
+        with Client(again.url) as client:
+            rows = parameters.BoardParams(client).rows()
+        assert parameters.find(rows, "sky_gain").value == 800
+    finally:
+        again.stop()
