@@ -26,6 +26,8 @@ from emulator.board import EmulatedBoard
 from emulator.plant import layout as L
 from firmware.app import main as firmware
 from firmware.params import BY_NAME, STRATEGIES, Params
+from firmware.telemetry import MAX_HZ as TELEMETRY_MAX_HZ
+from protocol import commands as C
 from tools import metrics, scenarios
 from tools.errors import UserError, folder
 
@@ -125,13 +127,16 @@ def board_for(folder, scenario, seed, block=None):
     return EmulatedBoard(folder, ride=scenario.ride(), seed=seed)
 
 
-def ride(scenario, strategy, seed, duration, block, instrument=None):
-    """Boot the firmware on a board riding ``scenario``; returns the Recording."""
+def ride(scenario, strategy, seed, duration, block, instrument=None, booted=None):
+    """Boot the firmware on a board riding ``scenario``; returns the Recording.
+    ``instrument(board)`` runs before the boot, ``booted(app)`` after it."""
     with tempfile.TemporaryDirectory() as folder:
         board = board_for(folder, scenario, seed, block)
         if instrument:
             instrument(board)
         board.boot(firmware)
+        if booted:
+            booted(board.main_loop.__self__)
         rec = Recording(board, scenario, duration)
         while not rec.complete:
             board.frame()
@@ -260,12 +265,19 @@ def verdict(rows):
 PROFILE_RIDES = 5
 
 
+def field(app):
+    """What a board does in the field besides its strategy: TELEMETRY streaming at its
+    highest rate to a laptop (the panel runs its menu anyway, logging is on by default)."""
+    app.telemetry.handler(C.TELEMETRY.pack(rate_hz=TELEMETRY_MAX_HZ))
+
+
 def profile(args):
-    """Real-time factor of one pair at 1 kHz, logging its ride at the default rate as a
-    board does, and without logging, side by side (the median of PROFILE_RIDES rides
-    each, alternated: the machines are shared), then where its time goes (one more,
-    instrumented ride, logging): the plant and sensors kernel, the board (its frame
-    loop, SPI drivers and chip models) and the firmware's own code."""
+    """Real-time factor of one pair at 1 kHz as a board in the field runs — logging at
+    the default rate, the panel's menu, TELEMETRY at 100 Hz — and without logging, side
+    by side (the median of PROFILE_RIDES rides each, alternated: the machines are
+    shared), then where its time goes (one more, instrumented ride, logging): the plant
+    and sensors kernel, the board (its frame loop, SPI drivers and chip models) and the
+    firmware's own code."""
     scenario, strategy, seconds = scenarios.SCENARIOS["iso-c-5"], "skyhook-cont", 10.0
     block = user_block(args.seed, strategy)
     quiet = user_block(args.seed, strategy, log_hz=0)
@@ -274,7 +286,7 @@ def profile(args):
     for _ in range(PROFILE_RIDES):
         for b, out in ((block, factors), (quiet, quiet_factors)):
             t0 = time.perf_counter()
-            ride(scenario, strategy, args.seed, seconds, b)
+            ride(scenario, strategy, args.seed, seconds, b, booted=field)
             out.append(seconds / (time.perf_counter() - t0))
     factor = float(np.median(factors))
     quiet_factor = float(np.median(quiet_factors))
@@ -295,12 +307,13 @@ def profile(args):
         board.boot = timed_boot
 
     t1 = time.perf_counter()
-    ride(scenario, strategy, args.seed, seconds, block, instrument)
+    ride(scenario, strategy, args.seed, seconds, block, instrument, booted=field)
     total = time.perf_counter() - t1
     parts = {"plant": spent["plant"], "firmware": spent["firmware"] - spent["hal"]}
     parts["board"] = total - parts["plant"] - parts["firmware"]
     result = {"scenario": scenario.name, "strategy": strategy, "tick_hz": 1000,
-              "simulated_s": seconds, "log_hz": log_hz, "realtime_factor": factor,
+              "simulated_s": seconds, "log_hz": log_hz, "telemetry_hz": TELEMETRY_MAX_HZ,
+              "realtime_factor": factor,
               "realtime_factor_rides": factors, "realtime_factor_no_log": quiet_factor,
               "realtime_factor_no_log_rides": quiet_factors,
               "breakdown_ms_per_simulated_s": {k: 1e3 * v / seconds for k, v in parts.items()},
@@ -308,7 +321,8 @@ def profile(args):
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz, logging at {log_hz} Hz: "
+        print(f"{scenario.name}, {strategy}, {seconds:g} s at 1 kHz, logging at {log_hz} Hz, "
+              f"telemetry at {TELEMETRY_MAX_HZ} Hz: "
               f"real-time factor {factor:.1f}x (median of {len(factors)} rides, "
               f"{min(factors):.1f}-{max(factors):.1f}x); without logging {quiet_factor:.1f}x "
               f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x)")
@@ -324,6 +338,7 @@ def timing(fn, spent, key):
             return fn(*a, **k)
         finally:
             spent[key] += time.perf_counter() - t
+    timed_call.__self__ = getattr(fn, "__self__", None)   # a timed main loop is still the App's
     return timed_call
 
 
