@@ -1,6 +1,7 @@
 """``mrs param`` as a user runs it: against ``mrs emulator --mode app`` on a pty, and
 offline on a board folder; physical units, bounds, export and import, one-line errors."""
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -45,6 +46,14 @@ def test_set_in_physical_units_save_and_read_back(board):
     assert saved(folder) is None                      # in RAM only
     assert mrs("save", "--port", e.url).returncode == 0
     assert saved(folder)["hybrid_alpha"] == 750
+    again = Emulator(folder.parent / "cycled", "--mode", "app")     # power cycled: a new board
+    again.stop()
+    shutil.copy(folder / "userblock.bin", folder.parent / "cycled" / "userblock.bin")
+    again = Emulator(folder.parent / "cycled", "--mode", "app")
+    try:
+        assert mrs("get", "--port", again.url, "hybrid_alpha").stdout == "hybrid_alpha = 0.750\n"
+    finally:
+        again.stop()
     assert mrs("get", "--port", e.url, "hybrid_alpha").stdout == "hybrid_alpha = 0.750\n"
     mrs("defaults", "--port", e.url)
     assert mrs("get", "--port", e.url, "hybrid_alpha").stdout == "hybrid_alpha = 0.700\n"
