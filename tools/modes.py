@@ -1,7 +1,9 @@
-"""The mode a board answers INFO in (PROTOCOL.md §4: boot, app or agent), checked before a
-tool relies on it: a board in the wrong one is the user's mistake, said in one line."""
+"""The mode a board answers INFO in (PROTOCOL.md §4: boot, app or agent), and the
+services it has, checked before a tool relies on them: a board in the wrong mode, or
+without a service, is the user's mistake, said in one line."""
 from protocol import commands as C
-from protocol.commands import Cmd, Mode
+from protocol.commands import Cmd, Mode, Status
+from protocol.transport import StatusError
 from tools.errors import UserError
 
 
@@ -16,3 +18,15 @@ def require(client, mode, hint):
         raise UserError(f"{client.url}: the board is in {name} mode, not {Mode(mode).name.lower()} "
                         f"({hint})")
     return info
+
+
+def call(client, cmd, payload, service):
+    """A request to one of the board's services; a board without it (UNKNOWN_COMMAND)
+    is said in one line naming ``service``."""
+    try:
+        return client.call(cmd, payload)
+    except StatusError as e:
+        if e.status == Status.UNKNOWN_COMMAND:
+            raise UserError(f"{client.url}: the board has no {service} "
+                            f"({C.command_name(cmd)} unknown)") from None
+        raise

@@ -130,13 +130,7 @@ class BoardParams:
         self._call(Cmd.PARAM_DEFAULTS)
 
     def _call(self, cmd, payload=b""):
-        try:
-            return self.client.call(cmd, payload)
-        except StatusError as e:
-            if e.status == Status.UNKNOWN_COMMAND:
-                raise UserError(f"{self.where}: the board has no parameter service "
-                                f"({C.command_name(cmd)} unknown)") from None
-            raise
+        return modes.call(self.client, cmd, payload, "parameter service")
 
 
 def find(rows, name):

@@ -172,11 +172,8 @@ class BoardRides:
 
     def call(self, cmd, payload=b""):
         try:
-            return self.client.call(cmd, payload)
+            return modes.call(self.client, cmd, payload, "ride logger")
         except StatusError as e:
-            if e.status == Status.UNKNOWN_COMMAND:
-                raise UserError(f"{self.where}: the board has no ride logger "
-                                f"({C.command_name(cmd)} unknown)") from None
             if e.status == Status.IO_ERROR:
                 raise UserError(f"{self.where}: the board's DataFlash does not answer") from None
             raise
