@@ -69,7 +69,7 @@ def tmux(*args):
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux to drive a terminal")
 def test_in_tmux_a_rider_session_and_a_saved_gain_survive_a_power_cycle(tmp_path):
     session = f"mrs-tune-{time.monotonic_ns()}"
-    e = Emulator(tmp_path, "--mode", "app")
+    e = Emulator(tmp_path, "--mode", "app", "--scenario", "iso-c-5", "--loop")    # a bike that moves
     try:
         cmd = f"cd {ROOT} && {sys.executable} -m tools.cli tune --port {e.url}"
         assert tmux("new-session", "-d", "-s", session, "-x", "120", "-y", "32", cmd).returncode == 0
