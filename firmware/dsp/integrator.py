@@ -6,9 +6,11 @@ The leak makes it a first-order low-pass with corner fs/(2π·2^k) and gain 1/s 
 it: a constant sensor bias gives a bounded velocity offset instead of a ramp. The
 acceleration is in mm/s²; dt enters as the constant multiplier ``dt_q`` = dt·2^VEL_FRAC
 (dt in s; 524 for 1 ms, 0.06 % from exact), computed once from the tick period. The state
-spans ±4 m/s (2^31 / 2^19 mm/s); the output is mm/s.
+spans ±4 m/s (2^31 / 2^19 mm/s) and saturates there: no frame or wheel moves that fast,
+but a broken sensor swinging rail to rail (±8 g for tens of ms) would drive it past.
+The output is mm/s.
 """
-from firmware.fixed import i32, shr_round
+from firmware.fixed import i32, sat32, shr_round
 
 VEL_FRAC = 19
 
@@ -26,7 +28,7 @@ class LeakyIntegrator:
 
     def step(self, a_mm_s2):
         s = self.state
-        s = i32(s - (s >> self.k) + i32(a_mm_s2 * self.dt_q))
+        s = sat32(s - (s >> self.k) + i32(a_mm_s2 * self.dt_q))
         self.state = s
         return shr_round(s, VEL_FRAC)          # mm/s
 

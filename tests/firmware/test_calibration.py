@@ -84,18 +84,55 @@ def test_a_stored_offset_out_of_range_does_not_load(tmp_path):
     app = board.main_loop.__self__
     assert not app.calibrated and app.offsets == [0] * 8 and app.calibration_message == "not calibrated"
     board.run(0.1)
+    assert app.overruns == 0
+    good = [10, -20, 1000, 0, 5, 5, 5, 5]                # the same record, in range: it loads
+    body = struct.pack("<8h", *good)
+    block[calibration.NVM_OFFSET:calibration.NVM_OFFSET + calibration.RECORD.size] = \
+        struct.pack("<I", calibration.MAGIC) + body + struct.pack("<I", binascii.crc32(body))
+    (tmp_path / "userblock.bin").write_bytes(bytes(block))
+    assert calibration.load(EmulatedBoard(tmp_path).nvm) == good
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(st.lists(st.integers(-calibration.MAX_OFFSET, calibration.MAX_OFFSET), min_size=8, max_size=8),
-       st.lists(st.lists(st.integers(-0x8000, 0x7FFF), min_size=8, max_size=8), min_size=1, max_size=30))
-def test_no_loadable_offset_overflows_the_pipeline(offsets, scans):
-    """Every offset a record can hold and load, against any codes: every intermediate
-    inside its declared width (checking mode)."""
+       st.lists(st.tuples(st.lists(st.integers(-0x8000, 0x7FFF), min_size=8, max_size=8),
+                          st.integers(1, 120)), min_size=1, max_size=8))
+def test_no_loadable_offset_overflows_the_pipeline(offsets, runs):
+    """Every offset a record can hold and load, against any codes held for up to 120
+    ticks at a time (a broken sensor swinging rail to rail): every intermediate inside
+    its declared width (checking mode)."""
     was = fixed.checking(True)
     try:
         pipe = Pipeline(offsets, 1_000_434, 1000)
-        for codes in scans:
-            pipe.step(codes)
+        for codes, ticks in runs:
+            for _ in range(ticks):
+                pipe.step(codes)
     finally:
         fixed.checking(was)
+
+
+def test_the_thresholds_of_a_calibration():
+    """Synthetic scans at and around each limit (no board): what is refused and why."""
+    def result(scans):
+        cal = calibration.Calibration()
+        for codes in scans:
+            cal.add(codes)
+        return cal.result()
+
+    rest = [4089 if ch % 2 == 0 else 0 for ch in range(8)]
+
+    def with_ch(ch, values):
+        return [[v if c == ch else rest[c] + (i % 3) for c in range(8)] for i, v in enumerate(values)]
+    n = calibration.SAMPLES
+    assert result(with_ch(0, [4089 + (i % 3) for i in range(n)]))[1] is None
+    assert result(with_ch(3, [31999 if i == 7 else 1 for i in range(n)]))[1] is None
+    assert result(with_ch(3, [32000 if i == 7 else 1 for i in range(n)]))[1] == "bars_x railed"
+    assert result(with_ch(5, [-32000 if i == 7 else 1 for i in range(n)]))[1] == "saddle_x discon."
+    # a square wave of ±a has an rms of a: just under and just over the noise limit
+    quiet = calibration.NOISY_RMS - 2
+    loud = calibration.NOISY_RMS + 2
+    assert result(with_ch(1, [quiet if i % 2 else -quiet for i in range(n)]))[1] is None
+    assert result(with_ch(1, [loud if i % 2 else -loud for i in range(n)]))[1] == "front_x noisy"
+    offset = calibration.MAX_OFFSET
+    assert result(with_ch(6, [4089 + offset + (i % 3) - 1 for i in range(n)]))[0] is not None
+    assert result(with_ch(6, [4089 + offset + 2 + (i % 3) for i in range(n)]))[1] == "rear_z offset"

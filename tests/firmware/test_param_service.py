@@ -47,7 +47,7 @@ def test_set_keeps_the_bounds_and_takes_effect_between_two_ticks(board):
     assert [s for s, _ in r] == [Status.OK, Status.OK, Status.OUT_OF_RANGE, Status.NOT_FOUND,
                                  Status.OK, Status.BAD_LENGTH]
     assert C.PARAM_VALUE.unpack(r[4][1]) == {"id": soft.id, "value": 600}    # the bad one left it
-    board.run(0.01)
+    board.frame()                                       # the very next tick
     assert app.strategy_name == "passive-soft" and app.ma == 600
     assert board.dac_chip.code == (600 * 4096 + 1000) // 2000
     (st, _), = host.calls([(Cmd.PARAM_DEFAULTS, b"")])

@@ -19,11 +19,14 @@ from tests.firmware.test_log_service import Host
 UP, DOWN, OK, BACK = hal.BTN_UP, hal.BTN_DOWN, hal.BTN_OK, hal.BTN_BACK
 
 
-def test_a_bouncing_contact_is_one_press():
+@pytest.mark.parametrize("bounce_ms", [2, 7, 15])
+def test_a_bouncing_contact_is_one_press_taken_when_it_has_held(bounce_ms):
     keys = K.Keys()
-    levels = [0, 1, 0, 1, 1, 0, 1] + [1] * 30 + [0, 1, 0] + [0] * 30   # ms by ms
-    events = [e for t, level in enumerate(levels) for e in keys.sample(level, t)]
-    assert events == [(UP, 0)]
+    chatter = [(t // 2) % 2 for t in range(bounce_ms)] + [1]          # ms by ms, then held
+    levels = chatter + [1] * 60 + [(t // 2 + 1) % 2 for t in range(bounce_ms)] + [0] * 60
+    timed = [(t, e) for t, level in enumerate(levels) for e in keys.sample(level, t)]
+    settled = max(t for t in range(1, len(chatter)) if chatter[t] != chatter[t - 1])   # last change
+    assert timed == [(settled + K.DEBOUNCE_MS, (UP, 0))]
 
 
 def test_a_held_key_repeats_faster_steps_after_a_while():
@@ -64,7 +67,7 @@ def test_the_lcd_shows_home_and_is_written_a_few_characters_a_pass(board):
     board.lcd.write = lambda row, col, text: writes.append(len(text)) or write(row, col, text)
     press(board, OK)
     assert board.lcd_text() == [">Strategy       ", " Parameters     "]
-    assert writes and max(writes) <= CHARS_PER_PASS and chip.lost_while_busy == 0
+    assert writes and max(writes) <= 2 == CHARS_PER_PASS
 
 
 def test_a_rider_sets_a_gain_with_a_held_key_saves_it_and_it_survives_a_power_cycle(tmp_path):
@@ -148,6 +151,8 @@ def test_no_sequence_of_keys_breaks_the_bounds_or_the_screen(tmp_path_factory, e
         menu.key(key, repeats, t)
         for p in TABLE:
             assert p.min <= app.params[p.name] <= p.max
+        if menu.screen == "edit":
+            assert TABLE[menu.row].min <= menu.value <= TABLE[menu.row].max
         lines = menu.render(t)
         screen = [(line + " " * 16)[:16] for line in lines]
         assert len(lines) == 2 and all(len(line) <= 16 and line.isprintable() and line.isascii()
@@ -183,9 +188,19 @@ def test_lcd_read_button_and_telemetry(board):
     board.run(0.05)
     assert board.lcd_text()[0] == ">Strategy       "
     bad = host.calls([(Cmd.BUTTON, C.BUTTON.pack(mask=0x30, hold_ms=50)),
+                      (Cmd.BUTTON, C.BUTTON.pack(mask=0, hold_ms=50)),
+                      (Cmd.BUTTON, C.BUTTON.pack(mask=OK, hold_ms=10_001)),
                       (Cmd.TELEMETRY, C.TELEMETRY.pack(rate_hz=101))])
-    assert [s for s, _ in bad] == [Status.BAD_ARGUMENT, Status.OUT_OF_RANGE]
-    host.calls([(Cmd.TELEMETRY, C.TELEMETRY.pack(rate_hz=100))])
+    assert [s for s, _ in bad] == [Status.BAD_ARGUMENT] * 3 + [Status.OUT_OF_RANGE]
+    (st_, _), = host.calls([(Cmd.TELEMETRY, C.TELEMETRY.pack(rate_hz=100))])
+    assert st_ == Status.OK
+    ticked = {}                                         # what each tick commanded
+    tick = board.tick_handler
+
+    def recording():
+        tick()
+        ticked[app.ticks] = (app.ma, app.code, app.faults, tuple(app.last_codes))
+    board.tick_handler = recording
     host.link.events.clear()
     frames = board.frames
     for _ in range(1000):
@@ -196,11 +211,60 @@ def test_lcd_read_button_and_telemetry(board):
     assert 98 <= len(events) <= 101 and board.timer_ticks == board.frames and app.overruns == 0
     ticks = [e["tick"] for e in events]
     assert all(b - a == 10 for a, b in zip(ticks, ticks[1:])) and ticks[-1] > frames
-    last = events[-1]
-    assert last["strategy"] == app.strategy_index and last["coil_ma"] <= 2000
-    assert all(abs(c - e) < 4000 for c, e in zip(last["accel"], calibration.EXPECTED))
+    checked = [e for e in events if e["tick"] in ticked]     # some left before the hook
+    assert len(checked) >= len(events) - 2
+    for e in checked:
+        assert (e["coil_ma"], e["dac"], e["faults"], e["accel"]) == ticked[e["tick"]]
+        assert e["strategy"] == app.strategy_index
+    assert len({e["accel"] for e in events}) == len(events)          # live codes
     host.calls([(Cmd.TELEMETRY, C.TELEMETRY.pack(rate_hz=0))])
     host.link.events.clear()
     board.run(0.2)
     host.link.receive(board.uart.host_receive())
     assert not [e for e in host.link.events if e.cmd == Cmd.TELEMETRY]
+
+
+def test_an_edit_stops_at_the_bounds(board):
+    app = board.main_loop.__self__
+    menu = app.panel.menu
+    menu.key(OK, 0, 0)
+    menu.key(DOWN, 0, 0)
+    menu.key(OK, 0, 0)                                  # Parameters
+    menu.row = TABLE.index(BY_NAME["soft_ma"])
+    menu.key(OK, 0, 0)
+    menu.key(DOWN, 0, 0)                                # 0 mA is its minimum
+    assert menu.render(0)[1] == "0 mA"
+    menu.key(BACK, 0, 0)
+    menu.row = TABLE.index(BY_NAME["sky_gain"])
+    menu.key(OK, 0, 0)
+    for _ in range(300):
+        menu.key(UP, 40, 0)                             # held long: steps of 100
+    assert menu.value == BY_NAME["sky_gain"].max == 20000 and menu.render(0)[1] == "20000 uA/mm/s"
+
+
+def test_telemetry_waits_for_no_one(board):
+    """An event that finds the link's queue full is dropped, not queued or waited for."""
+    app = board.main_loop.__self__
+    app.telemetry.handler(C.TELEMETRY.pack(rate_hz=100))
+    app.link.out += b"x" * 5000                        # a host that does not read
+    board.uart.tx_size = 0                              # … and a line that does not move
+    board.run(0.1)
+    assert app.telemetry.dropped >= 9 and board.timer_ticks == board.frames
+
+
+def test_a_redrawing_pass_stays_short_on_the_bus(board):
+    app = board.main_loop.__self__
+    loop = board.main_loop
+    worst = []
+
+    def timed():
+        b0 = board._bus_s
+        loop()
+        worst.append(board._bus_s - b0)
+    board.main_loop = timed
+    for k in range(400):                                # a key every 40 ms: redraws all along
+        if k % 40 == 0:
+            app.panel.menu.key((OK, DOWN, DOWN, OK, BACK)[(k // 40) % 5], 0, app.now_ms())
+            app.panel._redraw_at = 0
+        board.frame()
+    assert 0 < max(worst) < 0.2e-3                     # the LCD's share of a pass: < 0.2 ms

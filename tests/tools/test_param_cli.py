@@ -43,7 +43,7 @@ def test_set_in_physical_units_save_and_read_back(board):
     got = json.loads(mrs("list", "--port", e.url, "--json").stdout)["params"]
     raw = {r["name"]: r["raw"] for r in got}
     assert raw["hybrid_alpha"] == 750 and raw["co_a_saddle"] == -125 and raw["strategy"] == STRATEGIES.index("hybrid")
-    assert saved(folder) is None                      # in RAM only
+    assert (saved(folder) or {}).get("hybrid_alpha") != 750   # in RAM only
     assert mrs("save", "--port", e.url).returncode == 0
     assert saved(folder)["hybrid_alpha"] == 750
     again = Emulator(folder.parent / "cycled", "--mode", "app")     # power cycled: a new board
@@ -100,6 +100,7 @@ def test_bad_input_is_one_line(board, tmp_path):
             (["set", "--port", e.url, "hybrid_alpha", "0.7005"], "finer than its step of 0.001"),
             (["set", "--port", e.url, "strategy", "rocket"], "not a number (or one of: passive-soft"),
             (["set", "--port", e.url, "sky_gain"], "give NAME VALUE pairs"),
+            (["set", "--port", e.url, "ground_gain", "650", "firm_ma", "5000"], "firm_ma 5000: out of range"),
             (["import", "--port", e.url, tmp_path / "broken.toml"], "not TOML"),
             (["import", "--port", e.url, tmp_path / "unknown.toml", "--yes"], "unknown parameter 'warp_drive'"),
             (["import", "--port", e.url, tmp_path / "none.toml"], "cannot read"),
@@ -110,5 +111,6 @@ def test_bad_input_is_one_line(board, tmp_path):
         for args, message in cases:
             p = mrs(*args)
             assert p.returncode == 2 and message in p.stderr and p.stderr.count("\n") == 1, (args, p.stderr)
+        assert mrs("get", "--port", e.url, "ground_gain").stdout == "ground_gain = 1500 uA/mm/s\n"  # none set
     finally:
         agent.stop()

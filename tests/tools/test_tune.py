@@ -3,6 +3,7 @@ pilot, and as a person would in tmux (send-keys, capture-pane). The mirrored LCD
 the board's menu, a parameter edited in the side panel is refused outside its bounds,
 taken inside them, saved with ``s`` and still there after the board's power cycle."""
 import asyncio
+import re
 import shutil
 import subprocess
 import sys
@@ -43,7 +44,8 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
             await pilot.press("down", "enter")
             await until(lambda: lcd_of(app)[0].startswith("strategy"), "parameters")
             await until(lambda: len(app.rows) == 22, "the parameter rows")
-            assert str(app.query_one("#ma_label").content).startswith("coil current")
+            await until(lambda: re.fullmatch(r"coil current +\d+ mA", str(app.query_one("#ma_label").content)),
+                        "telemetry")
             await pilot.press("tab")                    # the parameter panel
             row = next(i for i, r in enumerate(app.rows) if r.name == "soft_ma")
             await pilot.press(*["down"] * row, "enter")
@@ -77,31 +79,31 @@ def test_in_tmux_a_rider_session_and_a_saved_gain_survive_a_power_cycle(tmp_path
         def screen():
             return tmux("capture-pane", "-p", "-t", session).stdout
 
-        def until(text, seconds=15):
+        def until(pattern, seconds=15):
             for _ in range(int(seconds * 10)):
-                if text in screen():
+                if re.search(pattern, screen()):
                     return
                 time.sleep(0.1)
-            raise AssertionError(f"{text!r} not on the screen:\n{screen()}")
+            raise AssertionError(f"{pattern!r} not on the screen:\n{screen()}")
 
         def keys(*names):
             for name in names:
                 tmux("send-keys", "-t", session, name)
                 time.sleep(0.4)                         # a BUTTON press takes ~130 ms
-        until("┃ skyhook")
+        until(r"┃ skyhook")
         keys("Enter")
-        until("┃ >Strategy")
+        until(r"┃ >Strategy")
         keys("Down", "Enter")
-        until("┃ strategy")
+        until(r"┃ strategy")
         keys("Tab")                                     # the side panel: sky_gain +300
         rows = [p.name for p in parameters.table.TABLE]
         keys(*["Down"] * rows.index("sky_gain"), "Enter")
-        until("sky_gain (0 .. 20000 uA/mm/s)")
+        until(r"sky_gain \(0 \.\. 20000 uA/mm/s\)")
         keys("C-u")
         tmux("send-keys", "-t", session, "800", "Enter")
-        until("800      uA/mm/s")
+        until(r"sky_gain +800 +uA/mm/s")
         keys("s")
-        until("parameters saved on the board")
+        until(r"parameters saved on the board")
         keys("q")
     finally:
         tmux("kill-session", "-t", session)
