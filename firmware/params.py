@@ -12,11 +12,21 @@ STRATEGIES = ("passive-soft", "passive-medium", "passive-firm", "onoff", "skyhoo
 
 
 class Param:
-    __slots__ = ("id", "name", "type", "scale_exp", "min", "max", "default", "unit", "doc")
+    """A row. ``least`` > 0 makes 0 a value of its own ("off", "estimate") and refuses
+    0 < value < least; PARAM_DESC has no field for it, so the board refuses such a value
+    with OUT_OF_RANGE and the menu steps over the gap."""
+    __slots__ = ("id", "name", "type", "scale_exp", "min", "max", "default", "unit", "doc", "least")
 
-    def __init__(self, id, name, type, min, max, default, unit="", scale_exp=0, doc=""):
+    def __init__(self, id, name, type, min, max, default, unit="", scale_exp=0, doc="", least=0):
         self.id, self.name, self.type, self.scale_exp = id, name, type, scale_exp
         self.min, self.max, self.default, self.unit, self.doc = min, max, default, unit, doc
+        self.least = least
+
+    def allows(self, value):
+        return self.min <= value <= self.max and not 0 < value < self.least
+
+    def span(self):
+        return f"{self.min}..{self.max}" + (f" but not 1..{self.least - 1}" if self.least else "")
 
 
 TABLE = (
@@ -32,7 +42,8 @@ TABLE = (
     Param(9, "sky_gain", U16, 0, 20000, 500, "uA/mm/s", doc="skyhook-cont: mA per m/s of frame velocity"),
     Param(10, "ground_gain", U16, 0, 20000, 1500, "uA/mm/s", doc="groundhook: mA per m/s of wheel velocity"),
     Param(11, "hybrid_alpha", U16, 0, 1000, 700, "", -3, doc="hybrid: share of skyhook (0..1)"),
-    Param(12, "speed", U16, 0, 20000, 0, "mm/s", doc="preview: riding speed, 0 = estimate it"),
+    Param(12, "speed", U16, 0, 20000, 0, "mm/s", least=1500,
+          doc="preview: riding speed, 1500 or more; 0 = estimate it"),
     Param(13, "wheelbase", U16, 500, 1500, 1070, "mm", doc="preview: front to rear axle"),
     Param(14, "preview_mg", U16, 100, 5000, 1200, "mg", doc="preview: axle acceleration that means a hit"),
     Param(15, "bob_mg", U16, 0, 2000, 6, "mg", doc="anti-bob: pedalling amplitude that firms up"),
@@ -71,8 +82,8 @@ class Params:
 
     def set(self, name, value):
         p = BY_NAME[name]
-        if not p.min <= value <= p.max:
-            raise OutOfRange(f"{name} = {value} outside {p.min}..{p.max}")
+        if not p.allows(value):
+            raise OutOfRange(f"{name} = {value} outside {p.span()}")
         if self.values[name] != value:
             self.values[name] = value
             self.version += 1
@@ -111,7 +122,7 @@ class Params:
                 if crc != binascii.crc32(body):
                     continue
                 vals = struct.unpack("<" + "i" * n, body)
-                if all(p.min <= v <= p.max for p, v in zip(TABLE, vals)):
+                if all(p.allows(v) for p, v in zip(TABLE, vals)):
                     self.defaults()
                     self.values.update((p.name, v) for p, v in zip(TABLE, vals))
                     self.version += 1

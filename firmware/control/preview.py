@@ -10,16 +10,29 @@ hit shakes the rear axle through the frame too, for a few hundred ms and as hard
 obstacle will, so the estimate looks at each axle *relative to the frame point above it*
 (front axle − bars, rear axle − saddle, as the sensors read them, without the lead-lag
 that would also boost the shaking), which only the obstacle itself drives beyond
-``ESTIMATE_MG``: the delay from such a front onset to the next such rear onset, within
-the delays of 15 down to 1.5 m/s, sets τ the first time and smooths it after.
+``ESTIMATE_MG``. On a rough road onsets come faster than the delay, so a rear onset
+cannot be paired with one front onset: each rear onset votes instead for its delay from
+every recent front onset within the delays of 15 down to 1.5 m/s. The true delay gathers
+votes road after road while chance pairings spread out; τ is the mean delay of the
+three neighbouring bins that hold most votes (one bump is enough to set it), and the
+votes are halved as they fill so that a change of speed wins in a few seconds.
+
+A set speed is 1.5 to 20 m/s (``Param.least``): the ring of front hits is as long as the
+delay at the slowest of them on the longest wheelbase (1 s), and slower than walking
+pace a rider has nothing to preview.
 """
 from firmware.control.skyhook_cont import SkyhookCont
 from firmware.fixed import div_pos
+from firmware.params import BY_NAME
 from firmware.sensing import G_MM
 
 HOLD_MS = 60
-MIN_SPEED, MAX_SPEED = 1500, 15000           # mm/s, for the estimate
+MIN_SPEED = BY_NAME["speed"].least           # mm/s, set or estimated
+MAX_SPEED = 15000                            # mm/s, the fastest the estimate believes
 ESTIMATE_MG = 4000
+ONSETS = 32                                  # front onsets remembered
+BIN = 2                                      # ticks per vote bin
+FULL = 64                                    # votes in a bin before all are halved
 
 
 def reciprocal(wheelbase_mm, x, period_ns):
@@ -43,7 +56,11 @@ class Preview:
         self.n = 0
         self.soft_until = -1
         self.estimate_th = div_pos(ESTIMATE_MG * G_MM, 1000)
-        self.front_onset = -10 ** 9
+        self.onsets = [-10 ** 9] * ONSETS         # ticks of the recent front onsets, a ring
+        self.onset_n = 0
+        bins = (self.max_delay - self.min_delay) // BIN + 1
+        self.votes = [0] * (bins + 2)             # an empty bin at each end: windows of three
+        self.delays = [0] * (bins + 2)            # the sum of the delays each bin holds
         self.front_was = self.rear_was = True
         self.estimated = False
 
@@ -63,14 +80,36 @@ class Preview:
         front = front_rel > th or front_rel < -th
         rear = rear_rel > th or rear_rel < -th
         if front and not self.front_was:
-            self.front_onset = n
+            self.onsets[self.onset_n % ONSETS] = n
+            self.onset_n += 1
         if rear and not self.rear_was:
-            delay = n - self.front_onset
-            if self.min_delay <= delay <= self.max_delay:
-                self.tau = self.tau + ((delay - self.tau) >> 1) if self.estimated else delay
-                self.estimated = True
-                self.front_onset = -10 ** 9
+            self._vote(n)
         self.front_was, self.rear_was = front, rear
+
+    def _vote(self, n):
+        votes, delays, lo = self.votes, self.delays, self.min_delay
+        cast = False
+        for f in self.onsets:
+            delay = n - f
+            if lo <= delay <= self.max_delay:
+                b = 1 + (delay - lo) // BIN
+                votes[b] += 1
+                delays[b] += delay
+                cast = True
+        if not cast:
+            return
+        if max(votes) >= FULL:
+            for b in range(len(votes)):
+                votes[b] >>= 1
+                delays[b] >>= 1
+        best, most = 1, 0
+        for b in range(1, len(votes) - 1):
+            v = votes[b - 1] + votes[b] + votes[b + 1]
+            if v > most:
+                best, most = b, v
+        if most:
+            self.tau = div_pos(delays[best - 1] + delays[best] + delays[best + 1] + (most >> 1), most)
+            self.estimated = True
 
     @property
     def speed_mm_s(self):

@@ -121,7 +121,10 @@ class Menu:
             v = self.value + (n if key == UP else -n)
             if n > 1:                                   # accelerated: onto multiples of n
                 v = v - v % n if key == UP else v + (-v) % n
-            self.value = p.min if v < p.min else p.max if v > p.max else v
+            v = p.min if v < p.min else p.max if v > p.max else v
+            if not p.allows(v):                         # inside the gap below ``least``
+                v = p.least if key == UP else 0
+            self.value = v
         elif key == OK:
             self.app.params.set(p.name, self.value)
             self.screen = "parameters"

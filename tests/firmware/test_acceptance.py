@@ -184,6 +184,19 @@ def test_preview_estimates_the_speed_from_the_wheel_delay(calibrated, tmp_path, 
     assert app.strategy.speed_mm_s == pytest.approx(speed * 1000, rel=0.05)
 
 
+@pytest.mark.parametrize("road, speed", [(Iso8608("D", seed=11), 4.0), (Iso8608("C", seed=12), 7.0),
+                                         (Iso8608("D", seed=13), 12.0)])
+def test_preview_estimates_the_speed_on_a_random_road(calibrated, tmp_path, road, speed):
+    """On a rough road a rear onset follows many front ones: the estimate must still find
+    the delay that the road's own profile repeats at."""
+    board = ride_board(calibrated[0], tmp_path, Ride(road=road, speed_ms=speed))
+    app = app_of(board)
+    app.params.set("strategy", STRATEGIES.index("preview"))
+    board.run(3.0)
+    assert app.strategy.estimated
+    assert app.strategy.speed_mm_s == pytest.approx(speed * 1000, rel=0.03)
+
+
 def test_antibob_detects_pedalling_but_not_a_rough_road(calibrated, tmp_path_factory):
     shares = {}
     for name in ("pedalling", "iso-d"):

@@ -164,3 +164,16 @@ def test_a_record_whose_crc_holds_but_a_value_is_out_of_range_is_not_loaded():
     fresh = Params()
     assert fresh.load(nvm) is False
     assert fresh["sky_gain"] == BY_NAME["sky_gain"].default
+
+
+@pytest.mark.parametrize("value, allowed", [(0, True), (1, False), (1069, False), (1499, False),
+                                            (1500, True), (20000, True), (20001, False)])
+def test_a_set_speed_is_0_for_estimate_or_at_least_1500_mm_s(value, allowed):
+    p = Params()
+    if allowed:
+        p.set("speed", value)
+        assert p["speed"] == value
+    else:
+        with pytest.raises(OutOfRange):
+            p.set("speed", value)
+        assert p["speed"] == BY_NAME["speed"].default

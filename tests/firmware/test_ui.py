@@ -150,9 +150,9 @@ def test_no_sequence_of_keys_breaks_the_bounds_or_the_screen(tmp_path_factory, e
     for t, (key, repeats) in enumerate(events):
         menu.key(key, repeats, t)
         for p in TABLE:
-            assert p.min <= app.params[p.name] <= p.max
+            assert p.allows(app.params[p.name])
         if menu.screen == "edit":
-            assert TABLE[menu.row].min <= menu.value <= TABLE[menu.row].max
+            assert TABLE[menu.row].allows(menu.value)
         lines = menu.render(t)
         screen = [(line + " " * 16)[:16] for line in lines]
         assert len(lines) == 2 and all(len(line) <= 16 and line.isprintable() and line.isascii()
@@ -240,6 +240,23 @@ def test_an_edit_stops_at_the_bounds(board):
     for _ in range(300):
         menu.key(UP, 40, 0)                             # held long: steps of 100
     assert menu.value == BY_NAME["sky_gain"].max == 20000 and menu.render(0)[1] == "20000 uA/mm/s"
+
+
+def test_an_edit_steps_over_the_gap_below_a_least_value(board):
+    """speed: 0 (estimate) or 1500 mm/s and more; one step from either side crosses the gap."""
+    menu = board.main_loop.__self__.panel.menu
+    menu.key(OK, 0, 0)
+    menu.key(DOWN, 0, 0)
+    menu.key(OK, 0, 0)
+    menu.row = TABLE.index(BY_NAME["speed"])
+    menu.key(OK, 0, 0)
+    assert menu.value == 0
+    menu.key(UP, 0, 0)
+    assert menu.value == 1500 and menu.render(0)[1] == "1500 mm/s"
+    menu.key(UP, 0, 0)
+    menu.key(DOWN, 0, 0)
+    menu.key(DOWN, 0, 0)
+    assert menu.value == 0
 
 
 def test_telemetry_waits_for_no_one(board):
