@@ -53,7 +53,7 @@ from emulator.plant.jit import parallel_kernel  # noqa: E402
 from benchmarks.ceiling import ride  # noqa: E402
 from emulator.plant.simulation import TICK_S, Plant, ride_inputs  # noqa: E402
 from tools import metrics, scenarios  # noqa: E402
-from tools.bench import SETTLE_S  # noqa: E402
+from tools.recording import SETTLE_S  # noqa: E402
 
 ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 KNOT_TICKS = 5                  # one current level per 5 ms

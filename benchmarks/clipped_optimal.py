@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from firmware.params import BY_NAME  # noqa: E402
-from tools import bench, scenarios  # noqa: E402
+from tools import recording, scenarios# noqa: E402
 
 ROADS = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 GAINS = ("co_v_saddle", "co_v_rel", "co_a_saddle", "co_a_rear")
@@ -42,7 +42,7 @@ def wk(job):
     """(Wk RMS, bottom-outs) of one ride: (road, seed shift, strategy, parameter values)."""
     road, shift, strategy, values = job
     sc = shifted(road, shift)
-    m = bench.ride(sc, strategy, 1, sc.duration_s, bench.user_block(1, strategy, **values)).indices()
+    m = recording.ride(sc, strategy, 1, sc.duration_s, recording.user_block(1, strategy, **values)).indices()
     return m["wk_rms_saddle_ms2"], m["bottom_outs"]
 
 

@@ -14,13 +14,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tools import bench, scenarios  # noqa: E402
+from tools import recording, scenarios, suite# noqa: E402
 
 
 def index(name, strategy, seed, **params):
     sc = scenarios.SCENARIOS[name]
-    block = bench.user_block(seed, strategy, **params)
-    return bench.run_pair((sc, strategy, seed, sc.duration_s, block)).metrics
+    block = recording.user_block(seed, strategy, **params)
+    return suite.run_pair((sc, strategy, seed, sc.duration_s, block)).metrics
 
 
 def main(argv=None):

@@ -26,7 +26,7 @@ from firmware.app import main as firmware  # noqa: E402
 from protocol import commands as C  # noqa: E402
 from protocol.commands import Cmd  # noqa: E402
 from protocol.transport import Client  # noqa: E402
-from tools import bench, scenarios  # noqa: E402
+from tools import recording, scenarios# noqa: E402
 from tools.serial_board import SerialBoard  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,7 +74,7 @@ def ticks_per_second(client, ticks):
     board = SerialBoard(client)
     client.call(Cmd.SIM_RIDE, C.SIM_RIDE.pack(seed=1, duration_ms=ticks + 1000,
                                              scenario=sc.name.encode()))
-    board.nvm.write(0, bench.user_block(1, "skyhook-cont"))
+    board.nvm.write(0, recording.user_block(1, "skyhook-cont"))
     board.boot(firmware)
     t0 = time.perf_counter()
     for _ in range(ticks):

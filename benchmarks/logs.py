@@ -36,7 +36,7 @@ from firmware import logger as logger_module  # noqa: E402
 from firmware.app import main as firmware  # noqa: E402
 from firmware.params import Params  # noqa: E402
 from protocol import ridelog  # noqa: E402
-from tools import bench, scenarios  # noqa: E402
+from tools import recording, scenarios# noqa: E402
 
 PAGE = hal.DF_PAGE_SIZE
 BOOT_SNIPPET = """
@@ -60,7 +60,7 @@ print(sorted(times)[len(times) // 2])
 def records_and_pages(name, seconds, log_hz=200, strategy="skyhook"):
     with tempfile.TemporaryDirectory() as folder:
         sc = scenarios.SCENARIOS[name]
-        board = bench.board_for(folder, sc, 1, bench.user_block(1, strategy, log_hz=log_hz))
+        board = recording.board_for(folder, sc, 1, recording.user_block(1, strategy, log_hz=log_hz))
         board.boot(firmware)
         board.run(seconds)
         log = board.main_loop.__self__.logger
@@ -75,12 +75,12 @@ def records_and_pages(name, seconds, log_hz=200, strategy="skyhook"):
 
 def logger_cost(seconds=10.0, rounds=5):
     sc = scenarios.SCENARIOS["iso-c-5"]
-    on, off = bench.user_block(1, "skyhook-cont"), bench.user_block(1, "skyhook-cont", log_hz=0)
+    on, off = recording.user_block(1, "skyhook-cont"), recording.user_block(1, "skyhook-cont", log_hz=0)
     t_on, t_off = [], []
     for _ in range(rounds):
         for block, out in ((on, t_on), (off, t_off)):
             t = time.perf_counter()
-            bench.ride(sc, "skyhook-cont", 1, seconds, block)
+            recording.ride(sc, "skyhook-cont", 1, seconds, block)
             out.append(time.perf_counter() - t)
     ticks = seconds * 1000
     return statistics.median(t_on), statistics.median(t_off), ticks
@@ -90,7 +90,7 @@ def fill_chip(folder):
     """Log at 1 kHz until the ring has wrapped; leaves log_auto off in the user block so
     that a board served on it does not overwrite what is being read."""
     sc = scenarios.SCENARIOS["iso-c-5"]
-    board = bench.board_for(folder, sc, 1, bench.user_block(1, "skyhook", log_hz=1000))
+    board = recording.board_for(folder, sc, 1, recording.user_block(1, "skyhook", log_hz=1000))
     board.boot(firmware)
     log = board.main_loop.__self__.logger
     t = time.perf_counter()

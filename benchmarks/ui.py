@@ -23,13 +23,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import hal  # noqa: E402
 from firmware.app import main as firmware  # noqa: E402
 from firmware.ui.menu import ITEMS  # noqa: E402
-from tools import bench, scenarios  # noqa: E402
+from tools import profiler, recording, scenarios# noqa: E402
 
 SCENARIO, STRATEGY, SECONDS = "iso-c-5", "skyhook-cont", 10.0
 
 
 def on_sensors(app):
-    bench.field(app)
+    profiler.field(app)
     menu = app.panel.menu
     menu.key(hal.BTN_OK, 0, 0)
     for _ in range(ITEMS.index("Sensors")):
@@ -40,14 +40,14 @@ def on_sensors(app):
 
 def factors(rides):
     sc = scenarios.SCENARIOS[SCENARIO]
-    block = bench.user_block(1, STRATEGY)
-    variants = {"field (home screen)": bench.field, "menu on Sensors": on_sensors,
+    block = recording.user_block(1, STRATEGY)
+    variants = {"field (home screen)": profiler.field, "menu on Sensors": on_sensors,
                 "telemetry off": lambda app: None}
     out = {k: [] for k in variants}
     for _ in range(rides):
         for name, booted in variants.items():
             t = time.perf_counter()
-            bench.ride(sc, STRATEGY, 1, SECONDS, block, booted=booted)
+            recording.ride(sc, STRATEGY, 1, SECONDS, block, booted=booted)
             out[name].append(SECONDS / (time.perf_counter() - t))
     return {k: statistics.median(v) for k, v in out.items()}
 
@@ -55,10 +55,10 @@ def factors(rides):
 def worst_pass(seconds=5.0):
     sc = scenarios.SCENARIOS[SCENARIO]
     with tempfile.TemporaryDirectory() as folder:
-        board = bench.board_for(folder, sc, 1, bench.user_block(1, STRATEGY))
+        board = recording.board_for(folder, sc, 1, recording.user_block(1, STRATEGY))
         board.boot(firmware)
         app = board.main_loop.__self__
-        bench.field(app)
+        profiler.field(app)
         loop = board.main_loop
         host, bus = [], []
 

@@ -19,7 +19,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
 from protocol.device import MEMORY
 from protocol.transport import Client, LinkError, StatusError
-from tools import bench, scenarios
+from tools import recording, scenarios
 from tools.cli import main as mrs
 from tools.run import serial_ride
 from tools.serial_board import SerialBoard
@@ -67,8 +67,8 @@ def in_process(name, strategy, seed, duration):
             writes.append((code, power_down))
             write(code, power_down)
         board.dac.write = logged
-    rec = bench.ride(scenarios.SCENARIOS[name], strategy, seed, duration,
-                     bench.user_block(seed, strategy), instrument)
+    rec = recording.ride(scenarios.SCENARIOS[name], strategy, seed, duration,
+                     recording.user_block(seed, strategy), instrument)
     return rec.indices(), writes
 
 
@@ -226,10 +226,10 @@ def test_the_logger_writes_the_same_flash_through_the_agent(tmp_path):
     finally:
         e.stop()
     (tmp_path / "local").mkdir()
-    board = bench.board_for(tmp_path / "local", scenarios.SCENARIOS[name], seed,
-                            bench.user_block(seed, strategy))
+    board = recording.board_for(tmp_path / "local", scenarios.SCENARIOS[name], seed,
+                            recording.user_block(seed, strategy))
     board.boot(firmware)
-    rec = bench.Recording(board, scenarios.SCENARIOS[name], duration)
+    rec = recording.Recording(board, scenarios.SCENARIOS[name], duration)
     while not rec.complete:
         board.frame()
         rec.after_frame()

@@ -4,6 +4,7 @@ force against stroke velocity), strategies overlaid."""
 from scipy import signal
 
 from tools import figures, metrics
+from tools.suite import verdict
 
 COLUMNS = (("wk_rms_saddle_ms2", "Wk RMS m/s²", "{:.3f}"), ("vdv_saddle", "VDV m/s^1.75", "{:.2f}"),
            ("peak_saddle_ms2", "peak m/s²", "{:.1f}"), ("crest_factor", "crest", "{:.1f}"),
@@ -16,7 +17,6 @@ MM = {"front_travel_max_m", "rear_travel_max_m", "rear_travel_rms_m"}
 
 
 def write(results, out, seed):
-    from tools.bench import verdict
     lines = ["# MTB MRS bench report", "",
              f"Firmware in the loop on the emulated board (seed {seed}), indices after the "
              "first 0.5 s. Wk: ISO 2631-1 weighting of the saddle's vertical acceleration.", ""]

@@ -25,7 +25,7 @@ from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
-from tools import bench, patience, scenarios
+from tools import patience, recording, scenarios, suite
 from tools.errors import UserError
 from tools.serial_board import CHUNK, SerialBoard, require_agent
 
@@ -60,7 +60,7 @@ def rides_scenarios(client):
 def serial_ride(client, scenario, strategy, seed, duration, progress=False):
     """One ride of an emulated board over the link; returns (indices, DAC writes)."""
     board = SerialBoard(client)
-    block = bench.user_block(seed, strategy)
+    block = recording.user_block(seed, strategy)
     duration = duration or scenario.duration_s
     try:
         client.call(Cmd.SIM_RIDE, C.SIM_RIDE.pack(seed=seed, duration_ms=round(duration * 1000),
@@ -126,8 +126,8 @@ def hardware(client, args):
 
 def run(args):
     chosen = scenarios.pick(args.scenario)
-    strategies = bench.pick_strategies(args.strategy or ["skyhook-cont"])
-    bench.check_duration(args.duration)
+    strategies = suite.pick_strategies(args.strategy or ["skyhook-cont"])
+    suite.check_duration(args.duration)
     timeout_s, retries = patience.of(args)
     results = []
     if args.hal == "serial":
@@ -148,13 +148,13 @@ def run(args):
     else:
         for sc in chosen:
             for st in strategies:
-                rec = bench.ride(sc, st, args.seed, args.duration or sc.duration_s,
-                                 bench.user_block(args.seed, st))
+                rec = recording.ride(sc, st, args.seed, args.duration or sc.duration_s,
+                                 recording.user_block(args.seed, st))
                 results.append((sc.name, st, rec.indices()))
     if args.json:
         print(json.dumps({"hal": args.hal, "results": [
-            {"scenario": n, "strategy": s, "metrics": {k: m[k] for k in bench.JSON_KEYS}}
+            {"scenario": n, "strategy": s, "metrics": {k: m[k] for k in suite.JSON_KEYS}}
             for n, s, m in results]}))
     else:
-        print(bench.table([bench.Result(n, s, m, None, None, None, None, None) for n, s, m in results]))
+        print(suite.table([recording.Result(n, s, m, None, None, None, None, None) for n, s, m in results]))
     return 0

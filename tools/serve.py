@@ -36,7 +36,7 @@ from emulator.wire import Wire
 from firmware import calibration, link
 from protocol.commands import Mode
 from protocol.device import SUPPORTED_BAUDS
-from tools import bench, errors, image, scenarios
+from tools import errors, image, recording, scenarios
 from tools.errors import UserError
 
 
@@ -77,9 +77,9 @@ def agent(folder, seed, sim=True):
     the bench's indices (without ``sim``: neither, as on real hardware)."""
     def make_board(name, ride_seed, duration_ms):
         scenario = scenarios.SCENARIOS[name]
-        board = bench.board_for(folder, scenario, ride_seed)
+        board = recording.board_for(folder, scenario, ride_seed)
         duration = duration_ms / 1000 if duration_ms else scenario.duration_s
-        return board, bench.Recording(board, scenario, duration)
+        return board, recording.Recording(board, scenario, duration)
 
     def score(board, recording):
         return {"scenario": recording.scenario.name, "metrics": recording.indices()}
@@ -98,7 +98,7 @@ def app_board(folder, name, loop, seed):
     scenario = scenarios.SCENARIOS[name]
     board = EmulatedBoard(folder, ride=Replay(scenario.ride(), scenario.duration_s, loop), seed=seed)
     if calibration.load(board.nvm) is None:
-        block = bench.user_block(seed, "skyhook")
+        block = recording.user_block(seed, "skyhook")
         at, size = calibration.NVM_OFFSET, calibration.RECORD.size
         board.nvm.write(at, block[at:at + size])
         print(f"mrs emulator: no calibration in {folder}: calibrated at rest", file=sys.stderr)

@@ -15,12 +15,12 @@ from firmware.logger import Logger
 from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol import ridelog
-from tools import bench, ridefile, scenarios
+from tools import recording, ridefile, scenarios
 
 
 def board_on(folder, scenario="iso-c-5", seed=1, strategy="skyhook", **params):
-    block = bench.user_block(seed, strategy, **params)
-    return bench.board_for(folder, scenarios.SCENARIOS[scenario], seed, block)
+    block = recording.user_block(seed, strategy, **params)
+    return recording.board_for(folder, scenarios.SCENARIOS[scenario], seed, block)
 
 
 def ride_bytes(board, ride):
@@ -73,7 +73,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
     the cut ride is flagged, holds a prefix of what the firmware sampled, and lost only
     what was not yet on the chip: at most a page of records, those logged while the page
     before was being written, and those waiting for the encoder."""
-    block = bench.user_block(1, "skyhook", log_hz=1000)
+    block = recording.user_block(1, "skyhook", log_hz=1000)
     monkeypatch.setattr(logger_module, "RING", 2048)
     sampled = {}
     sample = Logger.sample

@@ -100,4 +100,12 @@ def test_profile_json(capsys):
     assert doc["log_hz"] == 200 and len(doc["realtime_factor_no_log_rides"]) == 5
     assert doc["realtime_factor_no_log"] == sorted(doc["realtime_factor_no_log_rides"])[2]
     assert set(doc["breakdown_share"]) == {"plant", "board", "firmware"}
-    assert sum(doc["breakdown_share"].values()) == pytest.approx(1.0)
+    assert all(v > 0 for v in doc["breakdown_ms_per_simulated_s"].values())
+    # the shares sum to 1 by construction; what could be wrong is the ride behind them:
+    # every tick scanned through the wrapped driver, logging at log_hz, TELEMETRY at its
+    # rate, nothing dropped
+    did, seconds = doc["instrumented_ride"], doc["simulated_s"]
+    assert did["ticks"] == round(seconds / 1.000434e-3) and did["adc_scans"] == did["ticks"]
+    assert did["plant_periods"] >= did["ticks"]
+    assert abs(did["log_records"] - doc["log_hz"] * seconds) <= 2 and did["log_dropped"] == 0
+    assert did["telemetry_events"] == doc["telemetry_hz"] * seconds and did["telemetry_dropped"] == 0

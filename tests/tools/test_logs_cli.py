@@ -18,7 +18,7 @@ from emulator.board import EmulatedBoard
 from firmware.app import main as firmware
 from protocol import ridelog
 from tests.test_serial import Emulator
-from tools import bench, ridefile, rides, scenarios
+from tools import recording, ridefile, rides, scenarios
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -35,7 +35,7 @@ def logged(tmp_path_factory):
     """A board folder with ride 1 (2 s, stopped: complete) and ride 2 (20 s, cut by a
     power loss), logged at 200 Hz on iso-c-5."""
     folder = tmp_path_factory.mktemp("board")
-    board = bench.board_for(folder, scenarios.SCENARIOS["iso-c-5"], 1, bench.user_block(1, "skyhook"))
+    board = recording.board_for(folder, scenarios.SCENARIOS["iso-c-5"], 1, recording.user_block(1, "skyhook"))
     board.boot(firmware)
     log = board.main_loop.__self__.logger
     board.run(2.0)

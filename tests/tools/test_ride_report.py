@@ -6,7 +6,7 @@ import pytest
 
 import hal
 from firmware.app import main as firmware
-from tools import bench, ride_report, ridefile, scenarios
+from tools import recording, ride_report, ridefile, scenarios
 from tools.ridefile import RideFile
 
 
@@ -34,9 +34,9 @@ def test_a_tone_at_6_3_hz_weighs_1_054(rate_hz):
 def logged_ride(tmp_path, log_hz):
     sc = scenarios.SCENARIOS["iso-c-5"]
     tmp_path.mkdir()
-    board = bench.board_for(tmp_path, sc, 1, bench.user_block(1, "skyhook", log_hz=log_hz))
+    board = recording.board_for(tmp_path, sc, 1, recording.user_block(1, "skyhook", log_hz=log_hz))
     board.boot(firmware)
-    rec = bench.Recording(board, sc, sc.duration_s)
+    rec = recording.Recording(board, sc, sc.duration_s)
     while not rec.complete:
         board.frame()
         rec.after_frame()
