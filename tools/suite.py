@@ -88,14 +88,17 @@ def table(results):
     return "\n".join(lines).lstrip("\n")
 
 
+def best(rows, passive):
+    """The row of least Wk RMS among the passive settings (``passive``) or the others."""
+    pool = [r for r in rows if (r.strategy in PASSIVE) == passive]
+    return min(pool, key=lambda r: r.metrics["wk_rms_saddle_ms2"]) if pool else None
+
+
 def verdict(rows):
     """Best semi-active against best passive on Wk RMS (with bottom-outs beside it)."""
-    passive = [r for r in rows if r.strategy in PASSIVE]
-    active = [r for r in rows if r.strategy not in PASSIVE]
-    if not passive or not active:
+    bp, ba = best(rows, passive=True), best(rows, passive=False)
+    if bp is None or ba is None:
         return ""
-    bp = min(passive, key=lambda r: r.metrics["wk_rms_saddle_ms2"])
-    ba = min(active, key=lambda r: r.metrics["wk_rms_saddle_ms2"])
     gain = 1 - ba.metrics["wk_rms_saddle_ms2"] / bp.metrics["wk_rms_saddle_ms2"]
     return (f"best semi-active {ba.strategy} vs best passive {bp.strategy}: Wk RMS "
             f"{abs(gain):.1%} {'lower' if gain >= 0 else 'higher'}, bottom-outs "

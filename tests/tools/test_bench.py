@@ -2,9 +2,11 @@
 --profile, and one-line errors for bad input."""
 import json
 
+import numpy as np
 import pytest
 
-from tools import scenarios
+from tools import report, scenarios
+from tools.recording import Result
 from tools.cli import main
 
 SHORT = ["--scenario", "bump-50", "--strategy", "passive-soft", "skyhook", "--duration", "1.2"]
@@ -39,6 +41,28 @@ def test_report_with_plots(tmp_path, capsys):
     md = (out / "report.md").read_text()
     assert "| passive-soft |" in md and "![bump-50](bump-50.png)" in md
     assert (out / "bump-50.png").read_bytes()[:4] == b"\x89PNG"
+    first_image = md[md.index("!["):].split(")")[0]
+    assert first_image.endswith("(overview.png") and md.index("overview.png") < md.index("## bump-50")
+    assert (out / "overview.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def made_up(scenario, strategy, wk, bottoms=0):
+    return Result(scenario, strategy, {"wk_rms_saddle_ms2": wk, "bottom_outs": bottoms},
+                  None, None, None, None, None)
+
+
+def test_the_overview_is_each_pair_against_its_scenarios_best_passive_setting():
+    results = [made_up("a", "passive-soft", 2.0), made_up("a", "passive-firm", 4.0),
+               made_up("a", "skyhook", 1.5, bottoms=3),
+               made_up("b", "passive-firm", 1.0), made_up("b", "skyhook", 1.1)]
+    names, strategies, change, bottoms = report.changes(results)
+    assert names == ["a", "b"] and strategies == ["passive-soft", "passive-firm", "skyhook"]
+    assert change[0].tolist() == pytest.approx([0.0, 1.0, -0.25])
+    assert np.isnan(change[1, 0]) and change[1, 1:].tolist() == pytest.approx([0.0, 0.1])
+    assert bottoms.tolist() == [[0, 0, 3], [0, 0, 0]]
+    assert report.changes([made_up("a", "skyhook", 1.0)]) is None     # nothing to compare with
+    strong = report.emphasis([r for r in results if r.scenario == "a"])
+    assert strong == {"passive-soft": True, "passive-firm": False, "skyhook": True}
 
 
 def test_every_scenario_builds_a_ride():
