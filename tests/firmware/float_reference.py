@@ -108,10 +108,16 @@ def antibob_envelopes(s):
 
 
 def antibob(s, p):
+    """Firm while pedalling: from the bob envelope above the threshold (the road's below
+    3 times it) until the bob envelope falls below half of it or the road's reaches 5
+    times it (Schmitt triggers)."""
     env = s if "env_bob" in s else antibob_envelopes(s)
     th = p["bob_mg"] * G / 1000
-    return np.where((env["env_bob"] > th) & (env["env_road"] < 5 * th), p["firm_ma"],
-                    skyhook_cont(s, p))
+    on, pedalling = False, np.zeros(len(env["env_bob"]), dtype=bool)
+    for k, (bob, road) in enumerate(zip(env["env_bob"], env["env_road"])):
+        on = False if road >= 5 * th or bob < th / 2 else True if bob > th and road < 3 * th else on
+        pedalling[k] = on
+    return np.where(pedalling, p["firm_ma"], skyhook_cont(s, p))
 
 
 LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),

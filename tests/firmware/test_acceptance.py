@@ -16,6 +16,7 @@ from firmware import calibration
 from firmware.app import main
 from firmware.params import STRATEGIES
 from firmware.safety import CONFIRM_TICKS, STUCK_TICKS
+from tools import recording, scenarios
 
 RIDES = {
     "bump": Ride(road=HalfSineBump(0.05, 0.3, 2.0), speed_ms=5.0),
@@ -195,6 +196,25 @@ def test_preview_estimates_the_speed_on_a_random_road(calibrated, tmp_path, road
     board.run(3.0)
     assert app.strategy.estimated
     assert app.strategy.speed_mm_s == pytest.approx(speed * 1000, rel=0.03)
+
+
+PEDALLING = ("pedalling-60", "pedalling-75", "pedalling-90", "pedalling-110", "standing-70")
+
+
+@pytest.mark.parametrize("seed", [1, 7])
+def test_antibob_works_at_every_cadence_and_standing(seed):
+    """The bob threshold was set on the 90 rpm ride: at 60-110 rpm seated and standing, on
+    the bench's board seed and another, anti-bob must burn less pedalling energy in the
+    strut than the soft setting, without a rougher or jerkier saddle (a law that let go
+    at each ripple of slow strokes would give both)."""
+    blocks = {s: recording.user_block(seed, s) for s in ("antibob", "passive-soft")}
+    for name in PEDALLING:
+        sc = scenarios.SCENARIOS[name]
+        got = {s: recording.ride(sc, s, seed, sc.duration_s, blocks[s]).indices() for s in blocks}
+        bob, soft = got["antibob"], got["passive-soft"]
+        assert bob["bob_energy_j"] <= 0.8 * soft["bob_energy_j"], name
+        assert bob["wk_rms_saddle_ms2"] <= soft["wk_rms_saddle_ms2"], name
+        assert bob["peak_saddle_ms2"] <= 1.1 * soft["peak_saddle_ms2"], name
 
 
 def test_antibob_detects_pedalling_but_not_a_rough_road(calibrated, tmp_path_factory):
