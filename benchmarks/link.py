@@ -26,7 +26,7 @@ from firmware.app import main as firmware  # noqa: E402
 from protocol import commands as C  # noqa: E402
 from protocol.commands import Cmd  # noqa: E402
 from protocol.transport import Client  # noqa: E402
-from tools import recording, scenarios# noqa: E402
+from tools import recording, scenarios  # noqa: E402
 from tools.serial_board import SerialBoard  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
