@@ -2,7 +2,9 @@
 
 At rest the vertical axes read +1 g and the longitudinal ones 0 g (the bike level on its
 wheels), so each channel's offset is its mean code over ``SAMPLES`` ticks minus that
-expectation. The record in the user block: magic, the 8 offsets (int16) and a CRC-32.
+expectation. The record in the user block: magic, the 8 offsets (int16) and a CRC-32,
+kept twice like the parameters' (a flipped bit or a power cut spoils one copy, and the
+other loads; a user block of an older firmware has the first copy only, and it loads).
 
 Before anything is saved the samples must look like a live sensor on a bike at rest;
 otherwise the calibration is refused, naming the first channel that fails, and the old
@@ -29,7 +31,7 @@ import hal
 
 SAMPLES_SHIFT = 9               # 512 ticks, half a second at 1 kHz
 SAMPLES = 1 << SAMPLES_SHIFT
-NVM_OFFSET = 1024
+NVM_OFFSETS = (1024, 1536)
 MAGIC = 0x4D524331              # "MRC1"
 RECORD = struct.Struct("<I8hI")
 EXPECTED = tuple(hal.ACCEL_CODES_PER_G if ch % 2 == 0 else 0 for ch in range(8))  # Z, X, …
@@ -41,17 +43,21 @@ MOVING_CHANNELS = 3
 
 
 def load(nvm):
-    """The stored offsets, or None when there is no valid, plausible record."""
-    magic, *offsets, crc = RECORD.unpack(nvm.read(NVM_OFFSET, RECORD.size))
-    if magic != MAGIC or crc != binascii.crc32(struct.pack("<8h", *offsets)):
-        return None
-    if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
-        return None
-    return offsets
+    """The stored offsets of the first copy that is valid and plausible, or None."""
+    for at in NVM_OFFSETS:
+        magic, *offsets, crc = RECORD.unpack(nvm.read(at, RECORD.size))
+        if magic != MAGIC or crc != binascii.crc32(struct.pack("<8h", *offsets)):
+            continue
+        if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
+            continue
+        return offsets
+    return None
 
 
 def save(nvm, offsets):
-    nvm.write(NVM_OFFSET, RECORD.pack(MAGIC, *offsets, binascii.crc32(struct.pack("<8h", *offsets))))
+    record = RECORD.pack(MAGIC, *offsets, binascii.crc32(struct.pack("<8h", *offsets)))
+    for at in NVM_OFFSETS:
+        nvm.write(at, record)
 
 
 class Calibration:

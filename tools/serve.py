@@ -99,8 +99,8 @@ def app_board(folder, name, loop, seed):
     board = EmulatedBoard(folder, ride=Replay(scenario.ride(), scenario.duration_s, loop), seed=seed)
     if calibration.load(board.nvm) is None:
         block = recording.user_block(seed, "skyhook")
-        at, size = calibration.NVM_OFFSET, calibration.RECORD.size
-        board.nvm.write(at, block[at:at + size])
+        for at in calibration.NVM_OFFSETS:
+            board.nvm.write(at, block[at:at + calibration.RECORD.size])
         print(f"mrs emulator: no calibration in {folder}: calibrated at rest", file=sys.stderr)
     return board
 

@@ -108,8 +108,18 @@ def test_calibration_record_round_trip_and_corruption():
     assert calibration.load(nvm) is None
     calibration.save(nvm, [1, -2, 3, -4, 5, -6, 7, -8])
     assert calibration.load(nvm) == [1, -2, 3, -4, 5, -6, 7, -8]
-    nvm.data[calibration.NVM_OFFSET + 6] ^= 1
+    nvm.data[calibration.NVM_OFFSETS[0] + 6] ^= 1      # one copy spoilt: the other loads
+    assert calibration.load(nvm) == [1, -2, 3, -4, 5, -6, 7, -8]
+    nvm.data[calibration.NVM_OFFSETS[1] + 9] ^= 0x80
     assert calibration.load(nvm) is None
+
+
+def test_a_calibration_of_an_older_firmware_in_the_first_copy_only_loads():
+    nvm = RamNvm()
+    calibration.save(nvm, [3] * 8)
+    second = calibration.NVM_OFFSETS[1]
+    nvm.data[second:second + calibration.RECORD.size] = b"\xff" * calibration.RECORD.size
+    assert calibration.load(nvm) == [3] * 8
 
 
 def test_calibration_offsets_from_rest_samples():
