@@ -107,7 +107,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             ride = rides.get(cut_ride)                  # … to the ride this boot starts
             if ride is app.logger.recording:
                 ride = None
-            logged = [] if ride is None else _records(board, ride)
+            logged = [] if ride is None else records_of(board, ride)
             assert logged == got[:len(logged)], cut
             if ride is not None:
                 assert app.logger.flags(ride) == C.LOG_CUT
@@ -134,7 +134,7 @@ def _page_records(board, ride):
             if ridelog.intact(board.dataflash_chip.page(p))]
 
 
-def _records(board, ride):
+def records_of(board, ride):
     rf = ridefile.decode(ride_bytes(board, ride))
     assert not rf.warnings
     return [(int(t), tuple(int(v) for v in (*c, m, d, s, f)))

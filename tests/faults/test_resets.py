@@ -1,0 +1,102 @@
+"""Resets at random instants: a main loop that hangs (the watchdog must reboot the board
+into its application, calibrated, with its parameters, the cut ride's records on the
+chip kept and flagged) and bursts of overrunning ticks (a short one is ridden through
+and counted, one longer than the watchdog's timeout reboots the board the same way)."""
+import random
+
+from firmware.params import STRATEGIES
+from tests.faults.boards import count_samples, logging_board, lost_records
+from tests.firmware.test_logger import until_ready
+from tests.faults.ledger import PLAN
+from protocol import commands as C
+
+WATCHDOG_S = (0.25, 0.5, 1.0, 2.0)
+
+
+class Hung:
+    """A main loop stuck in a loop of its own: it no longer serves or kicks anything."""
+
+    def __init__(self, app):
+        self.__self__ = app
+
+    def __call__(self):
+        pass
+
+
+class Hog:
+    """The tick handler of an app whose every tick now takes 2.5 periods of bus time
+    (say, a blocking LCD write in the interrupt) for ``ticks`` ticks."""
+
+    def __init__(self, board, handler, ticks):
+        self.board, self.handler, self.left = board, handler, ticks
+
+    def __call__(self):
+        self.handler()
+        if self.left > 0:
+            self.left -= 1
+            self.board.bus_time(2.5 * self.board.period.seconds)
+
+
+def rebooted(board, limit_s, resets=0):
+    """Run until the watchdog has rebooted the board and its new app has ticked; the
+    board time that took. Then on until its ride log's directory is built (a scan of
+    the whole chip after an unclean stop: about a second). ``resets``: the count before."""
+    t0 = board.now()
+    while board.watchdog_resets == resets or board.main_loop.__self__.ticks == 0:
+        assert board.now() - t0 < limit_s, "no reboot"
+        board.frame()
+    seconds = board.now() - t0
+    until_ready(board)
+    return seconds
+
+
+def check_after_reboot(board, old, number):
+    new = board.main_loop.__self__
+    assert new is not old and new.calibrated and new.offsets == old.offsets
+    assert new.params.values == old.params.values and new.faults == 0
+    assert new.logger.flags(new.logger.rides[number]) & C.LOG_CUT
+    assert new.strategy_name == STRATEGIES[old.params["strategy"]]
+
+
+def test_a_hung_main_loop_is_rebooted_by_the_watchdog(tmp_path, ledger, monkeypatch):
+    count_samples(monkeypatch)
+    rng = random.Random("watchdog")
+    for k in range(PLAN["watchdog reset"]):
+        board, app = logging_board(tmp_path / str(k), rng.randrange(1, 10_000))
+        board.run(rng.uniform(0.2, 1.5))
+        number = app.logger.recording.number
+        board.main_loop = Hung(app)
+        timeout = WATCHDOG_S[app.params["watchdog"]]
+        seconds = rebooted(board, timeout + 0.1)
+        assert seconds >= timeout - 0.01
+        check_after_reboot(board, app, number)
+        ledger.write("watchdog reset", True, seconds, unsaved_records_lost=lost_records(board, app.logger, number),
+                     outcome="rebooted into the application")
+
+
+def test_a_burst_of_overrunning_ticks(tmp_path, ledger, monkeypatch):
+    count_samples(monkeypatch)
+    rng = random.Random("overrun")
+    for k in range(PLAN["tick overrun burst"]):
+        board, app = logging_board(tmp_path / str(k), rng.randrange(1, 10_000))
+        board.run(rng.uniform(0.2, 1.0))
+        number, overruns = app.logger.recording.number, app.overruns
+        burst = rng.choice((rng.randrange(1, 40), rng.randrange(300, 500)))   # 2.5 to 1250 ms
+        hog = board.tick_handler = Hog(board, board.tick_handler, burst)
+        timeout = WATCHDOG_S[app.params["watchdog"]]
+        t0 = board.now()
+        while hog.left and not board.watchdog_resets:
+            board.frame()
+        if board.watchdog_resets:
+            seconds = board.now() - t0 + rebooted(board, 0.1)
+            assert burst * 2.5 * board.period.seconds > timeout
+            check_after_reboot(board, app, number)
+            ledger.write("tick overrun burst", True, seconds,
+                         unsaved_records_lost=lost_records(board, app.logger, number),
+                         outcome="watchdog reboot")
+        else:
+            assert board.main_loop.__self__ is app and app.overruns > overruns
+            assert burst * 2.5 * board.period.seconds < timeout
+            board.run(0.05)
+            assert app.faults == 0 and app.strategy_name == "skyhook-cont"
+            ledger.write("tick overrun burst", True, outcome="ridden through, counted")
