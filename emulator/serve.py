@@ -10,18 +10,28 @@ through a ``Wire`` each way (throughput, latency, drop, corruption), then:
 - agent mode: into the ``Agent``, which answers them and moves simulated time only on
   AG_STEP (no pacing: the host's firmware sets the pace).
 
+On a pseudo-terminal the host's rate is known (the termios speed its serial port set):
+bytes that pass while it differs from the board's UART rate arrive as junk, as a UART
+sampling at the wrong rate reads framing errors — so a board left at another rate by a
+host that vanished is as deaf here as it would be on a cable. (A TCP line has no rate.)
+
 ``serve`` returns when ``stop()`` is called or on SIGINT/SIGTERM, after flushing what the
 board keeps in files.
 """
 import os
+import random
 import select
 import signal
 import socket
 import sys
+import termios
 import time
 import tty
 
 POLL_S = 0.001
+# termios speed constants → baud, for the rates the protocol uses (and a few more)
+SPEEDS = {getattr(termios, f"B{b}"): b for b in (9600, 19200, 38400, 57600, 115200, 230400,
+                                                   460800, 921600) if hasattr(termios, f"B{b}")}
 
 
 class Line:
@@ -38,6 +48,12 @@ class Line:
             self._server.setblocking(False)
             self.tcp_port = self._server.getsockname()[1]
             self.name = f"socket://127.0.0.1:{self.tcp_port}"
+
+    def host_baud(self):
+        """The rate the host's end of the pty is set to (None on TCP, or one not known)."""
+        if self.tcp_port is not None:
+            return None
+        return SPEEDS.get(termios.tcgetattr(self._slave)[4])
 
     def fds(self):
         if self.tcp_port is None:
@@ -109,6 +125,7 @@ class Server:
             signal.signal(sig, self.stop)
         self._capped = to_board.baud is not None
         self._baud = self._service_baud()
+        self._junk = random.Random(0x4A554E4B)
 
     def _service_baud(self):
         return self.agent.responder.baud if self.agent is not None else self.board.uart.baud
@@ -143,34 +160,49 @@ class Server:
                 waits.append(max(0.0, t - now))
         data = self.line.read(min(waits))
         now = clock()
-        self.to_board.put(data, now)
+        # the rates both ends had as these bytes were sent: a SET_BAUD's answer still goes
+        # at the old rate, and the board moves only after it
+        host, board = self.line.host_baud(), self._service_baud()
+        self.to_board.put(self._at_rate(data, host, board), now)
         arrived = self.to_board.take(now)
         if self.agent is not None:
-            self._agent(arrived, now)
+            sent = self._agent(arrived, now)
         else:
-            self._app(arrived, now)
+            sent = self._app(arrived, now)
+        self.to_host.put(self._at_rate(sent, host, board), now)
         self.line.write(self.to_host.take(now))
         return now
 
+    def _at_rate(self, data, host, board):
+        """``data`` as the other end reads it: junk when the two ends' rates differ."""
+        if not data or host is None or host == board:
+            return data
+        return bytes(self._junk.randrange(1, 256) for _ in data)
+
     def _agent(self, arrived, now):
+        """The agent's answers to what ``arrived``."""
         responder = self.agent.responder
         now_ms = int(now * 1000)
+        sent = b""
         if arrived:
-            self.to_host.put(self.agent.receive(arrived, now_ms), now)
+            sent = self.agent.receive(arrived, now_ms)
             errors = responder.internal_errors
             while errors:
                 print(f"mrs emulator: internal error answered INTERNAL: {errors.pop(0)}",
                       file=sys.stderr, flush=True)
         responder.poll(now_ms)
         self._follow_baud()
+        return sent
 
     def _app(self, arrived, now):
+        """What the board's UART sent while it ran up to ``now``."""
         board = self.board
         if arrived:
             board.uart.host_send(arrived)
         # real time: run the frames simulated time owes the wall clock
         while board.now() < now:
             board.frame()
-        self.to_host.put(board.uart.host_receive(), now)
+        sent = board.uart.host_receive()
         self._follow_baud()
+        return sent
 

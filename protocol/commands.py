@@ -103,6 +103,7 @@ BOARD_ID = 0x4D52
 PROTO_VERSION = 1
 DEFAULT_BAUD = 115200
 BAUD_FALLBACK_MS = 2000
+HOST_GONE_MS = 10_000       # silence, after valid frames at a SET_BAUD rate, that also reverts it
 WINDOW = 8
 # LOG_LIST flags, LOG_ERASE's "every ride", LOG_CONTROL actions
 LOG_COMPLETE, LOG_CUT, LOG_OVERWRITTEN = 0x01, 0x02, 0x04

@@ -21,9 +21,13 @@ is answered from memory, not executed again (§3 asks for the last one; with 8 i
 one is not enough, see MEMORY). ``duplicates`` counts them.
 
 SET_BAUD: the response goes out at the old rate, then ``baud`` changes (the owner's I/O
-shell applies it after writing the response). If no valid frame arrives within
-BAUD_FALLBACK_MS of the switch, ``poll`` reverts to DEFAULT_BAUD: a host that vanished
-after a baud change can always find the board again.
+shell applies it after writing the response). Away from its home rate ``poll`` reverts
+to it when no valid frame arrived within BAUD_FALLBACK_MS of the switch (PROTOCOL.md),
+and also — once the host had talked at the new rate — after HOST_GONE_MS without one: a
+host that vanished in the middle of a transfer leaves a board the next one finds at the
+home rate (at once, if it searches the rates as ``Client.sync`` does). A line noisy
+enough to spoil every frame for a while is not taken for a host gone: only silence that
+long is.
 
 ``Port`` is the responder on a board's UART (a ``hal.Uart``): the application's link
 and the bootloader's both run one from their main loops.
@@ -54,7 +58,8 @@ class Responder:
         self.duplicates = 0
         self.internal_errors = []
         self.baud = self.home_baud = baud    # the rate a fallback returns to
-        self._switched_at = None
+        self._switched_at = 0
+        self._heard_at = None           # the last valid frame's time since the switch
         self._event_seq = 0
         self.waiting = deque()          # requests not yet executed
         self.running = None             # (frame, generator) of a handler in progress
@@ -64,7 +69,7 @@ class Responder:
         """The response bytes for the requests completed by ``data``."""
         out = bytearray()
         for frame in self.decoder.feed(data):
-            self._switched_at = None
+            self._heard_at = now_ms
             if frame.kind != Kind.REQUEST:
                 continue
             key = (frame.seq, frame.cmd)
@@ -140,18 +145,22 @@ class Responder:
         return encode(frame)
 
     @property
-    def awaiting_host(self):
-        """A baud change waits for its first valid frame (``poll`` has work to do)."""
-        return self._switched_at is not None
+    def away(self):
+        """At a rate a SET_BAUD chose, not the home one (``poll`` has work to do)."""
+        return self.baud != self.home_baud
 
     def poll(self, now_ms):
-        """Revert a baud change no valid frame followed in time; True when it did."""
-        if self._switched_at is not None and now_ms - self._switched_at >= C.BAUD_FALLBACK_MS:
-            self._switched_at = None
-            if self.baud != self.home_baud:
-                self.baud = self.home_baud
-                return True
-        return False
+        """Back to the home rate when the host did not follow a switch, or went silent
+        after it had; True when it went back."""
+        if not self.away:
+            return False
+        if self._heard_at is None:
+            gone = now_ms - self._switched_at >= C.BAUD_FALLBACK_MS
+        else:
+            gone = now_ms - self._heard_at >= C.HOST_GONE_MS
+        if gone:
+            self.baud = self.home_baud
+        return gone
 
     def _dispatch(self, frame, now_ms):
         cmd, payload = frame.cmd, frame.payload
@@ -167,7 +176,7 @@ class Responder:
             if baud not in SUPPORTED_BAUDS:
                 return Status.OUT_OF_RANGE, b""
             self.baud = baud
-            self._switched_at = now_ms
+            self._switched_at, self._heard_at = now_ms, None
             return Status.OK, b""
         handler = self.handlers.get(cmd)
         if handler is None:
@@ -204,7 +213,7 @@ class Port:
         if self.out:
             n = self.uart.write(bytes(self.out[:255]))
             del self.out[:n]
-        if responder.awaiting_host:
+        if responder.away:
             responder.poll(now_ms)
         if not self.out and responder.baud != self.baud:
             self.baud = responder.baud

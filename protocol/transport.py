@@ -21,11 +21,12 @@ import serial
 
 from protocol import commands as C
 from protocol.commands import DEFAULT_BAUD, WINDOW, Cmd, Status, command_name
-from protocol.device import MEMORY
+from protocol.device import MEMORY, SUPPORTED_BAUDS
 from protocol.link import Link, LinkTimeout
 
 POLL_S = 0.002      # longest wait for a byte before the link's timeouts are checked again
 SYNC_TIMEOUT_S, SYNC_TRIES = 0.25, 5
+SEARCH_TIMEOUT_S, SEARCH_TRIES = 0.1, 2     # per rate, when the board is not at the home one
 
 
 class LinkError(Exception):
@@ -79,19 +80,47 @@ class Client:
         """Rounds of MEMORY PINGs with fresh nonces until one comes back all fresh: the
         board then remembers only those. The first PING alone comes first, with at most
         SYNC_TRIES sends of SYNC_TIMEOUT_S: no board at all is said within seconds, whatever
-        patience the caller gave the link for long transfers."""
-        link = self.link
-        patience = link.timeout_s, link.retries
-        link.timeout_s, link.retries = min(link.timeout_s, SYNC_TIMEOUT_S), min(link.retries, SYNC_TRIES)
+        patience the caller gave the link for long transfers. A board that does not answer
+        may have been left at another rate by a host that vanished in a fast transfer: the
+        other rates are tried (as esptool tries its way into a chip), and one that answers
+        is set back to ours."""
         try:
-            self.call(Cmd.PING, os.urandom(8))
-        finally:
-            link.timeout_s, link.retries = patience
+            self._ping(SYNC_TIMEOUT_S, SYNC_TRIES)
+        except LinkError:
+            if not self._search():
+                raise
         for _ in range(rounds):
             nonces = [os.urandom(8) for _ in range(MEMORY)]
             if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:
                 return
         raise LinkError(f"{self.url}: the board keeps answering from an earlier session's memory")
+
+    def _ping(self, timeout_s, retries):
+        link = self.link
+        patience = link.timeout_s, link.retries
+        link.timeout_s, link.retries = min(link.timeout_s, timeout_s), min(link.retries, retries)
+        try:
+            self.call(Cmd.PING, os.urandom(8))
+        finally:
+            link.timeout_s, link.retries = patience
+
+    def _search(self):
+        """PING at each other rate, fastest first; the board found is SET_BAUD back to
+        ours. False when it is at none of them."""
+        ours = self.port.baudrate
+        for baud in sorted(set(SUPPORTED_BAUDS) - {ours}, reverse=True):
+            self.link.abandon()
+            self.port.baudrate = baud
+            try:
+                self._ping(SEARCH_TIMEOUT_S, SEARCH_TRIES)
+                self.call(Cmd.SET_BAUD, C.SET_BAUD.pack(baud=ours))
+            except (LinkError, StatusError):
+                continue
+            finally:
+                self.port.baudrate = ours
+            return True
+        self.link.abandon()
+        return False
 
     def close(self):
         self.port.close()

@@ -169,8 +169,30 @@ def test_a_board_file_of_the_wrong_size_is_refused_not_wiped(tmp_path, name, siz
     assert p.returncode == 2 and name in p.stderr and len(p.stderr.splitlines()) == 1, p.stderr
     assert (tmp_path / name).read_bytes() == keep
     whole = (keep * (size // len(keep) + 1))[:size]       # the right size: taken as it is
+    if name == "dataflash.wear":                          # … with a page-size word it knows
+        whole = whole[:-4] + bytes(4)
     (tmp_path / name).write_bytes(whole)
     board = EmulatedBoard(tmp_path)
     bootloader.flash_of(board)
     board.close()
     assert (tmp_path / name).read_bytes() == whole
+
+
+@pytest.mark.parametrize("bit", [0, 5, 31])
+def test_a_flipped_bit_in_the_dataflash_page_size_word_is_refused_not_obeyed(tmp_path, bit):
+    """One flipped bit must not put the emulated chip in power-of-two mode (the firmware
+    would then refuse to log at all): the word is a mark, and anything else is refused."""
+    from emulator.board_files import BoardFileError
+    from emulator.chips.at45db642d import POWER_OF_TWO
+    EmulatedBoard(tmp_path).close()
+    wear = tmp_path / "dataflash.wear"
+    data = bytearray(wear.read_bytes())
+    data[-4:] = (1 << bit).to_bytes(4, "little")
+    wear.write_bytes(bytes(data))
+    with pytest.raises(BoardFileError, match="dataflash.wear: its page-size word"):
+        EmulatedBoard(tmp_path)
+    assert wear.read_bytes() == bytes(data)
+    data[-4:] = POWER_OF_TWO.to_bytes(4, "little")
+    wear.write_bytes(bytes(data))
+    board = EmulatedBoard(tmp_path)
+    assert board.dataflash_chip.page_size == 1024

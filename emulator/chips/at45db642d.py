@@ -30,6 +30,9 @@ Datasheet facts modelled (DESIGN.md §3, Atmel 3542):
 Unknown opcodes and truncated commands are ignored (SO high-impedance, 0xFF). Contents,
 wear counters and the page-size configuration are persisted in a folder: ``dataflash.bin``
 (the raw pages, as a flash dump) and ``dataflash.wear``; buffers are SRAM and start 0xFF.
+The configuration is kept as a mark (``POWER_OF_TWO``) and not as a bit, so that one
+flipped bit in the file cannot reconfigure the chip: a word that is neither 0 nor the
+mark is a damaged file, refused.
 """
 import mmap
 from pathlib import Path
@@ -56,6 +59,7 @@ T_TRANSFER = 0.0002
 
 SECTORS = 33   # 0a, 0b, 1..31
 LAND_STEPS = 8  # a program lands in eighths of the page
+POWER_OF_TWO = 0x32574F50      # "POW2": the wear file's word once configured
 
 
 def sector_of(page):
@@ -99,6 +103,11 @@ class AT45DB642D:
         self._marks = w[PAGES:2 * PAGES]
         self._sector_ops = w[2 * PAGES:2 * PAGES + SECTORS]
         self._config = w[2 * PAGES + SECTORS:]
+        if self._config[0] not in (0, POWER_OF_TWO):
+            raise board_files.BoardFileError(
+                f"{wear}: its page-size word is {int(self._config[0]):#010x}, neither 0 nor the "
+                "power-of-two mark (a damaged file); left as it is (move it away, or use "
+                "another --board-dir)")
         self.buffers = [bytearray(b"\xff" * PHYS_PAGE) for _ in range(2)]
         self.busy_until = 0.0
         self._busy_buffer = None
@@ -111,12 +120,16 @@ class AT45DB642D:
 
     # --- geometry ----------------------------------------------------------------------
     @property
+    def _pow2(self):
+        return int(self._config[0] == POWER_OF_TWO)
+
+    @property
     def page_size(self):
-        return 1024 if self._config[0] else 1056
+        return 1024 if self._pow2 else 1056
 
     def _split(self, a1, a2, a3):
         addr = (a1 << 16) | (a2 << 8) | a3
-        bits = 10 if self._config[0] else 11
+        bits = 10 if self._pow2 else 11
         return (addr >> bits) & (PAGES - 1), addr & ((1 << bits) - 1)
 
     # --- state -------------------------------------------------------------------------
@@ -125,7 +138,7 @@ class AT45DB642D:
 
     def status(self, now):
         ready = 0 if self.busy(now) else 0x80
-        return ready | (self.comp << 6) | DENSITY_BITS | (self.protect << 1) | self._config[0]
+        return ready | (self.comp << 6) | DENSITY_BITS | (self.protect << 1) | self._pow2
 
     def page(self, page):
         """A page's addressable contents (for tests and tools)."""
@@ -171,7 +184,7 @@ class AT45DB642D:
         handler = _COMMANDS.get(op)
         if handler is None:
             if tx[:4] == b"\x3d\x2a\x80\xa6":
-                self._config[0] = 1
+                self._config[0] = POWER_OF_TWO
                 self._written = True
             elif tx[:4] == b"\xc7\x94\x80\x9a":
                 self._erase(range(PAGES), now, T_CHIP_ERASE)

@@ -134,9 +134,11 @@ def _page_records(board, ride):
             if ridelog.intact(board.dataflash_chip.page(p))]
 
 
-def records_of(board, ride):
+def records_of(board, ride, skipped=0):
+    """The ride's records as the chip holds them; ``skipped``: how many pages may fail
+    their CRC (and be left out, with a warning each)."""
     rf = ridefile.decode(ride_bytes(board, ride))
-    assert not rf.warnings
+    assert len(rf.warnings) <= skipped, rf.warnings
     return [(int(t), tuple(int(v) for v in (*c, m, d, s, f)))
             for t, c, m, d, s, f in zip(rf.ticks, rf.codes, rf.ma, rf.dac, rf.strategy, rf.faults)]
 

@@ -168,11 +168,18 @@ def test_set_baud_falls_back_when_the_host_vanishes():
     assert board.poll(2100) and board.baud == 115200                 # nobody came back
 
 
-def test_set_baud_holds_when_the_host_follows():
+def test_set_baud_holds_while_the_host_talks_and_falls_back_when_it_vanishes_mid_transfer():
+    """The fault campaign's host killed in the middle of a download: it had talked at the
+    new rate for a while, then went silent; the board used to stay at that rate for
+    good, and the next host at 115200 got no answer."""
     board = Responder()
     board.receive(encode(Frame(1, Cmd.SET_BAUD, 0, 0, C.SET_BAUD.pack(baud=460800))), now_ms=0)
-    board.receive(encode(Frame(2, Cmd.PING, 0, 0, b"")), now_ms=1500)
-    assert not board.poll(5000) and board.baud == 460800
+    for k, t in enumerate(range(1500, 30000, 4000)):         # a transfer on a bad line: a
+        board.receive(encode(Frame(2 + k, Cmd.PING, 0, 0, b"")), now_ms=t)   # valid frame every 4 s
+        assert not board.poll(t + 3999) and board.baud == 460800
+    assert not board.poll(t + C.HOST_GONE_MS - 1) and board.baud == 460800
+    assert board.poll(t + C.HOST_GONE_MS) and board.baud == 115200           # then nothing
+    assert not board.poll(t + 3 * C.HOST_GONE_MS) and board.baud == 115200
 
 
 def test_an_answer_that_cannot_be_one_is_dropped_and_its_request_sent_again():
