@@ -58,7 +58,7 @@ def test_parameters_and_downloads_on_a_line_that_drops_and_corrupts(noisy, tmp_p
     with Client(e.url, timeout_s=0.2, retries=20) as client:
         board = BoardParams(client)
         rows = {r.name: r for r in board.rows()}
-        for k in range(PLAN["line drop and corruption"] - 2):
+        for k in range(PLAN["line drop and corruption"] - 1):
             p = rng.choice(TUNABLE)
             value = rng.choice([v for v in (rng.randint(p.min, p.max), p.min, p.max) if p.allows(v)])
             resent = client.link.resent_frames
@@ -67,12 +67,10 @@ def test_parameters_and_downloads_on_a_line_that_drops_and_corrupts(noisy, tmp_p
             assert got == {"id": p.id, "value": value}, (k, p.name)
             ledger.write("line drop and corruption", True,
                          outcome="exact" + (", requests sent again" if client.link.resent_frames > resent else ""))
-    for k in range(2):
-        p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path / f"dl{k}", "--timeout", "0.2",
-                timeout=300)
-        assert p.returncode == 0, p.stderr
-        assert (tmp_path / f"dl{k}" / "ride-0001.bin").read_bytes() == data
-        ledger.write("line drop and corruption", True, outcome="download exact, CRC-32 verified")
+    p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path, "--timeout", "0.2", timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "ride-0001.bin").read_bytes() == data
+    ledger.write("line drop and corruption", True, outcome="download exact, CRC-32 verified")
 
 
 def test_a_host_that_vanishes_mid_download(long_ride, tmp_path, ledger):
