@@ -45,19 +45,27 @@ MOVING_CHANNELS = 3
 def load(nvm):
     """The stored offsets of the first copy that is valid and plausible, or None."""
     for at in NVM_OFFSETS:
-        magic, *offsets, crc = RECORD.unpack(nvm.read(at, RECORD.size))
-        if magic != MAGIC or crc != binascii.crc32(struct.pack("<8h", *offsets)):
-            continue
-        if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
-            continue
-        return offsets
+        offsets = _copy(nvm, at)
+        if offsets is not None:
+            return offsets
     return None
 
 
 def save(nvm, offsets):
+    """Both copies, a damaged one first (a power cut then always leaves a whole one)."""
     record = RECORD.pack(MAGIC, *offsets, binascii.crc32(struct.pack("<8h", *offsets)))
-    for at in NVM_OFFSETS:
+    damaged = [at for at in NVM_OFFSETS if _copy(nvm, at) is None]
+    for at in damaged + [at for at in NVM_OFFSETS if at not in damaged]:
         nvm.write(at, record)
+
+
+def _copy(nvm, at):
+    magic, *offsets, crc = RECORD.unpack(nvm.read(at, RECORD.size))
+    if magic != MAGIC or crc != binascii.crc32(struct.pack("<8h", *offsets)):
+        return None
+    if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
+        return None
+    return offsets
 
 
 class Calibration:

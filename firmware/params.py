@@ -102,9 +102,12 @@ class Params:
         return RECORD.pack(MAGIC, binascii.crc32(body), *(self.values[p.name] for p in TABLE))
 
     def save(self, nvm):
-        """Write both copies; a power cut during one leaves the other whole."""
+        """Write both copies, a damaged one first: a power cut during either write then
+        leaves a whole one. (Written in a fixed order, a cut that tore the second copy,
+        and one later that tore the first, lost the parameters: the fault campaign.)"""
         rec = self._record()
-        for off in COPY_OFFSETS:
+        damaged = [off for off in COPY_OFFSETS if _copy(nvm, off) is None]
+        for off in damaged + [off for off in COPY_OFFSETS if off not in damaged]:
             nvm.write(off, rec)
 
     def load(self, nvm):
@@ -113,18 +116,27 @@ class Params:
         first n rows) loads too, the newer rows at their defaults: an update keeps the
         rider's settings."""
         for off in COPY_OFFSETS:
-            raw = nvm.read(off, RECORD.size)
-            magic, crc = struct.unpack_from("<II", raw)
-            if magic != MAGIC:
-                continue
-            for n in range(len(TABLE), 0, -1):
-                body = raw[8:8 + 4 * n]
-                if crc != binascii.crc32(body):
-                    continue
-                vals = struct.unpack("<" + "i" * n, body)
-                if all(p.allows(v) for p, v in zip(TABLE, vals)):
-                    self.defaults()
-                    self.values.update((p.name, v) for p, v in zip(TABLE, vals))
-                    self.version += 1
-                    return True
+            vals = _copy(nvm, off)
+            if vals is not None:
+                self.defaults()
+                self.values.update((p.name, v) for p, v in zip(TABLE, vals))
+                self.version += 1
+                return True
         return False
+
+
+def _copy(nvm, off):
+    """The values of the copy at ``off`` (the first n rows of the table), or None when its
+    magic, CRC or a value's bounds do not hold."""
+    raw = nvm.read(off, RECORD.size)
+    magic, crc = struct.unpack_from("<II", raw)
+    if magic != MAGIC:
+        return None
+    for n in range(len(TABLE), 0, -1):
+        body = raw[8:8 + 4 * n]
+        if crc != binascii.crc32(body):
+            continue
+        vals = struct.unpack("<" + "i" * n, body)
+        if all(p.allows(v) for p, v in zip(TABLE, vals)):
+            return vals
+    return None

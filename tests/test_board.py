@@ -178,21 +178,22 @@ def test_a_board_file_of_the_wrong_size_is_refused_not_wiped(tmp_path, name, siz
     assert (tmp_path / name).read_bytes() == whole
 
 
-@pytest.mark.parametrize("bit", [0, 5, 31])
-def test_a_flipped_bit_in_the_dataflash_page_size_word_is_refused_not_obeyed(tmp_path, bit):
-    """One flipped bit must not put the emulated chip in power-of-two mode (the firmware
-    would then refuse to log at all): the word is a mark, and anything else is refused."""
+def test_no_flipped_bit_in_the_dataflash_page_size_word_is_obeyed(tmp_path):
+    """One flipped bit must not reconfigure the emulated chip (the firmware would then
+    refuse to log at all): the word is a mark, every one-bit change of 0 or of the mark is
+    refused, naming the file and leaving it as it was."""
     from emulator.board_files import BoardFileError
     from emulator.chips.at45db642d import POWER_OF_TWO
     EmulatedBoard(tmp_path).close()
     wear = tmp_path / "dataflash.wear"
     data = bytearray(wear.read_bytes())
-    data[-4:] = (1 << bit).to_bytes(4, "little")
-    wear.write_bytes(bytes(data))
-    with pytest.raises(BoardFileError, match="dataflash.wear: its page-size word"):
-        EmulatedBoard(tmp_path)
-    assert wear.read_bytes() == bytes(data)
+    for word in (0, POWER_OF_TWO):
+        for bit in range(32):
+            data[-4:] = (word ^ (1 << bit)).to_bytes(4, "little")
+            wear.write_bytes(bytes(data))
+            with pytest.raises(BoardFileError, match="dataflash.wear: its page-size word"):
+                EmulatedBoard(tmp_path)
+            assert wear.read_bytes() == bytes(data)
     data[-4:] = POWER_OF_TWO.to_bytes(4, "little")
     wear.write_bytes(bytes(data))
-    board = EmulatedBoard(tmp_path)
-    assert board.dataflash_chip.page_size == 1024
+    assert EmulatedBoard(tmp_path).dataflash_chip.page_size == 1024

@@ -16,8 +16,9 @@ import hal
 from firmware.app import main as firmware
 from firmware.params import STRATEGIES
 from protocol import commands as C
-from protocol.commands import Cmd, Mode, Status
+from protocol.commands import Cmd, Kind, Mode, Status
 from protocol.device import MEMORY
+from protocol.frame import Decoder, Frame, encode
 from protocol.transport import Client, LinkError, StatusError
 from tools import recording, scenarios
 from tools.cli import main as mrs
@@ -282,3 +283,30 @@ def test_mrs_run_in_process_gives_the_benchs_own_ride(capsys):
         ref = in_process("iso-d-5", strategy, 2, 1.0)[0]
         assert len(metrics) >= 8 and metrics == {k: ref[k] for k in metrics}, strategy
     assert got[("iso-d-5", "skyhook")] != got[("iso-d-5", "groundhook")]
+
+
+def raw_ping(url, baud, seq):
+    """A PING sent at ``baud`` on a port of our own: the frames that come back in 0.4 s."""
+    port = serial.serial_for_url(url, baudrate=baud, timeout=0.4)
+    try:
+        port.reset_input_buffer()
+        port.write(encode(Frame(seq, Cmd.PING, Kind.REQUEST, 0, b"who")))
+        return Decoder().feed(port.read(256))
+    finally:
+        port.close()
+
+
+def test_a_board_left_at_another_rate_is_deaf_at_ours_and_the_next_host_finds_it(emulator):
+    """The emulator's pty knows both ends' rates: a host that set 460800 and vanished
+    leaves a board that 115200 cannot reach — until ``Client.sync`` tries the other rates
+    (921600 first, then 460800) and sets it back."""
+    e = emulator("--mode", "app")
+    with Client(e.url) as first:
+        first.call(Cmd.SET_BAUD, C.SET_BAUD.pack(baud=460800))
+        first.port.baudrate = 460800
+        assert first.call(Cmd.PING, b"fast") == b"fast"
+    assert raw_ping(e.url, 115200, 201) == []           # junk both ways at the wrong rate
+    assert [f.cmd for f in raw_ping(e.url, 460800, 202)] == [Cmd.PING]
+    with Client(e.url) as second:
+        assert second.call(Cmd.PING, b"found") == b"found" and second.port.baudrate == 115200
+    assert [f.cmd for f in raw_ping(e.url, 115200, 203)] == [Cmd.PING]

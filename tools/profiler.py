@@ -32,11 +32,15 @@ def profile(args):
     quiet = user_block(args.seed, strategy, log_hz=0)
     log_hz = BY_NAME["log_hz"].default
     factors, quiet_factors = [], []
+    timed_rides = {"logging": [], "no_log": []}       # what each timed ride did, looked at after it
     for _ in range(PROFILE_RIDES):
-        for b, out in ((block, factors), (quiet, quiet_factors)):
+        for b, out, kind in ((block, factors, "logging"), (quiet, quiet_factors, "no_log")):
             t0 = time.perf_counter()
-            ride(scenario, strategy, args.seed, seconds, b, booted=field)
+            rec = ride(scenario, strategy, args.seed, seconds, b, booted=field)
             out.append(seconds / (time.perf_counter() - t0))
+            logger = rec.board.main_loop.__self__.logger
+            timed_rides[kind].append({"telemetry_events": rec.board.uart.wire_out.count(0),
+                                      "log_pages": len(logger.recording.pages) if logger.recording else 0})
     factor = float(np.median(factors))
     quiet_factor = float(np.median(quiet_factors))
     spent = {"plant": 0.0, "hal": 0.0, "firmware": 0.0}
@@ -82,7 +86,7 @@ def profile(args):
               "realtime_factor_no_log_rides": quiet_factors,
               "breakdown_ms_per_simulated_s": {k: 1e3 * v / seconds for k, v in parts.items()},
               "breakdown_share": {k: v / total for k, v in parts.items()},
-              "instrumented_ride": did}
+              "instrumented_ride": did, "timed_rides": timed_rides}
     if args.json:
         print(json.dumps(result))
     else:

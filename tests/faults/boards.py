@@ -1,8 +1,10 @@
 """What the campaign's tests share: a calibrated board on a bench scenario, logging at
 1 kHz, whose logger counts the records it is handed — so a fault's loss is what was
 sampled less what the chip holds after it."""
+import os
+
 from firmware.logger import Logger
-from tests.firmware.test_logger import records_of, until_ready
+from tests.firmware.test_logger import records_of, ride_bytes, until_ready
 from tools import recording, scenarios
 
 BLOCK = recording.user_block(1, "skyhook-cont", log_hz=1000)
@@ -38,3 +40,17 @@ def lost_records(board, logger, number):
     handed = getattr(logger, "handed", 0)
     assert kept <= handed
     return handed - kept
+
+
+def on_chip(board, number):
+    """The bytes of ride ``number`` on the chip as the app now running lists them (none
+    for the ride this boot records)."""
+    now = board.main_loop.__self__.logger
+    ride = now.rides.get(number)
+    return b"" if ride is None or ride is now.recording else ride_bytes(board, ride)
+
+
+def safe_bytes_lost(before, after):
+    """Of ``before`` (a ride's pages on the chip before a fault), the bytes ``after`` (the
+    same ride's after it) no longer holds as they were."""
+    return len(before) - len(os.path.commonprefix([before, after]))

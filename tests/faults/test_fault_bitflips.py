@@ -13,12 +13,13 @@ import pytest
 from emulator import bootloader, slots
 from emulator.board import EmulatedBoard
 from emulator.board_files import BoardFileError
+from emulator.chips.sst39sf040 import SST39SF040
 from firmware import calibration
 from firmware.params import COPY_OFFSETS, RECORD
 from protocol import mcuboot, ridelog
 from tests.faults.boards import logging_board
 from tests.faults.ledger import PLAN
-from tests.firmware.test_logger import records_of, ride_bytes
+from tests.firmware.test_logger import records_of
 from tests.test_bootloader import DEV_PUBLIC, running
 from tests.tools.test_image import dev_key
 from tools import image
@@ -55,17 +56,26 @@ def flip(path, rng, where):
     return at
 
 
+def copies(folder, tmp_path, kind):
+    """(k, a fresh copy of ``folder``) for each injection of ``kind``."""
+    for k in range(PLAN[kind]):
+        here = tmp_path / str(k)
+        shutil.copytree(folder, here)
+        yield k, here
+
+
 def test_a_flipped_bit_in_the_user_block(logged, tmp_path, ledger):
     folder, values, offsets, _, _ = logged
     rng = random.Random("userblock")
-    for k in range(PLAN["bit flip userblock.bin"]):
-        here = tmp_path / str(k)
-        shutil.copytree(folder, here)
-        # most flips in the four records, some anywhere in the 4 KB
-        flip(here / "userblock.bin", rng, RECORDS if k % 4 else [(0, 4096)])
+    for k, here in copies(folder, tmp_path, "bit flip userblock.bin"):
+        # each of the four records in turn (parameters ×2, calibration ×2), then anywhere
+        where = [RECORDS[k % 4]] if k < 8 else [(0, 4096)]
+        at = flip(here / "userblock.bin", rng, where)
         board, app = logging_board(here, k, block=None)
         assert app.params.values == values and app.offsets == offsets and app.calibrated, k
-        ledger.write("bit flip userblock.bin", True, outcome="the other copy, or nothing, hit")
+        hit = any(start <= at < start + size for start, size in RECORDS)
+        ledger.write("bit flip userblock.bin", True,
+                     outcome="a record's other copy loaded" if hit else "nothing hit")
         board.close()
 
 
@@ -73,9 +83,7 @@ def test_a_flipped_bit_in_the_dataflash(logged, tmp_path, ledger):
     folder, _, _, pages, records = logged
     rng = random.Random("dataflash")
     size = ridelog.PAGE_SIZE
-    for k in range(PLAN["bit flip dataflash.bin"]):
-        here = tmp_path / str(k)
-        shutil.copytree(folder, here)
+    for k, here in copies(folder, tmp_path, "bit flip dataflash.bin"):
         where = [(p * size, size) for p in pages] if k % 3 else [(0, 8192 * size)]
         at = flip(here / "dataflash.bin", rng, where)
         hit = at // size
@@ -99,9 +107,7 @@ def test_a_flipped_bit_in_the_dataflash(logged, tmp_path, ledger):
 def test_a_flipped_bit_in_the_dataflash_wear_file(logged, tmp_path, ledger):
     folder, _, _, pages, records = logged
     rng = random.Random("wear")
-    for k in range(PLAN["bit flip dataflash.wear"]):
-        here = tmp_path / str(k)
-        shutil.copytree(folder, here)
+    for k, here in copies(folder, tmp_path, "bit flip dataflash.wear"):
         wear = here / "dataflash.wear"
         config = wear.stat().st_size - 4
         at = flip(wear, rng, [(config, 4)] if k % 4 == 0 else [(0, config)])
@@ -114,7 +120,7 @@ def test_a_flipped_bit_in_the_dataflash_wear_file(logged, tmp_path, ledger):
             continue
         board, app = logging_board(here, k, block=None)
         assert records_of(board, app.logger.rides[1]) == records, k
-        ledger.write("bit flip dataflash.wear", True, outcome="an erase count off, nothing else")
+        ledger.write("bit flip dataflash.wear", True, outcome="a wear counter off, the log as it was")
         board.close()
 
 
@@ -135,6 +141,19 @@ def flashed(tmp_path_factory):
     return folder, images
 
 
+def expected(folder, at, sizes):
+    """The slot that must boot, from the trailers as the flip left them: the activated,
+    not-bad slot of the highest order whose image the bit did not strike (both images
+    are confirmed, so no test boot or revert comes into it)."""
+    flash = SST39SF040(folder / "flash.bin")
+    alive = []
+    for i in range(2):
+        t = slots.Slot(flash, i, busy=lambda seconds: None).trailer()
+        if t.activated and not t.bad and not slots.BASES[i] <= at < slots.BASES[i] + sizes[i]:
+            alive.append((t.order, i))
+    return max(alive)[1]
+
+
 def test_a_flipped_bit_in_the_program_flash(flashed, tmp_path, ledger):
     folder, images = flashed
     sizes = [len(img) for img in images]
@@ -142,20 +161,16 @@ def test_a_flipped_bit_in_the_program_flash(flashed, tmp_path, ledger):
     rng = random.Random("flash")
     regions = [(slots.BASES[i], sizes[i]) for i in range(2)] + \
               [(slots.BASES[i] + slots.SLOT_SIZE - 4096, slots.BAD + 1) for i in range(2)]
-    for k in range(PLAN["bit flip flash.bin"]):
-        here = tmp_path / str(k)
-        shutil.copytree(folder, here)
+    for k, here in copies(folder, tmp_path, "bit flip flash.bin"):
         at = flip(here / "flash.bin", rng, regions)
         board = EmulatedBoard(here)
         board.boot(bootloader.rom([DEV_PUBLIC]))
         version, _, app = running(board)               # a signed image that checks, and runs
         board.run(0.2)
         assert board.main_loop.__self__ is app and app.ticks > 0, k
-        slot_b = slots.BASES[1] <= at < slots.BASES[1] + sizes[1]
-        # slot B's image spoilt: slot A's boots; anything else: B's still does, or A's when
-        # the bit struck B's trailer (its magic: not activated; or a flag now unset)
-        assert version == versions[0] if slot_b else version in versions, k
+        assert version == versions[expected(here, at, sizes)], (k, at)
+        spoilt = [i for i in range(2) if slots.BASES[i] <= at < slots.BASES[i] + sizes[i]]
         ledger.write("bit flip flash.bin", True,
-                     outcome="slot B's image fails its check: slot A boots" if slot_b else
-                     f"version {'.'.join(map(str, version))} boots")
+                     outcome=f"slot {slots.NAMES[spoilt[0]]}'s image fails its check, the other boots"
+                     if spoilt else "a trailer bit: the slot MCUboot's rules choose boots")
         board.close()

@@ -1,5 +1,5 @@
 """The serial line's faults, on a real pty to an ``mrs emulator`` in app mode whose line
-drops and corrupts bytes (1 % each way): parameter round trips and ride downloads must
+drops and corrupts bytes (0.2 % of them each way): parameter round trips and ride downloads must
 come out exact, however many requests had to be sent again; and a host that vanishes
 (killed, no goodbye) in the middle of a download leaves a board that answers the next
 host, which resumes the download to the exact bytes."""
@@ -55,27 +55,30 @@ def long_ride(tmp_path_factory):
 def test_parameters_and_downloads_on_a_line_that_drops_and_corrupts(noisy, tmp_path, ledger):
     e, data = noisy
     rng = random.Random("line")
+    resent = 0
     with Client(e.url, timeout_s=0.2, retries=20) as client:
         board = BoardParams(client)
         rows = {r.name: r for r in board.rows()}
         for k in range(PLAN["line drop and corruption"] - 1):
             p = rng.choice(TUNABLE)
             value = rng.choice([v for v in (rng.randint(p.min, p.max), p.min, p.max) if p.allows(v)])
-            resent = client.link.resent_frames
+            was = client.link.resent_frames
             board.set(rows[p.name], value)
             got = C.PARAM_VALUE.unpack(client.call(Cmd.PARAM_GET, C.PARAM_ID.pack(id=p.id)))
             assert got == {"id": p.id, "value": value}, (k, p.name)
             ledger.write("line drop and corruption", True,
-                         outcome="exact" + (", requests sent again" if client.link.resent_frames > resent else ""))
+                         outcome="exact" + (", requests sent again" if client.link.resent_frames > was else ""))
+        resent = client.link.resent_frames
     p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path, "--timeout", "0.2", timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "ride-0001.bin").read_bytes() == data
+    assert resent > 0 and "requests sent again" in p.stdout        # the line was noisy indeed
     ledger.write("line drop and corruption", True, outcome="download exact, CRC-32 verified")
 
 
 def test_a_host_that_vanishes_mid_download(long_ride, tmp_path, ledger):
-    """Killed at 921600 baud (the board left at that rate: it must fall back by itself)
-    and at 115200; the next host comes at once."""
+    """Killed at 921600 baud (the board left at that rate: the next host, coming at once at
+    115200, must find it there) and at 115200."""
     e, data = long_ride
     rng = random.Random("vanish")
     for k in range(PLAN["host vanishes mid-transfer"]):

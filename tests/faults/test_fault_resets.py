@@ -1,11 +1,12 @@
 """Resets at random instants: a main loop that hangs (the watchdog must reboot the board
-into its application, calibrated, with its parameters, the cut ride's records on the
-chip kept and flagged) and bursts of overrunning ticks (a short one is ridden through
+into its application, calibrated, with its parameters, the cut ride's pages that were on
+the chip kept byte for byte and the ride flagged) and bursts of overrunning ticks (a short one is ridden through
 and counted, one longer than the watchdog's timeout reboots the board the same way)."""
 import random
 
 from firmware.params import STRATEGIES
-from tests.faults.boards import count_samples, logging_board, lost_records
+from tests.faults.boards import count_samples, logging_board, lost_records, on_chip, safe_bytes_lost
+from tests.firmware.test_logger import ride_bytes
 from tests.firmware.test_logger import until_ready
 from tests.faults.ledger import PLAN
 from protocol import commands as C
@@ -58,29 +59,37 @@ def check_after_reboot(board, old, number):
     assert new.strategy_name == STRATEGIES[old.params["strategy"]]
 
 
-def test_a_hung_main_loop_is_rebooted_by_the_watchdog(tmp_path, ledger, monkeypatch):
+def riding(tmp_path, monkeypatch, kind, longest_s):
+    """(rng, board, app) for each injection of ``kind``: a logging board on its own seed,
+    ridden a random while first."""
     count_samples(monkeypatch)
-    rng = random.Random("watchdog")
-    for k in range(PLAN["watchdog reset"]):
+    rng = random.Random(kind)
+    for k in range(PLAN[kind]):
         board, app = logging_board(tmp_path / str(k), rng.randrange(1, 10_000))
-        board.run(rng.uniform(0.2, 1.5))
+        board.run(rng.uniform(0.2, longest_s))
+        yield rng, board, app
+
+
+def test_a_hung_main_loop_is_rebooted_by_the_watchdog(tmp_path, ledger, monkeypatch):
+    for _, board, app in riding(tmp_path, monkeypatch, "watchdog reset", 1.5):
         number = app.logger.recording.number
+        before = ride_bytes(board, app.logger.recording)      # its pages already on the chip
         board.main_loop = Hung(app)
         timeout = WATCHDOG_S[app.params["watchdog"]]
         seconds = rebooted(board, timeout + 0.1)
         assert seconds >= timeout - 0.01
         check_after_reboot(board, app, number)
-        ledger.write("watchdog reset", True, seconds, unsaved_records_lost=lost_records(board, app.logger, number),
+        lost = safe_bytes_lost(before, on_chip(board, number))
+        assert lost == 0
+        ledger.write("watchdog reset", True, seconds, safe_bytes_lost=lost,
+                     unsaved_records_lost=lost_records(board, app.logger, number),
                      outcome="rebooted into the application")
 
 
 def test_a_burst_of_overrunning_ticks(tmp_path, ledger, monkeypatch):
-    count_samples(monkeypatch)
-    rng = random.Random("overrun")
-    for k in range(PLAN["tick overrun burst"]):
-        board, app = logging_board(tmp_path / str(k), rng.randrange(1, 10_000))
-        board.run(rng.uniform(0.2, 1.0))
+    for rng, board, app in riding(tmp_path, monkeypatch, "tick overrun burst", 1.0):
         number, overruns = app.logger.recording.number, app.overruns
+        before = ride_bytes(board, app.logger.recording)
         burst = rng.choice((rng.randrange(1, 40), rng.randrange(300, 500)))   # 2.5 to 1250 ms
         hog = board.tick_handler = Hog(board, board.tick_handler, burst)
         timeout = WATCHDOG_S[app.params["watchdog"]]
@@ -91,7 +100,9 @@ def test_a_burst_of_overrunning_ticks(tmp_path, ledger, monkeypatch):
             seconds = board.now() - t0 + rebooted(board, 0.1)
             assert burst * 2.5 * board.period.seconds > timeout
             check_after_reboot(board, app, number)
-            ledger.write("tick overrun burst", True, seconds,
+            lost = safe_bytes_lost(before, on_chip(board, number))
+            assert lost == 0
+            ledger.write("tick overrun burst", True, seconds, safe_bytes_lost=lost,
                          unsaved_records_lost=lost_records(board, app.logger, number),
                          outcome="watchdog reboot")
         else:

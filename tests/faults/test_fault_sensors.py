@@ -10,11 +10,11 @@ import random
 import pytest
 
 from emulator.plant import layout as L
-from firmware.safety import CONFIRM_TICKS, IN_RANGE, MAX_MA, STUCK_TICKS
+from firmware.safety import IN_RANGE, MAX_MA
 from tests.faults.ledger import PLAN
 from tools import recording, scenarios
 
-PROMISED_TICKS = {"stuck": STUCK_TICKS, "disconnected": 1 + CONFIRM_TICKS, "railed": 1 + CONFIRM_TICKS}
+PROMISED_TICKS = {"stuck": 12, "disconnected": 3, "railed": 3}      # the README's promise
 RIDES = ("iso-c-5", "iso-d-5", "pedalling-90", "root-garden", "braking-descent")
 BLOCK = recording.user_block(1, "skyhook-cont")
 
@@ -39,9 +39,10 @@ def test_a_sensor_fault_at_a_random_instant(tmp_path, ledger, kind):
         board.inject_fault(channel, kind)
         t0, overruns = board.now(), app.overruns
         held_code = app.last_codes[channel]
-        while app.faults == 0 and board.now() - t0 < 0.3:
+        failsafe = app.params["failsafe_ma"]
+        while not (app.faults and app.ma == failsafe) and board.now() - t0 < 0.3:
             board.frame()
-        seconds = board.now() - t0
+        seconds = board.now() - t0                     # to the fail-safe current, not the flag
         if app.faults:
             assert app.faults & (1 << channel), k
             if kind in PROMISED_TICKS:

@@ -205,8 +205,9 @@ PEDALLING = ("pedalling-60", "pedalling-75", "pedalling-90", "pedalling-110", "s
 def test_antibob_works_at_every_cadence_and_standing(seed):
     """The bob threshold was set on the 90 rpm ride: at 60-110 rpm seated and standing, on
     the bench's board seed and another, anti-bob must burn less pedalling energy in the
-    strut than the soft setting, without a rougher or jerkier saddle (a law that let go
-    at each ripple of slow strokes would give both)."""
+    strut than the soft setting, without a rougher saddle (Wk RMS) or a higher peak (a
+    law that let go at each ripple of slow strokes gave both). That it is detection and
+    not a damper always firm: test_antibob_detects_pedalling_but_not_a_rough_road."""
     blocks = {s: recording.user_block(seed, s) for s in ("antibob", "passive-soft")}
     for name in PEDALLING:
         sc = scenarios.SCENARIOS[name]

@@ -47,3 +47,19 @@ def test_the_soft_window_opens_tau_ticks_after_a_front_hit(speed, wheelbase, hit
 def test_the_slowest_speed_on_the_longest_wheelbase_is_a_second_of_ticks():
     law = preview(BY_NAME["speed"].least, BY_NAME["wheelbase"].max)
     assert law.tau == 999 and len(law.ring) > law.tau
+
+
+def test_the_votes_forget_an_old_speed_so_a_new_one_wins():
+    """300 front-to-rear delays at 4 m/s, then 100 at 7: without the halving of full bins
+    the old delay's 300 votes would outweigh the new one's 100 for ever."""
+    law = preview(0, 1070)
+    old, new = round(1.070 / 4.0 / 1.000434e-3), round(1.070 / 7.0 / 1.000434e-3)
+    n = 0
+    for delays in ([old] * 300, [new] * 100):
+        for delay in delays:
+            n += 1000                                   # onsets far apart: one pairing each
+            law._estimate(n, 10 ** 6, 0)                # a front onset …
+            law._estimate(n + 1, 0, 0)
+            law._estimate(n + delay, 0, 10 ** 6)         # … and the rear one, ``delay`` later
+            law._estimate(n + delay + 1, 0, 0)
+        assert law.estimated and abs(law.tau - delays[0]) <= 1, (delays[0], law.tau)

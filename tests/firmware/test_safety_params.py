@@ -187,3 +187,43 @@ def test_a_set_speed_is_0_for_estimate_or_at_least_1500_mm_s(value, allowed):
         with pytest.raises(OutOfRange):
             p.set("speed", value)
         assert p["speed"] == BY_NAME["speed"].default
+
+
+class Torn(RamNvm):
+    """A user block whose next write stops half way: the power is gone."""
+    cut = False
+
+    def write(self, offset, data):
+        if self.cut:
+            super().write(offset, data[:len(data) // 2])
+            raise RuntimeError("power cut")
+        super().write(offset, data)
+
+
+@pytest.mark.parametrize("record", ["params", "calibration"])
+def test_a_save_writes_a_damaged_copy_first_so_two_cuts_in_turn_leave_a_whole_one(record):
+    """The second copy torn by one cut; the next save's first write torn too: what it
+    wrote first must have been the damaged copy, so the good one is still whole."""
+    nvm = Torn()
+    p = Params()
+    p.set("sky_gain", 800)
+    offsets = [5] * 8
+
+    def save():
+        if record == "params":
+            p.save(nvm)
+        else:
+            calibration.save(nvm, offsets)
+    save()
+    second = (COPY_OFFSETS if record == "params" else calibration.NVM_OFFSETS)[1]
+    nvm.data[second + 9] ^= 0x40                       # the second copy damaged
+    p.set("sky_gain", 900)
+    offsets = [6] * 8
+    nvm.cut = True
+    with pytest.raises(RuntimeError):
+        save()
+    if record == "params":
+        q = Params()
+        assert q.load(nvm) and q["sky_gain"] == 800
+    else:
+        assert calibration.load(nvm) == [5] * 8

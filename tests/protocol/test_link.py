@@ -177,9 +177,9 @@ def test_set_baud_holds_while_the_host_talks_and_falls_back_when_it_vanishes_mid
     for k, t in enumerate(range(1500, 30000, 4000)):         # a transfer on a bad line: a
         board.receive(encode(Frame(2 + k, Cmd.PING, 0, 0, b"")), now_ms=t)   # valid frame every 4 s
         assert not board.poll(t + 3999) and board.baud == 460800
-    assert not board.poll(t + C.HOST_GONE_MS - 1) and board.baud == 460800
-    assert board.poll(t + C.HOST_GONE_MS) and board.baud == 115200           # then nothing
-    assert not board.poll(t + 3 * C.HOST_GONE_MS) and board.baud == 115200
+    assert not board.poll(t + 9999) and board.baud == 460800
+    assert board.poll(t + 10_000) and board.baud == 115200                  # 10 s of nothing
+    assert not board.poll(t + 30_000) and board.baud == 115200
 
 
 def test_an_answer_that_cannot_be_one_is_dropped_and_its_request_sent_again():

@@ -52,17 +52,19 @@ def made_up(scenario, strategy, wk, bottoms=0):
 
 
 def test_the_overview_is_each_pair_against_its_scenarios_best_passive_setting():
-    results = [made_up("a", "passive-soft", 2.0), made_up("a", "passive-firm", 4.0),
-               made_up("a", "skyhook", 1.5, bottoms=3),
-               made_up("b", "passive-firm", 1.0), made_up("b", "skyhook", 1.1)]
+    results = [made_up("a", "skyhook", 1.5, bottoms=3), made_up("a", "passive-firm", 4.0),
+               made_up("a", "passive-soft", 2.0), made_up("a", "onoff", 1.8),
+               made_up("b", "passive-firm", 1.0), made_up("b", "skyhook", 1.1), made_up("b", "onoff", 0.9)]
     names, strategies, change, bottoms = report.changes(results)
-    assert names == ["a", "b"] and strategies == ["passive-soft", "passive-firm", "skyhook"]
-    assert change[0].tolist() == pytest.approx([0.0, 1.0, -0.25])
-    assert np.isnan(change[1, 0]) and change[1, 1:].tolist() == pytest.approx([0.0, 0.1])
-    assert bottoms.tolist() == [[0, 0, 3], [0, 0, 0]]
+    assert names == ["a", "b"] and strategies == ["skyhook", "passive-firm", "passive-soft", "onoff"]
+    assert change[0].tolist() == pytest.approx([-0.25, 1.0, 0.0, -0.1])
+    assert np.isnan(change[1, 2]) and change[1, [0, 1, 3]].tolist() == pytest.approx([0.1, 0.0, -0.1])
+    assert bottoms.tolist() == [[3, 0, 0, 0], [0, 0, 0, 0]]
     assert report.changes([made_up("a", "skyhook", 1.0)]) is None     # nothing to compare with
     strong = report.emphasis([r for r in results if r.scenario == "a"])
-    assert strong == {"passive-soft": True, "passive-firm": False, "skyhook": True}
+    assert strong == {"skyhook": True, "passive-firm": False, "passive-soft": True, "onoff": False}
+    strong = report.emphasis([r for r in results if r.scenario == "b"])
+    assert strong == {"passive-firm": True, "skyhook": False, "onoff": True}
 
 
 def test_every_scenario_builds_a_ride():
@@ -133,3 +135,8 @@ def test_profile_json(capsys):
     assert did["plant_periods"] >= did["ticks"]
     assert abs(did["log_records"] - doc["log_hz"] * seconds) <= 2 and did["log_dropped"] == 0
     assert did["telemetry_events"] == doc["telemetry_hz"] * seconds and did["telemetry_dropped"] == 0
+    # and the timed rides were the two they are said to be: streaming, logging or not
+    for kind, logs in (("logging", True), ("no_log", False)):
+        for r in doc["timed_rides"][kind]:
+            assert r["telemetry_events"] == doc["telemetry_hz"] * seconds
+            assert (r["log_pages"] > 10) == logs and (r["log_pages"] == 0) != logs

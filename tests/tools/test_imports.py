@@ -49,7 +49,11 @@ def test_the_tools_import_one_another_one_way():
     assert cycle(graph()) is None, " -> ".join(cycle(graph()))
 
 
-def test_the_cycle_finder_finds_a_cycle_through_a_lazy_import():
+def test_a_lazy_import_counts_and_the_cycle_finder_finds_a_cycle(tmp_path):
+    lazy = tmp_path / "lazy.py"
+    lazy.write_text("import json\nfrom tools import suite\n\ndef run():\n"
+                    "    from tools import report\n    import tools.profiler\n")
+    assert imports(lazy) == {"suite", "report", "profiler"}
     assert cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
     assert cycle({"a": {"b"}, "b": set()}) is None
 
