@@ -177,7 +177,7 @@ class Server:
         """``data`` as the other end reads it: junk when the two ends' rates differ."""
         if not data or host is None or host == board:
             return data
-        return bytes(self._junk.randrange(1, 256) for _ in data)
+        return bytes(self._junk.randrange(256) for _ in data)
 
     def _agent(self, arrived, now):
         """The agent's answers to what ``arrived``."""

@@ -290,7 +290,7 @@ def raw_ping(url, baud, seq):
     port = serial.serial_for_url(url, baudrate=baud, timeout=0.4)
     try:
         port.reset_input_buffer()
-        port.write(encode(Frame(seq, Cmd.PING, Kind.REQUEST, 0, b"who")))
+        port.write(b"\x00" + encode(Frame(seq, Cmd.PING, Kind.REQUEST, 0, b"who")))   # after junk: resync
         return Decoder().feed(port.read(256))
     finally:
         port.close()

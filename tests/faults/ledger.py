@@ -23,7 +23,7 @@ PLAN = {
 class Line:
     kind: str
     survived: bool
-    seconds: float = 0.0            # board time from the fault to the defined state
+    seconds: float = 0.0            # board time from the fault to the defined state (0: none measured)
     safe_bytes_lost: int = 0
     unsaved_records_lost: int = 0
     outcome: str = ""
@@ -37,14 +37,13 @@ class Ledger:
         assert kind in PLAN, kind
         self.lines.append(Line(kind, survived, seconds, safe_bytes_lost, unsaved_records_lost, outcome))
 
-    def summary(self):
-        """The table's lines: per kind injected, survived, worst time, bytes and records
-        lost, the outcomes seen; then the totals."""
+    def rows(self):
+        """Per kind that ran: (kind, injected, survived, worst ms or None, safe bytes
+        lost, unsaved records lost, {outcome: count})."""
         by = defaultdict(list)
         for line in self.lines:
             by[line.kind].append(line)
-        out = [f"{'fault':<28}{'injected':>9}{'survived':>9}{'worst ms':>10}{'safe B lost':>12}"
-               f"{'records lost':>13}  outcomes"]
+        out = []
         for kind in PLAN:
             lines = by.get(kind, [])
             if not lines:
@@ -52,15 +51,26 @@ class Ledger:
             outcomes = defaultdict(int)
             for line in lines:
                 outcomes[line.outcome] += 1
-            out.append(f"{kind:<28}{len(lines):>9}{sum(x.survived for x in lines):>9}"
-                       f"{1e3 * max(x.seconds for x in lines):>10.1f}"
-                       f"{sum(x.safe_bytes_lost for x in lines):>12}"
-                       f"{sum(x.unsaved_records_lost for x in lines):>13}  "
-                       + ", ".join(f"{n} {o}" for o, n in sorted(outcomes.items())))
-        n = len(self.lines)
-        out.append(f"total: {n} faults injected, {sum(x.survived for x in self.lines)} survived, "
-                   f"{sum(x.safe_bytes_lost for x in self.lines)} bytes that were safe lost, "
-                   f"{sum(x.unsaved_records_lost for x in self.lines)} unsaved records lost")
+            worst = max(x.seconds for x in lines)
+            out.append((kind, len(lines), sum(x.survived for x in lines), 1e3 * worst if worst else None,
+                        sum(x.safe_bytes_lost for x in lines), sum(x.unsaved_records_lost for x in lines),
+                        dict(outcomes)))
+        return out
+
+    def total(self):
+        lines = self.lines
+        return (f"total: {len(lines)} faults injected, {sum(x.survived for x in lines)} survived, "
+                f"{sum(x.safe_bytes_lost for x in lines)} bytes that were safe lost, "
+                f"{sum(x.unsaved_records_lost for x in lines)} unsaved records lost")
+
+    def summary(self):
+        """The table's lines, then the totals."""
+        out = [f"{'fault':<28}{'injected':>9}{'survived':>9}{'worst ms':>10}{'safe B lost':>12}"
+               f"{'records lost':>13}  outcomes"]
+        for kind, n, survived, worst, safe, records, outcomes in self.rows():
+            out.append(f"{kind:<28}{n:>9}{survived:>9}{'-' if worst is None else f'{worst:.1f}':>10}"
+                       f"{safe:>12}{records:>13}  " + ", ".join(f"{c} {o}" for o, c in sorted(outcomes.items())))
+        out.append(self.total())
         return out
 
 

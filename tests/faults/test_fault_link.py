@@ -96,10 +96,9 @@ def test_a_host_that_vanishes_mid_download(long_ride, tmp_path, ledger):
         os.kill(proc.pid, signal.SIGKILL)               # gone: no goodbye, the line left as it was
         proc.wait()
         kept = part.stat().st_size
-        t0 = time.monotonic()
         p = mrs("logs", "download", "--port", e.url, "1", "--out", out, timeout=300)
         assert p.returncode == 0, (k, baud, p.stderr)
         assert (out / "ride-0001.bin").read_bytes() == data, k
         assert f"resumed at {kept}" in p.stdout, (k, p.stdout)
-        ledger.write("host vanishes mid-transfer", True, time.monotonic() - t0,
+        ledger.write("host vanishes mid-transfer", True,    # the board's time is not ours to see
                      outcome=f"killed at {baud} baud: the next host resumed and verified")

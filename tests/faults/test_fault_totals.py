@@ -10,14 +10,17 @@ from tests.faults.ledger import LEDGER, PLAN
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
+def readme_row(kind, n, survived, worst, safe, records):
+    worst = "–" if worst is None else f"{worst:.1f}"
+    return f"| {kind} | {n} | {survived} | {worst} | {safe} | {records} |"
+
+
 def test_the_readme_states_what_the_campaign_measured():
     counts = {kind: sum(line.kind == kind for line in LEDGER.lines) for kind in PLAN}
     if counts != PLAN:
         pytest.skip("only part of the campaign ran")
     text = README.read_text()
-    summary = LEDGER.summary()
-    assert all(line.survived for line in LEDGER.lines)
-    assert summary[-1] in text, f"README should say: {summary[-1]}"
-    for line in summary[1:-1]:
-        kind, injected = line[:28].strip(), line[28:37].strip()
-        assert f"| {kind} | {injected} |" in text, f"README's table should have: | {kind} | {injected} |"
+    assert LEDGER.total() in text, f"README should say: {LEDGER.total()}"
+    for kind, n, survived, worst, safe, records, _ in LEDGER.rows():
+        row = readme_row(kind, n, survived, worst, safe, records)
+        assert row in text, f"README's table should have: {row}"
