@@ -51,12 +51,17 @@ def rebooted(board, limit_s, resets=0):
     return seconds
 
 
-def check_after_reboot(board, old, number):
+def after_reboot(board, old, number, before):
+    """Check the board the watchdog rebooted against the app ``old`` it was; what the
+    ride ``number`` (its pages on the chip ``before`` the fault) lost, for the ledger."""
     new = board.main_loop.__self__
     assert new is not old and new.calibrated and new.offsets == old.offsets
     assert new.params.values == old.params.values and new.faults == 0
     assert new.logger.flags(new.logger.rides[number]) & C.LOG_CUT
     assert new.strategy_name == STRATEGIES[old.params["strategy"]]
+    lost = safe_bytes_lost(before, on_chip(board, number))
+    assert lost == 0
+    return {"safe_bytes_lost": lost, "unsaved_records_lost": lost_records(board, old.logger, number)}
 
 
 def riding(tmp_path, monkeypatch, kind, longest_s):
@@ -78,11 +83,7 @@ def test_a_hung_main_loop_is_rebooted_by_the_watchdog(tmp_path, ledger, monkeypa
         timeout = WATCHDOG_S[app.params["watchdog"]]
         seconds = rebooted(board, timeout + 0.1)
         assert seconds >= timeout - 0.01
-        check_after_reboot(board, app, number)
-        lost = safe_bytes_lost(before, on_chip(board, number))
-        assert lost == 0
-        ledger.write("watchdog reset", True, seconds, safe_bytes_lost=lost,
-                     unsaved_records_lost=lost_records(board, app.logger, number),
+        ledger.write("watchdog reset", True, seconds, **after_reboot(board, app, number, before),
                      outcome="rebooted into the application")
 
 
@@ -99,11 +100,7 @@ def test_a_burst_of_overrunning_ticks(tmp_path, ledger, monkeypatch):
         if board.watchdog_resets:
             seconds = board.now() - t0 + rebooted(board, 0.1)
             assert burst * 2.5 * board.period.seconds > timeout
-            check_after_reboot(board, app, number)
-            lost = safe_bytes_lost(before, on_chip(board, number))
-            assert lost == 0
-            ledger.write("tick overrun burst", True, seconds, safe_bytes_lost=lost,
-                         unsaved_records_lost=lost_records(board, app.logger, number),
+            ledger.write("tick overrun burst", True, seconds, **after_reboot(board, app, number, before),
                          outcome="watchdog reboot")
         else:
             assert board.main_loop.__self__ is app and app.overruns > overruns
