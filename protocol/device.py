@@ -26,8 +26,8 @@ to it when no valid frame arrived within BAUD_FALLBACK_MS of the switch (PROTOCO
 and also — once the host had talked at the new rate — after HOST_GONE_MS without one: a
 host that vanished in the middle of a transfer leaves a board the next one finds at the
 home rate (at once, if it searches the rates as ``Client.sync`` does). A line noisy
-enough to spoil every frame for a while is not taken for a host gone: only silence that
-long is.
+enough to spoil every frame for a few seconds is not taken for a host gone (a deploy on
+a bad line lives through such spells): only HOST_GONE_MS without one valid frame is.
 
 ``Port`` is the responder on a board's UART (a ``hal.Uart``): the application's link
 and the bootloader's both run one from their main loops.
