@@ -99,9 +99,10 @@ class Preview:
         if not cast:
             return
         if max(votes) >= FULL:
-            for b in range(len(votes)):
-                votes[b] >>= 1
-                delays[b] >>= 1
+            for b in range(len(votes)):             # each bin keeps its mean delay
+                half = votes[b] >> 1
+                delays[b] = div_pos(delays[b] * half, votes[b]) if votes[b] else 0
+                votes[b] = half
         best, most = 1, 0
         for b in range(1, len(votes) - 1):
             v = votes[b - 1] + votes[b] + votes[b + 1]

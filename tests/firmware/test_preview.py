@@ -63,3 +63,19 @@ def test_the_votes_forget_an_old_speed_so_a_new_one_wins():
             law._estimate(n + delay, 0, 10 ** 6)         # … and the rear one, ``delay`` later
             law._estimate(n + delay + 1, 0, 0)
         assert law.estimated and abs(law.tau - delays[0]) <= 1, (delays[0], law.tau)
+
+
+def test_halving_keeps_each_bins_mean_delay():
+    """Bins of odd counts halved: their delays must stay their mean (a sum halved apart
+    from its count would make 3 votes at d weigh 1.5 d), and a bin emptied holds none."""
+    law = preview(0, 1070)
+    lo = law.min_delay
+    law.votes[1], law.delays[1] = 3, 3 * lo                 # bin of lo, 3 votes
+    law.votes[2], law.delays[2] = 1, lo + 2                 # its neighbour, 1 vote
+    law.votes[10], law.delays[10] = 63, 63 * (lo + 18)      # the best, about to fill
+    law.onsets[0] = 0
+    law._vote(lo + 18)                                      # one more: 64 → all halved
+    assert law.votes[1] == 1 and law.delays[1] == lo
+    assert law.votes[2] == 0 and law.delays[2] == 0
+    assert law.votes[10] == 32 and law.delays[10] == 32 * (lo + 18)
+    assert law.tau == lo + 18
