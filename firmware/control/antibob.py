@@ -10,11 +10,12 @@ the bob envelope falls below half of ``bob_mg`` — slow strokes ripple the enve
 a law that let go at every ripple would jerk the frame between soft and firm — or at
 once when the road envelope reaches ``ROAD_STOP`` times ``bob_mg``, so a rough road is
 not mistaken for pedalling (the gap between the two keeps a road envelope that hovers
-at one of them, as it decays after a jolt, from flapping the damper). On the emulated G-Zero (bench seed 1) the
-bob envelope holds 4.8-12 mg at 60 rpm and 350 N, 6.1-11 at 75, 7.4-13 at 90, 10-14
-at 110 and 7.1-15 standing at 70 rpm; the rear axle's stays below 27 mg. Standing
-still the sensors' noise gives 2 and 8 mg, an ISO 8608 class B road at 3 m/s 57-80 and
-250 mg.
+at one of them, as it decays after a jolt, from flapping the damper).
+
+On the emulated G-Zero (bench seed 1) the bob envelope holds 4.8-12 mg at 60 rpm and
+350 N, 6.1-11 at 75, 7.4-13 at 90, 10-14 at 110 and 7.1-15 standing at 70 rpm; the rear
+axle's stays below 27 mg. Standing still the sensors' noise gives 2 and 8 mg, an ISO
+8608 class B road at 3 m/s 57-80 and 250 mg.
 """
 from firmware.control.skyhook_cont import SkyhookCont
 from firmware.dsp.first_order import HighPass, LowPass
