@@ -84,16 +84,21 @@ class Client:
         may have been left at another rate by a host that vanished in a fast transfer: the
         other rates are tried (as esptool tries its way into a chip), and one that answers
         is set back to ours."""
-        try:
-            self._ping(SYNC_TIMEOUT_S, SYNC_TRIES)
-        except LinkError:
-            if not self._search():
-                raise
+        self._find()
         for _ in range(rounds):
             nonces = [os.urandom(8) for _ in range(MEMORY)]
             if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:
                 return
         raise LinkError(f"{self.url}: the board keeps answering from an earlier session's memory")
+
+    def _find(self):
+        """A PING answered at our rate, else at another one, the board then set back to
+        ours; the LinkError of our rate when it is at none."""
+        try:
+            self._ping(SYNC_TIMEOUT_S, SYNC_TRIES)
+        except LinkError:
+            if not self._search():
+                raise
 
     def _ping(self, timeout_s, retries):
         link = self.link
@@ -134,8 +139,8 @@ class Client:
     @contextmanager
     def faster(self, baud):
         """The link at ``baud`` inside the block, and back to 115200 after (a board that
-        cannot, or a line that fails on the way back, leaves it where it was: the board
-        falls back by itself 2 s after its last valid frame)."""
+        cannot switch stays where it was; when the way back fails on the line, the board
+        is looked for at 115200, then at the other rates, and set back)."""
         switched = False
         if baud != DEFAULT_BAUD:
             try:
@@ -151,9 +156,15 @@ class Client:
                 self.link.abandon()
                 try:
                     self.call(Cmd.SET_BAUD, C.SET_BAUD.pack(baud=DEFAULT_BAUD))
+                    back = True
                 except (LinkError, StatusError):
-                    pass
+                    back = False
                 self.port.baudrate = DEFAULT_BAUD
+                if not back:                # lost on the way, or its answer was: find the board
+                    try:
+                        self._find()
+                    except LinkError:
+                        pass                # the next call says so, in one line
 
     def call(self, cmd, payload=b""):
         """Send one request, wait for its response; returns the response payload."""

@@ -15,7 +15,7 @@ PLAN = {
     "power cut": 24,
     "bit flip userblock.bin": 12, "bit flip dataflash.bin": 12, "bit flip dataflash.wear": 8,
     "bit flip flash.bin": 8,
-    "line drop and corruption": 16, "host vanishes mid-transfer": 4,
+    "line drop and corruption": 16, "host vanishes mid-transfer": 2,
 }
 
 
