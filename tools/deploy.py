@@ -41,6 +41,8 @@ DEPLOY_BAUD = 921600
 BOOT_WAIT_S = 10.0              # a board's reset and boot, at most
 MIN_CHUNK = 32                  # the smallest BL_DATA a bad line is tried with
 POLL_S = 0.02                   # INFO's patience while the board resets
+RESET_SENDS = 3                 # RESETs sent, each only once the board showed it missed the last
+RESET_SETTLE_S = 0.6            # a RESET whose answer was lost: the app resets within 0.25 s
 STATES = ("empty", "valid", "test", "confirmed", "bad")
 
 
@@ -81,7 +83,7 @@ def run(args):
 
 
 def wait_for(client, mode, what):
-    """INFO once the board answers in ``mode`` after a reset: asked every POLL_S (the
+    """INFO once the board answers in ``mode`` (None: in any) after a reset: asked every POLL_S (the
     board forgot every seq in its reset, so this session's go on without a new sync)."""
     deadline = time.monotonic() + BOOT_WAIT_S
     link = client.link
@@ -91,7 +93,7 @@ def wait_for(client, mode, what):
         while True:
             try:
                 info = C.INFO.unpack(client.call(Cmd.INFO))
-                if info["mode"] == mode:
+                if mode is None or info["mode"] == mode:
                     return info
             except LinkError:
                 pass
@@ -112,13 +114,36 @@ def into_bootloader(client):
         raise UserError(f"{client.url}: the board is in agent mode: restart it in app mode "
                         "to deploy (mrs emulator --mode app)")
     try:
-        client.call(Cmd.RESET, C.RESET.pack(target=C.RESET_BOOTLOADER))
+        reset(client, C.RESET_BOOTLOADER, Mode.BOOT, "bootloader")
     except StatusError as e:
         if e.status == Status.NOT_ALLOWED:
             raise UserError(f"{client.url}: this board has no bootloader to deploy with") from None
         raise
-    wait_for(client, Mode.BOOT, "bootloader")
     return True
+
+
+def reset(client, target, mode, what):
+    """RESET ``target``, then INFO until the board answers in ``mode``. The RESET is never
+    sent again on a timeout as other requests are: the board answers, then resets, and a
+    repeat that reached the new boot would reset that one too — a test image not yet
+    confirmed is then reverted (seen on a noisy line). When its answer is lost the board
+    is given RESET_SETTLE_S to reset, and the RESET is sent again only if it still
+    answers in its old mode: the first never got there."""
+    link = client.link
+    for _ in range(RESET_SENDS):
+        saved = link.timeout_s, link.retries
+        link.retries = 0
+        try:
+            client.call(Cmd.RESET, C.RESET.pack(target=target))
+            return wait_for(client, mode, what)
+        except LinkError:
+            time.sleep(RESET_SETTLE_S)
+        finally:
+            link.timeout_s, link.retries = saved
+        info = wait_for(client, None, what)
+        if info["mode"] == mode:
+            return info
+    raise UserError(f"{client.url}: the board did not reset into its {what} ({RESET_SENDS} RESETs sent)")
 
 
 def slots(client):
@@ -128,8 +153,7 @@ def slots(client):
 
 
 def boot_application(client):
-    client.call(Cmd.RESET, C.RESET.pack(target=C.RESET_BOOT))
-    return wait_for(client, Mode.APP, "application")
+    return reset(client, C.RESET_BOOT, Mode.APP, "application")
 
 
 def running_slots(client):

@@ -107,8 +107,11 @@ def test_an_interrupted_download_resumes_with_only_the_rest(served, logged, tmp_
     part = out / "ride-0002.bin.part"
     args = [sys.executable, "-m", "tools.cli", "logs", "download", "--port", e.url, "2",
             "--out", out, "--baud", "115200"]              # slow enough to be caught half-way
+    # Ctrl-C as a rider's terminal sends it (a runner in the background ignores SIGINT,
+    # and a child would inherit that)
     proc = subprocess.Popen([str(a) for a in args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     whole = len(chip_ride(logged, 2))
     deadline = time.monotonic() + 60
     while not (part.exists() and part.stat().st_size > whole // 3):
