@@ -87,8 +87,11 @@ class Client:
         self._find()
         for _ in range(rounds):
             nonces = [os.urandom(8) for _ in range(MEMORY)]
-            if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:
-                return
+            try:
+                if list(self.pipeline((Cmd.PING, n) for n in nonces)) == nonces:
+                    return
+            except LinkError:               # a board that just changed its rate, seen
+                self._find()                # stalling a round now and then: find it again
         raise LinkError(f"{self.url}: the board keeps answering from an earlier session's memory")
 
     def _find(self):
