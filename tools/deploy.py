@@ -131,15 +131,14 @@ def reset(client, target, mode, what):
     answers in its old mode: the first never got there."""
     link = client.link
     for _ in range(RESET_SENDS):
-        saved = link.timeout_s, link.retries
-        link.retries = 0
+        retries, link.retries = link.retries, 0
         try:
             client.call(Cmd.RESET, C.RESET.pack(target=target))
             return wait_for(client, mode, what)
         except LinkError:
             time.sleep(RESET_SETTLE_S)
         finally:
-            link.timeout_s, link.retries = saved
+            link.retries = retries
         info = wait_for(client, None, what)
         if info["mode"] == mode:
             return info

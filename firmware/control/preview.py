@@ -61,6 +61,7 @@ class Preview:
         bins = (self.max_delay - self.min_delay) // BIN + 1
         self.votes = [0] * (bins + 2)             # an empty bin at each end: windows of three
         self.delays = [0] * (bins + 2)            # the sum of the delays each bin holds
+        self.best, self.most = 1, 0               # the window of most votes (the lowest such)
         self.front_was = self.rear_was = True
         self.estimated = False
 
@@ -87,30 +88,42 @@ class Preview:
         self.front_was, self.rear_was = front, rear
 
     def _vote(self, n):
+        """A rear onset's votes. Runs in the tick: only the windows around the bins it
+        voted in are looked at again (votes only grow between halvings, so the best
+        window stays best unless one of those passes it); all of them after a halving."""
         votes, delays, lo = self.votes, self.delays, self.min_delay
-        cast = False
+        cast = []
         for f in self.onsets:
             delay = n - f
             if lo <= delay <= self.max_delay:
                 b = 1 + (delay - lo) // BIN
                 votes[b] += 1
                 delays[b] += delay
-                cast = True
+                cast.append(b)
         if not cast:
             return
-        if max(votes) >= FULL:
+        if any(votes[b] >= FULL for b in cast):
             for b in range(len(votes)):             # each bin keeps its mean delay
                 half = votes[b] >> 1
                 delays[b] = div_pos(delays[b] * half, votes[b]) if votes[b] else 0
                 votes[b] = half
-        best, most = 1, 0
-        for b in range(1, len(votes) - 1):
-            v = votes[b - 1] + votes[b] + votes[b + 1]
-            if v > most:
-                best, most = b, v
+            self.best, self.most = 1, 0
+            self._look(range(1, len(votes) - 1))
+        else:
+            self._look(w for b in cast for w in (b - 1, b, b + 1) if 0 < w < len(votes) - 1)
+        best, most = self.best, self.most
         if most:
             self.tau = div_pos(delays[best - 1] + delays[best] + delays[best + 1] + (most >> 1), most)
             self.estimated = True
+
+    def _look(self, windows):
+        """Take any of ``windows`` (three bins about each) that holds more votes than the
+        best, or as many at a lower bin (so the best is the one a full scan finds)."""
+        votes = self.votes
+        for w in windows:
+            v = votes[w - 1] + votes[w] + votes[w + 1]
+            if v > self.most or (v == self.most and v and w < self.best):
+                self.best, self.most = w, v
 
     @property
     def speed_mm_s(self):

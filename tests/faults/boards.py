@@ -32,22 +32,25 @@ def logging_board(folder, seed, scenario="iso-c-5", block=BLOCK):
 def lost_records(board, logger, number):
     """Records ``logger`` was handed for ride ``number`` that the chip, read by the app
     now running on ``board``, does not hold."""
-    now = board.main_loop.__self__.logger
-    ride = now.rides.get(number)
-    if ride is now.recording:                # a ride that left no page leaves its number
-        ride = None                          # to the ride this boot starts
+    ride = listed(board, number)
     kept = 0 if ride is None else len(records_of(board, ride))
     handed = getattr(logger, "handed", 0)
     assert kept <= handed
     return handed - kept
 
 
-def on_chip(board, number):
-    """The bytes of ride ``number`` on the chip as the app now running lists them (none
-    for the ride this boot records)."""
+def listed(board, number):
+    """Ride ``number`` as the app now running lists it, or None — also when the number is
+    the ride this boot records (a ride that left no page leaves its number to it)."""
     now = board.main_loop.__self__.logger
     ride = now.rides.get(number)
-    return b"" if ride is None or ride is now.recording else ride_bytes(board, ride)
+    return None if ride is now.recording else ride
+
+
+def on_chip(board, number):
+    """The bytes of ride ``number`` on the chip as the app now running lists them."""
+    ride = listed(board, number)
+    return b"" if ride is None else ride_bytes(board, ride)
 
 
 def safe_bytes_lost(before, after):
