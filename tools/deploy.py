@@ -41,7 +41,6 @@ DEPLOY_BAUD = 921600
 BOOT_WAIT_S = 10.0              # a board's reset and boot, at most
 MIN_CHUNK = 32                  # the smallest BL_DATA a bad line is tried with
 POLL_S = 0.02                   # INFO's patience while the board resets
-RESET_SENDS = 3                 # RESETs sent, each only once the board showed it missed the last
 RESET_SETTLE_S = 0.6            # a RESET whose answer was lost: the app resets within 0.25 s
 STATES = ("empty", "valid", "test", "confirmed", "bad")
 
@@ -127,10 +126,11 @@ def reset(client, target, mode, what):
     sent again on a timeout as other requests are: the board answers, then resets, and a
     repeat that reached the new boot would reset that one too — a test image not yet
     confirmed is then reverted (seen on a noisy line). When its answer is lost the board
-    is given RESET_SETTLE_S to reset, and the RESET is sent again only if it still
-    answers in its old mode: the first never got there."""
+    is given RESET_SETTLE_S to reset, and the RESET is sent again — up to ``--retries``
+    times, as any request — only if it still answers in its old mode: it never got there."""
     link = client.link
-    for _ in range(RESET_SENDS):
+    sends = link.retries + 1                        # --retries, as for any request
+    for _ in range(sends):
         retries, link.retries = link.retries, 0
         try:
             client.call(Cmd.RESET, C.RESET.pack(target=target))
@@ -142,7 +142,7 @@ def reset(client, target, mode, what):
         info = wait_for(client, None, what)
         if info["mode"] == mode:
             return info
-    raise UserError(f"{client.url}: the board did not reset into its {what} ({RESET_SENDS} RESETs sent)")
+    raise UserError(f"{client.url}: the board did not reset into its {what} ({sends} RESETs sent)")
 
 
 def slots(client):
