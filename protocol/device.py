@@ -18,7 +18,8 @@ of one waiting or running is dropped (its answer is on the way).
 Retries: the responder remembers its last ``MEMORY`` (16) responses by (seq, cmd), so a
 request the host re-sends because its response was lost — possibly one of 8 in flight —
 is answered from memory, not executed again (§3 asks for the last one; with 8 in flight
-one is not enough, see MEMORY). ``duplicates`` counts them.
+one is not enough, see MEMORY). ``duplicates`` counts them. A repeated SET_BAUD sets its
+rate again as its answer goes out (the host switches on that answer).
 
 SET_BAUD: the response goes out at the old rate, then ``baud`` changes (the owner's I/O
 shell applies it after writing the response). Away from its home rate ``poll`` reverts
@@ -78,6 +79,11 @@ class Responder:
                 self.duplicates += 1
                 out += reply
                 self.tx_frames += 1
+                if frame.cmd == Cmd.SET_BAUD:
+                    # the host switches on this answer: so must the board again, had it
+                    # fallen back meanwhile (its first answer lost, the retry garbled at
+                    # the new rate for 2 s), or the two would sit at different rates
+                    self._dispatch(frame, now_ms)
             elif self._pending(key):
                 self.duplicates += 1
             elif len(self.waiting) >= QUEUE:

@@ -2,7 +2,7 @@
 (scenario, strategy) pair, ISO 2631-1 indices, a comparison table and a report with plots.
 
     mrs bench [--scenario NAME ...] [--road FILE --speed V] [--strategy NAME ...]
-              [--duration S] [--seed N] [--jobs N] [--out DIR] [--json]
+              [--duration S] [--seed N] [--bike FILE.toml] [--jobs N] [--out DIR] [--json]
     mrs bench --profile [--json]
 
 The command's shell: the pairs are ridden by ``tools.suite`` (each one a
@@ -12,7 +12,7 @@ The command's shell: the pairs are ridden by ``tools.suite`` (each one a
 import json
 from pathlib import Path
 
-from tools import suite
+from tools import bikes, suite
 from tools.errors import folder
 
 
@@ -25,6 +25,7 @@ def register(sub):
     p.add_argument("--strategy", nargs="+", metavar="NAME", help="strategies (default: all)")
     p.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration")
     p.add_argument("--seed", type=int, default=1, help="board seed: sensor units and noise (default 1)")
+    bikes.add_argument(p)
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="processes (default 1)")
     p.add_argument("--out", metavar="DIR", help="write report.md and PNG plots here")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -37,10 +38,11 @@ def run(args):
         from tools import profiler
         return profiler.profile(args)
     chosen, strategies = suite.choose(args)
+    bike = bikes.of(args)
     if args.out:
         folder(args.out, "--out")
     results = suite.suite(chosen, strategies, args.seed, args.duration, args.jobs,
-                          progress=not args.json)
+                          progress=not args.json, bike=bike)
     if args.json:
         print(json.dumps({"results": [{"scenario": r.scenario, "strategy": r.strategy,
                                        "metrics": {k: r.metrics[k] for k in suite.JSON_KEYS}}
@@ -49,7 +51,7 @@ def run(args):
         print(suite.table(results))
     if args.out:
         from tools import report                  # matplotlib: only when a report is asked for
-        path = report.write(results, Path(args.out), args.seed)
+        path = report.write(results, Path(args.out), args.seed, args.bike)
         if not args.json:
             print(f"report written to {path}")
     return 0

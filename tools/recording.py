@@ -15,6 +15,7 @@ from emulator.plant import layout as L
 from firmware.app import main as firmware
 from firmware.params import STRATEGIES, Params
 from tools import metrics
+from tools.bikes import DEFAULT as DEFAULT_BIKE
 
 SETTLE_S = 0.5
 
@@ -31,11 +32,11 @@ class Result:
     stroke_vel: np.ndarray
 
 
-def user_block(seed, strategy, **values):
-    """The user block of a calibrated board with ``strategy`` (and any other parameter
-    values) saved in its parameters."""
+def user_block(seed, strategy, *, bike=DEFAULT_BIKE, **values):
+    """The user block of a calibrated board on ``bike`` with ``strategy`` (and any other
+    parameter values) saved in its parameters."""
     with tempfile.TemporaryDirectory() as folder:
-        board = EmulatedBoard(folder, seed=seed)
+        board = EmulatedBoard(folder, seed=seed, bike=bike)
         board.boot(firmware)
         board.main_loop.__self__.request_calibration()
         board.run(0.6)
@@ -85,18 +86,20 @@ class Recording:
                                self.scenario.pedalling)
 
 
-def board_for(folder, scenario, seed, block=None):
-    """A fresh emulated board riding ``scenario``, its user block ``block`` (if given)."""
+def board_for(folder, scenario, seed, block=None, bike=DEFAULT_BIKE):
+    """An emulated board on ``bike`` riding ``scenario``, its user block ``block`` (if given)."""
     if block is not None:
         (Path(folder) / "userblock.bin").write_bytes(block)
-    return EmulatedBoard(folder, ride=scenario.ride(), seed=seed)
+    return EmulatedBoard(folder, ride=scenario.ride(), seed=seed, bike=bike)
 
 
-def ride(scenario, strategy, seed, duration, block, instrument=None, booted=None):
-    """Boot the firmware on a board riding ``scenario``; returns the Recording.
-    ``instrument(board)`` runs before the boot, ``booted(app)`` after it."""
-    with tempfile.TemporaryDirectory() as folder:
-        board = board_for(folder, scenario, seed, block)
+def ride(scenario, strategy, seed, duration, block, instrument=None, booted=None,
+         bike=DEFAULT_BIKE, folder=None):
+    """Boot the firmware on a board on ``bike`` riding ``scenario``; returns the Recording.
+    ``instrument(board)`` runs before the boot, ``booted(app)`` after it. The board lives
+    in ``folder`` (kept: its DataFlash holds the ride's log) or in a scratch folder."""
+    with tempfile.TemporaryDirectory() as scratch:
+        board = board_for(folder or scratch, scenario, seed, block, bike)
         if instrument:
             instrument(board)
         board.boot(firmware)

@@ -2,13 +2,19 @@
 a serial link in agent mode (PROTOCOL.md §6).
 
     mrs run [--hal emulated|serial] [--port URL] [--scenario NAME ...] [--strategy NAME ...]
-            [--duration S] [--seed N] [--json]
+            [--duration S] [--seed N] [--bike FILE.toml] [--board-dir DIR] [--json]
 
 ``--hal serial`` runs ``firmware.app.main`` unchanged on a ``SerialBoard``: the user block
 (calibration and strategy, made as the bench makes it) goes to the board over AG_NVM, the
 board rides the scenario (SIM_RIDE, emulated boards), one AG_STEP per tick, and the
 indices come back with SIM_RESULT. For the same scenario, strategy and seed the DAC codes
 and the indices equal the in-process run (``--hal emulated``) bit for bit.
+
+``--board-dir DIR`` (emulated) rides in DIR and keeps it: its DataFlash then holds each
+ride's log (when ``log_hz`` and ``log_auto`` are set), for ``mrs logs download
+--board-dir DIR``. A DIR that already holds a user block keeps its calibration and
+parameters (``mrs param set --board-dir DIR log_hz 1000``); only ``--strategy`` is set
+in it. A fresh DIR gets the bench's user block.
 
 A board that does not know SIM_RESULT is real hardware: the firmware then runs for
 ``--duration`` on the board's own calibration and parameters (``--strategy`` is set in
@@ -20,13 +26,15 @@ import sys
 
 from tqdm import tqdm
 
+from emulator.board import UserBlock
+from firmware import calibration
 from firmware.app import main as firmware
-from firmware.params import STRATEGIES
+from firmware.params import STRATEGIES, Params
 from protocol import commands as C
 from protocol.commands import Cmd, Status
 from protocol.transport import Client, LinkError, StatusError
-from tools import patience, recording, scenarios, suite
-from tools.errors import UserError
+from tools import bikes, patience, recording, scenarios, suite
+from tools.errors import UserError, folder as make_folder
 from tools.serial_board import CHUNK, SerialBoard, require_agent
 
 
@@ -43,6 +51,9 @@ def register(sub):
                    help="default: skyhook-cont (on real hardware: the board's saved one)")
     p.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration")
     p.add_argument("--seed", type=int, default=1, help="board seed (default 1)")
+    bikes.add_argument(p)
+    p.add_argument("--board-dir", metavar="DIR",
+                   help="emulated: ride in this board folder and keep it (its ride logs)")
     patience.add_arguments(p, timeout_s=0.25, retries=5)
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(run=run)
@@ -96,6 +107,24 @@ def ticks(board, duration, label, progress):
         board.frame()
 
 
+def kept_block(where, strategy, fresh):
+    """The user block to ride with in the board folder ``where``: ``fresh`` (the bench's)
+    when it has none; else None, its own kept, ``strategy`` saved in its parameters and
+    the bench's calibration only where it has none."""
+    path = where / "userblock.bin"
+    if not path.exists():
+        return fresh
+    nvm = UserBlock(path)
+    if calibration.load(nvm) is None:
+        for at in calibration.NVM_OFFSETS:
+            nvm.write(at, fresh[at:at + calibration.RECORD.size])
+    params = Params()
+    params.load(nvm)
+    params.set("strategy", STRATEGIES.index(strategy))
+    params.save(nvm)
+    return None
+
+
 def fetch_result(client):
     data = b""
     total = None
@@ -146,10 +175,15 @@ def run(args):
         except (LinkError, StatusError) as e:
             raise UserError(str(e)) from None
     else:
+        bike = bikes.of(args)
+        where = make_folder(args.board_dir, "--board-dir") if args.board_dir else None
         for sc in chosen:
             for st in strategies:
+                block = recording.user_block(args.seed, st, bike=bike)
+                if where:
+                    block = kept_block(where, st, block)
                 rec = recording.ride(sc, st, args.seed, args.duration or sc.duration_s,
-                                 recording.user_block(args.seed, st))
+                                     block, bike=bike, folder=where)
                 results.append((sc.name, st, rec.indices()))
     if args.json:
         print(json.dumps({"hal": args.hal, "results": [

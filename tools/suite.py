@@ -10,6 +10,7 @@ from tqdm import tqdm
 
 from firmware.params import STRATEGIES
 from tools import scenarios
+from tools.bikes import DEFAULT as DEFAULT_BIKE
 from tools.errors import UserError
 from tools.recording import SETTLE_S, result, ride, user_block
 
@@ -19,8 +20,8 @@ PASSIVE = tuple(s for s in STRATEGIES if s.startswith("passive"))
 
 
 def run_pair(pair):
-    scenario, strategy, seed, duration, block = pair
-    return result(ride(scenario, strategy, seed, duration, block), strategy)
+    scenario, strategy, seed, duration, block, bike = pair
+    return result(ride(scenario, strategy, seed, duration, block, bike=bike), strategy)
 
 
 def choose(args):
@@ -53,9 +54,10 @@ def check_duration(duration):
         raise UserError(f"--duration {duration} s is out of range ({SETTLE_S + 0.5} to 600)")
 
 
-def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True):
-    blocks = {s: user_block(seed, s) for s in strategies}
-    pairs = [(sc, st, seed, duration or sc.duration_s, blocks[st]) for sc in chosen for st in strategies]
+def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True, bike=DEFAULT_BIKE):
+    blocks = {s: user_block(seed, s, bike=bike) for s in strategies}
+    pairs = [(sc, st, seed, duration or sc.duration_s, blocks[st], bike)
+             for sc in chosen for st in strategies]
     bar = tqdm(total=len(pairs), desc="bench", unit="run", disable=not progress, file=sys.stderr)
     results = []
     if jobs == 1:

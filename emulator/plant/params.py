@@ -92,8 +92,10 @@ def _read(path):
         raise ParamError(f"{path}: not valid TOML ({e})") from None
 
 
-def _resolve(name_or_path, kind):
+def _resolve(name_or_path, kind, base=None):
     p = Path(name_or_path)
+    if base is not None and not p.is_absolute() and (Path(base) / p).exists():
+        return Path(base) / p
     if p.suffix == ".toml" or p.exists():
         return p
     candidate = DATA / f"{name_or_path}.toml"
@@ -149,6 +151,12 @@ def load_bike(name_or_path):
     if b["stops.engage_m"] >= min(b["fork.travel_m"], b["rear.wheel_travel_m"]):
         raise ParamError(f"{b.path}: key 'stops.engage_m' must be shorter than the travel")
     return b
+
+
+def bike_damper(bike):
+    """The damper a bike's ``rear.damper`` names: a shipped name, or a file path taken
+    relative to the bike's own file (an identified bike and its damper travel together)."""
+    return load_damper(_resolve(bike.text["rear.damper"], "damper", base=bike.path.parent))
 
 
 def damper_vector(d, p=None):

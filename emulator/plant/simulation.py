@@ -10,7 +10,7 @@ import numpy as np
 
 from emulator.plant import integrator, layout as L
 from emulator.plant.equilibrium import equilibrium
-from emulator.plant.params import load_bike, load_damper, vector
+from emulator.plant.params import bike_damper, load_bike, load_damper, vector
 
 TICK_S = 1e-3
 SUBSTEPS = 2
@@ -20,7 +20,7 @@ class Plant:
     def __init__(self, bike="g-zero", damper=None, n=1, tick_s=TICK_S, substeps=SUBSTEPS,
                  cmd=0.0, compiled=True):
         self.bike = load_bike(bike)
-        self.damper = load_damper(damper or self.bike.text["rear.damper"])
+        self.damper = load_damper(damper) if damper else bike_damper(self.bike)
         self.wheelbase_m = self.bike["geometry.wheelbase_m"]
         self.P = np.tile(vector(self.bike, self.damper), (n, 1))
         self.tick_s, self.substeps = tick_s, substeps

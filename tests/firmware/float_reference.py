@@ -120,7 +120,41 @@ def antibob(s, p):
     return np.where(pedalling, p["firm_ma"], skyhook_cont(s, p))
 
 
+def identify(s, p, period_s=1.000434e-3):
+    """The excitation: a PRBS from scipy's own shift register (max_len_seq) with the
+    firmware's taps, or the Schroeder multisine from np.sin, at mean ± amplitude."""
+    from firmware.control.identify import TAPS, TONES
+    n = len(s["a_saddle"])
+    tick_hz = round(1 / period_s)
+    lo, hi = sorted((p["id_lo_hz"], p["id_hi_hz"]))
+    amp = p["id_amp_ma"]
+    if p["id_signal"] == 0:
+        hold = max(1, int(tick_hz * 40 // (9 * hi)))
+        bits = next((b for b in TAPS if (2 ** b - 1) * hold >= tick_hz * 10 // lo), max(TAPS))
+        seq = signal.max_len_seq(bits, taps=list(TAPS[bits]), length=n // hold + 1)[0]
+        swing = np.where(np.repeat(seq, hold)[:n] == 1, amp, -amp)
+    else:
+        k = np.arange(TONES)
+        f = np.floor(100 * (lo / 10) ** ((TONES - 1 - k) / (TONES - 1))
+                     * (hi / 10) ** (k / (TONES - 1)) + 1e-6) / 100
+        phase = -np.pi * (k + 1) * k / TONES
+        t = np.arange(n)[:, None] * period_s
+        swing = np.clip(amp // 3 * np.sin(2 * np.pi * f * t + phase).sum(axis=1), -amp, amp)
+    length = p["id_length_s"] / period_s if p["id_length_s"] else n
+    return np.where(np.arange(n) < length, np.clip(p["id_mean_ma"] + swing, 0, 2000),
+                    p["id_mean_ma"])
+
+
+def shaped(s, p):
+    """The biquad cascade in float (scipy's sosfilt) with the parameters' coefficients."""
+    sos = [[p[f"sh{k}_{c}"] / 2 ** 14 for c in ("b0", "b1", "b2")] + [1.0] +
+           [p[f"sh{k}_{c}"] / 2 ** 14 for c in ("a1", "a2")] for k in (1, 2, 3)]
+    y = signal.sosfilt(sos, s["a_saddle"] / 8)
+    return np.clip(p["sh_bias_ma"] - p["sh_gain"] * y / 1250, p["soft_ma"], p["firm_ma"])
+
+
 LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma"),
         "passive-firm": passive("firm_ma"), "onoff": onoff, "skyhook": skyhook,
         "skyhook-cont": skyhook_cont, "groundhook": groundhook, "hybrid": hybrid,
-        "preview": preview, "antibob": antibob, "clipped-optimal": clipped_optimal}
+        "preview": preview, "antibob": antibob, "clipped-optimal": clipped_optimal,
+        "identify": identify, "shaped": shaped}

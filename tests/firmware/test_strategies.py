@@ -108,7 +108,8 @@ USES = {"passive-soft": (), "passive-medium": (), "passive-firm": (), "onoff": (
         "groundhook": ("v_rear", "v_rel"), "hybrid": ("v_saddle", "v_rear", "v_rel"),
         "preview": ("a_front", "v_saddle", "v_rel"),
         "antibob": ("env_bob", "env_road", "v_saddle", "v_rel"),
-        "clipped-optimal": ("v_saddle", "v_rel", "a_saddle", "a_rear")}
+        "clipped-optimal": ("v_saddle", "v_rel", "a_saddle", "a_rear"), "identify": (),
+        "shaped": ("a_saddle",)}
 
 
 def variants(x, b):

@@ -168,6 +168,20 @@ def test_set_baud_falls_back_when_the_host_vanishes():
     assert board.poll(2100) and board.baud == 115200                 # nobody came back
 
 
+def test_a_repeated_set_baud_switches_again_after_a_fallback():
+    """Its first answer lost on the line, the host's retry arrives at the old rate and is
+    garbled for 2 s; the board falls back, the next retry is answered from memory — and
+    the host switches on that answer. The board used to stay at 115200 (the noisy-line
+    download failed so: no response to LOG_CHECK after 51 tries)."""
+    board = Responder()
+    request = encode(Frame(1, Cmd.SET_BAUD, 0, 0, C.SET_BAUD.pack(baud=921600)))
+    first = board.receive(request, now_ms=0)
+    assert board.poll(2000) and board.baud == 115200
+    again = board.receive(request, now_ms=2300)
+    assert again == first and board.duplicates == 1 and board.baud == 921600
+    assert not board.poll(4299) and board.poll(4300) and board.baud == 115200
+
+
 def test_set_baud_holds_while_the_host_talks_and_falls_back_when_it_vanishes_mid_transfer():
     """The fault campaign's host killed in the middle of a download: it had talked at the
     new rate for a while, then went silent; the board used to stay at that rate for

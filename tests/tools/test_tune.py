@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from emulator.board import UserBlock
-from firmware.params import Params
+from firmware.params import TABLE, Params
 from protocol.transport import Client
 from tests.test_serial import Emulator
 from tools import parameters, tune
@@ -43,7 +43,7 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
             await until(lambda: lcd_of(app) == [">Strategy       ", " Parameters     "], "menu")
             await pilot.press("down", "enter")
             await until(lambda: lcd_of(app)[0].startswith("strategy"), "parameters")
-            await until(lambda: len(app.rows) == 22, "the parameter rows")
+            await until(lambda: len(app.rows) == len(TABLE), "the parameter rows")
             await until(lambda: re.fullmatch(r"coil current +\d+ mA", str(app.query_one("#ma_label").content)),
                         "telemetry")
             await pilot.press("tab")                    # the parameter panel
