@@ -8,7 +8,8 @@ import struct
 I16, U16, I32, ENUM = range(4)
 
 STRATEGIES = ("passive-soft", "passive-medium", "passive-firm", "onoff", "skyhook",
-              "skyhook-cont", "groundhook", "hybrid", "preview", "antibob", "clipped-optimal")
+              "skyhook-cont", "groundhook", "hybrid", "preview", "antibob", "clipped-optimal",
+              "identify", "shaped")
 
 
 class Param:
