@@ -1,0 +1,105 @@
+"""``mrs identify grey`` on rides logged through the firmware on the emulated board, the
+whole way a user goes: ``mrs run --bike --board-dir``, ``mrs param set``, ``mrs logs
+download``, ``mrs identify grey``; and its refusals, each one line and exit 2."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from emulator.plant.params import bike_damper, load_bike
+from emulator.plant.ride import Ride
+from tools import cli, param_files, recording
+
+RNG = np.random.default_rng(16)
+SCALE = {"mass.sprung_kg": RNG.uniform(0.8, 0.9), "rear.wheel_rate_n_per_m": RNG.uniform(1.1, 1.25),
+         "tyre.rate_n_per_m": RNG.uniform(0.75, 0.9), "model.alpha_a": RNG.uniform(0.8, 0.9),
+         "model.c0a": RNG.uniform(1.1, 1.25)}
+
+
+def mrs(capsys, *args):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def rides(tmp_path_factory):
+    """A bike whose spring, mass, tyre and damper differ from g-zero's by 10-25 %: one
+    ride of 30 s on iso-b-3 with the coil excited, logged at 1 kHz, and one at rest."""
+    here = tmp_path_factory.mktemp("identify")
+    bike, damper = load_bike("g-zero"), bike_damper(load_bike("g-zero"))
+    values = {k: (v * (bike if k in bike.values else damper)[k], "the test's true bike") for k, v in SCALE.items()}
+    param_files.write(damper.path, here / "true-damper.toml", {k: v for k, v in values.items() if k.startswith("model")})
+    param_files.write(bike.path, here / "true.toml", {k: v for k, v in values.items() if not k.startswith("model")},
+                      {"rear.damper": "true-damper.toml"})
+    board = here / "board"
+    argv = ["run", "--bike", here / "true.toml", "--scenario", "iso-b-3", "--board-dir", board, "--json"]
+    assert cli.main([str(a) for a in argv + ["--strategy", "passive-soft", "--duration", "1"]]) == 0
+    assert cli.main(["param", "set", "--board-dir", str(board), "log_hz", "1000"]) == 0
+    assert cli.main([str(a) for a in argv + ["--strategy", "identify", "--duration", "30"]]) == 0
+    still = here / "still"
+    still.mkdir()
+    block = recording.user_block(1, "passive-soft", log_hz=1000)
+    recording.ride(Still(), "passive-soft", 1, 10.0, block, folder=still)
+    for folder, out in ((board, here / "rides"), (still, here / "still-rides")):
+        assert cli.main(["logs", "download", "--board-dir", str(folder), "--all", "--out", str(out)]) == 0
+    return here
+
+
+class Still:
+    name, pedalling, duration_s = "still", False, 10.0
+
+    def ride(self):
+        return Ride(speed_ms=0.0)
+
+
+def test_the_sprung_mass_comes_back_within_5_percent(rides, capsys):
+    out = rides / "id" / "bike.toml"
+    out.parent.mkdir()
+    code, text, err = mrs(capsys, "identify", "grey", rides / "rides" / "ride-0002.bin",
+                          "--free", "mass.sprung_kg", "--out", out)
+    assert code == 0, err
+    truth = SCALE["mass.sprung_kg"] * 85.0
+    got = load_bike(out)["mass.sprung_kg"]
+    assert abs(got / truth - 1) < 0.05 and abs(85.0 / truth - 1) > 0.1
+    assert "identified from ride-0002.bin" in out.read_text()
+    assert out.with_suffix(".png").stat().st_size > 10_000 and "| mass.sprung_kg |" in out.with_suffix(".md").read_text()
+    assert "VAF" in text
+
+
+def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, capsys):
+    out = rides / "id2" / "bike.toml"
+    out.parent.mkdir()
+    code, _, err = mrs(capsys, "identify", "grey", rides / "rides" / "ride-0002.bin",
+                       "--free", "mass.sprung_kg,model.alpha_a", "--out", out)
+    assert code == 0, err
+    bike = load_bike(out)
+    damper = bike_damper(bike)
+    assert damper.path == out.with_name("bike-damper.toml")
+    assert damper["model.alpha_a"] != 15000.0 and "identified from" in damper.path.read_text()
+
+
+@pytest.mark.parametrize("args, says", [
+    (("still-rides/ride-0001.bin", "--free", "mass.sprung_kg,rear.wheel_rate_n_per_m"), "the data cannot identify"),
+    (("rides/ride-0002.bin", "--free", "tyre.rate_n_per_m"), "the data cannot identify tyre.rate_n_per_m"),
+    (("rides/ride-0001.bin", "--free", "mass.sprung_kg"), "usable samples of"),
+    (("rides/ride-0002.bin", "--free", "mass.sprung"), "--free mass.sprung: no such parameter"),
+    (("rides/ride-0002.bin", "--free", "mass.sprung_kg", "--bound", "mass.sprung_kg=90:120"),
+     "excludes its start value 85"),
+    (("rides/ride-0002.bin", "--free", "mass.sprung_kg", "--bound", "mass.sprung_kg=90"), "not NAME=LO:HI"),
+    (("rides/nope.bin", "--free", "mass.sprung_kg"), "cannot read"),
+])
+def test_bad_input_is_one_line_and_exit_2(rides, capsys, args, says):
+    argv = [rides / a if a.endswith(".bin") else a for a in args]
+    code, _, err = mrs(capsys, "identify", "grey", *argv, "--out", rides / "bad.toml")
+    assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err
+    assert not (rides / "bad.toml").exists()
+
+
+def test_bench_rides_the_bike_it_is_given(rides, capsys):
+    base = ["bench", "--scenario", "bump-50", "--strategy", "passive-soft", "--json"]
+    code, ours, _ = mrs(capsys, *base, "--bike", rides / "true.toml")
+    code2, theirs, _ = mrs(capsys, *base)
+    assert code == code2 == 0 and ours != theirs
+    code, _, err = mrs(capsys, *base, "--bike", rides / "nope.toml")
+    assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1
