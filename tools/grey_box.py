@@ -49,6 +49,8 @@ MIN_SEGMENT_S = 2.0
 SETTLE_S = 0.5
 HIGHPASS_HZ = 0.3
 SCORE_HZ = 10.0
+INPUT_HZ = 50.0
+SCORE_LOW_HZ = 1.0
 STEP_S = 5e-4                    # the plant's integration step
 IDENTIFIABLE = 0.25
 MIN_SCORED = 2000
@@ -94,6 +96,7 @@ def _integrated(acc, fs):
     """Velocity and position from an acceleration, each integral high-passed."""
     sos = signal.butter(2, HIGHPASS_HZ, "highpass", fs=fs, output="sos")
     pad = min(len(acc) - 1, int(3 * fs / HIGHPASS_HZ))
+    acc = signal.sosfiltfilt(signal.butter(4, INPUT_HZ, fs=fs, output="sos"), acc)
     # the trapezoid rule: a running sum would lead by half a record, 5° at a 30 Hz hop
     v = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(acc, dx=1 / fs, initial=0), padlen=pad)
     z = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(v, dx=1 / fs, initial=0), padlen=pad)
@@ -108,7 +111,7 @@ def _spread(mask, before, after):
 
 def _scoring(saddle, fs, axis=-1):
     """The saddle's acceleration as it is scored: zero-phase low-passed at SCORE_HZ."""
-    sos = signal.butter(4, SCORE_HZ, fs=fs, output="sos")
+    sos = signal.butter(4, (SCORE_LOW_HZ, SCORE_HZ), "bandpass", fs=fs, output="sos")
     return signal.sosfiltfilt(sos, saddle, axis=axis)
 
 

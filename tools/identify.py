@@ -1,5 +1,7 @@
-"""``mrs identify grey``: the bike and damper model's chosen parameters fitted to ride logs
-(seed §4.4.1; the method is ``tools.grey_box``).
+"""``mrs identify``: models from ride logs.
+
+``grey``: the bike and damper model's chosen parameters fitted to ride logs (seed
+§4.4.1; the method is ``tools.grey_box``).
 
     mrs identify grey RIDE.bin [RIDE.bin ...] --free NAME,NAME... [--bike FILE.toml]
                       [--bound NAME=LO:HI ...] [--holdout RIDE.bin] --out FILE.toml
@@ -15,14 +17,26 @@ Writes FILE.toml (the bike file with the fitted values, each ``source = "identif
 from …"``) and, when a damper parameter was free, FILE-damper.toml beside it (the bike
 names it); FILE.md (each parameter with its 95 % interval, the fit's VAF, what was left
 out) and FILE.png (measured against simulated saddle acceleration on the held-out ride).
+
+``frf``: the black-box experiment of seed §4.3 (``tools.frf``):
+
+    mrs identify frf RIDE.bin [RIDE.bin ...] [--band F1-F2] [--order NB/NA]
+                     [--resolution HZ] --out K.json
+
+the frequency response from the coil command (the logged current, A) to the saddle's
+acceleration (m/s²), H1 with its coherence, and a rational K(s) fitted over the band
+(default 0.5-30 Hz, the identify strategy's), orders NB/NA (default 2/4). K.json holds
+K(s) and the estimate line by line; K.png is the Bode plot with the coherence beneath.
 """
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+import hal
 from emulator.plant.params import DAMPER_SCHEMA, bike_damper, load_bike
-from tools import bikes, figures, grey_box, param_files, ridefile
+from tools import bikes, figures, frf, grey_box, param_files, ridefile
 from tools.errors import UserError
 
 
@@ -41,6 +55,16 @@ def register(sub):
     g.add_argument("--holdout", metavar="RIDE.bin", help="the ride that scores the fit")
     g.add_argument("--out", required=True, metavar="FILE.toml", help="the identified bike file")
     g.set_defaults(run=grey)
+    f = how.add_parser("frf", help="frequency response command → saddle and a fitted K(s) (seed §4.3)",
+                       description="Frequency response from the coil command to the saddle's "
+                                   "acceleration, and a rational K(s) fitted to it.")
+    f.add_argument("rides", nargs="+", metavar="RIDE.bin")
+    f.add_argument("--band", default="0.5-30", metavar="F1-F2", help="Hz (default 0.5-30)")
+    f.add_argument("--order", default="2/4", metavar="NB/NA", help="K(s)'s orders (default 2/4)")
+    f.add_argument("--resolution", type=float, default=0.25, metavar="HZ",
+                   help="spacing of the estimate's lines (default 0.25 Hz)")
+    f.add_argument("--out", required=True, metavar="K.json")
+    f.set_defaults(run=frf_command)
 
 
 def parse_bounds(texts):
@@ -55,6 +79,92 @@ def parse_bounds(texts):
         except ValueError:
             raise UserError(f"--bound {text}: not NAME=LO:HI") from None
     return out
+
+
+def parse_band(text, option="--band"):
+    lo, sep, hi = text.partition("-")
+    try:
+        band = (float(lo), float(hi))
+    except ValueError:
+        raise UserError(f"{option} {text}: not F1-F2 in Hz") from None
+    if not sep or not 0 < band[0] < band[1]:
+        raise UserError(f"{option} {text}: not F1-F2 in Hz with 0 < F1 < F2")
+    return band
+
+
+def frf_command(args):
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise UserError(f"--out {out}: K(s) is written as .json")
+    band = parse_band(args.band)
+    nb, sep, na = args.order.partition("/")
+    if not (sep and nb.isdigit() and na.isdigit() and 1 <= int(na) <= 8 and int(nb) <= int(na)):
+        raise UserError(f"--order {args.order}: not NB/NA with 0 <= NB <= NA <= 8, NA >= 1")
+    nb, na = int(nb), int(na)
+    if not args.resolution > 0:
+        raise UserError(f"--resolution {args.resolution}: must be positive")
+    rides = [ridefile.load(p) for p in args.rides]
+    rates = {rf.rate_hz for rf in rides}
+    if len(rates) != 1:
+        raise UserError(f"the rides were logged at different rates ({', '.join(map(str, sorted(rates)))} Hz)")
+    fs = 1e9 / (rides[0].period_ns * round(1e9 / rides[0].period_ns / rates.pop()))
+    if band[1] >= fs / 2:
+        raise UserError(f"--band {args.band}: beyond half the log rate ({fs / 2:.0f} Hz)")
+    u = np.concatenate([rf.ma / 1000.0 for rf in rides])
+    y = np.concatenate([(rf.g[:, hal.CH_SADDLE_Z] - 1.0) * grey_box.G for rf in rides])
+    if len(u) < 4 * fs / args.resolution or np.std(u) == 0:
+        raise UserError(f"{len(u)} records with {'no' if np.std(u) == 0 else 'some'} change of the "
+                        f"coil current: an FRF at {args.resolution:g} Hz needs {int(4 * fs / args.resolution)} "
+                        "records with the identify strategy exciting the coil")
+    resp = frf.estimate(u, y, fs, args.resolution)
+    try:
+        k = frf.fit(resp, band, nb, na)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    use = (resp.f >= band[0]) & (resp.f <= band[1])
+    err = 20 * np.log10(np.abs(k(resp.f[use]) / resp.h[use]))
+    coherent = use & (resp.coherence >= frf.MIN_COHERENCE)
+    doc = {"kind": "frf", "input": "coil current command, A", "output": "saddle acceleration, m/s^2",
+           "rides": [Path(p).name for p in args.rides], "rate_hz": fs, "band_hz": list(band),
+           "num": list(map(float, k.num)), "den": list(map(float, k.den)),
+           "fit_rms_db": float(np.sqrt(np.mean(err[resp.coherence[use] >= frf.MIN_COHERENCE] ** 2))),
+           "lines": {"f_hz": resp.f[use].tolist(), "re": resp.h[use].real.tolist(),
+                     "im": resp.h[use].imag.tolist(), "coherence": resp.coherence[use].tolist()}}
+    try:
+        out.write_text(json.dumps(doc, indent=1))
+    except OSError as e:
+        raise UserError(f"{out}: cannot write ({e.strerror})") from None
+    bode(out.with_suffix(".png"), resp, k, band)
+    print(f"K(s) order {nb}/{na} over {band[0]:g}-{band[1]:g} Hz: {coherent.sum()} of {use.sum()} lines "
+          f"with coherence ≥ {frf.MIN_COHERENCE}, fit {doc['fit_rms_db']:.2f} dB rms; poles "
+          + ", ".join(f"{abs(p) / (2 * np.pi):.2f} Hz" for p in np.roots(k.den)))
+    print(f"written {out}, {out.with_suffix('.png')}")
+    return 0
+
+
+def bode(path, resp, k, band):
+    use = (resp.f > 0) & (resp.f <= band[1] * 2)
+    f = resp.f[use]
+    fig, (mag, ph, coh) = figures.subplots(3, 1, figsize=(8, 8), sharex=True,
+                                           gridspec_kw={"height_ratios": (3, 2, 1.3)})
+    mag.semilogx(f, 20 * np.log10(np.abs(resp.h[use])), ".", ms=3, label="H1 estimate")
+    mag.semilogx(f, 20 * np.log10(np.abs(k(f))), lw=1.5, label="K(s) fitted")
+    mag.set_ylabel("|K| (dB re 1 m/s² per A)")
+    mag.legend()
+    ph.semilogx(f, np.degrees(np.angle(resp.h[use])), ".", ms=3)
+    ph.semilogx(f, np.degrees(np.angle(k(f))), lw=1.5)
+    ph.set_ylabel("phase (°)")
+    coh.semilogx(f, resp.coherence[use], lw=1)
+    coh.axhline(frf.MIN_COHERENCE, color="grey", lw=0.8, ls="--")
+    coh.set_ylim(0, 1.05)
+    coh.set_ylabel("coherence")
+    coh.set_xlabel("frequency (Hz)")
+    for ax in (mag, ph, coh):
+        ax.axvspan(*band, color="0.93", zorder=0)
+        ax.grid(True, which="both", lw=0.3)
+    mag.set_title("Coil command → saddle acceleration")
+    fig.tight_layout()
+    figures.save(fig, path)
 
 
 def grey(args):

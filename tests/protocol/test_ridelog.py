@@ -56,24 +56,24 @@ def test_page_layout_and_crc32_at_its_end():
 
 
 def _page_of(records, offsets=(0,) * 8, k=R.K_START):
-    """Encode records into as many pages as they take (what the logger does)."""
-    pages, enc = [], None
+    """Encode records (one a tick) into as many pages as they take (what the logger does)."""
+    pages, enc, first = [], None, 0
     for rec in records:
         if enc is not None and enc.add(rec):
             continue
         if enc is not None:
-            pages.append(_close(enc, len(pages), offsets))
-            k = enc.k
+            pages.append(_close(enc, len(pages), offsets, first))
+            k, first = enc.k, first + enc.records
         enc = R.Encoder(offsets, k)
         enc.start(rec)
     if enc is not None:
-        pages.append(_close(enc, len(pages), offsets))
+        pages.append(_close(enc, len(pages), offsets, first))
     return pages
 
 
-def _close(enc, index, offsets):
+def _close(enc, index, offsets, first_tick=0):
     info = R.Info(0, 1_000_434, 1000, 1, enc.bits, (0, 6, 0), offsets, enc.k0)
-    return R.page(R.Head(R.KIND_RIDE, 0, 1, index, index, 0, enc.records), info, enc.payload)
+    return R.page(R.Head(R.KIND_RIDE, 0, 1, index, index, first_tick, enc.records), info, enc.payload)
 
 
 def test_a_repeating_record_costs_ten_bits():

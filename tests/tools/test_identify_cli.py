@@ -103,3 +103,35 @@ def test_bench_rides_the_bike_it_is_given(rides, capsys):
     assert code == code2 == 0 and ours != theirs
     code, _, err = mrs(capsys, *base, "--bike", rides / "nope.toml")
     assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1
+
+
+def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, capsys):
+    """A ride file whose saddle follows the logged current through a known second-order
+    K(s) (plus sensor-like noise): mrs identify frf gives K back within 1 dB."""
+    from scipy import signal
+    from tests.protocol.test_ridelog import _page_of
+    fs, w = 1e9 / 1_000_434, 2 * np.pi * 4.0
+    num, den = [30.0 * w, 0.0], [1.0, 2 * 0.25 * w, w * w]          # m/s² per A
+    rng = np.random.default_rng(5)
+    ma = np.repeat(rng.choice([200, 1000], size=4000), 10)
+    sysd = signal.cont2discrete(signal.tf2ss(num, den), 1 / fs, method="zoh")
+    acc = signal.dlsim((*sysd[:4], 1 / fs), ma / 1000.0)[1].ravel() + 0.1 * rng.standard_normal(len(ma))
+    saddle = np.round(4089 * (1 + acc / 9.80665)).astype(int)
+    records = [(0, 0, 4089, 0, int(z), 0, 4089, 0, int(m), 0, 12, 0) for z, m in zip(saddle, ma)]
+    ride = tmp_path / "ride-0001.bin"
+    ride.write_bytes(b"".join(_page_of(records)))
+    code, text, err = mrs(capsys, "identify", "frf", ride, "--order", "1/2", "--out", tmp_path / "K.json")
+    assert code == 0, err
+    import json
+    k = json.loads((tmp_path / "K.json").read_text())
+    f = np.linspace(0.5, 30, 50)
+    s = 2j * np.pi * f
+    got = np.polyval(k["num"], s) / np.polyval(k["den"], s)
+    want = np.polyval(num, s) / np.polyval(den, s)
+    assert np.abs(20 * np.log10(np.abs(got / want))).max() < 1.0
+    assert (tmp_path / "K.png").stat().st_size > 10_000 and "poles 4.0" in text
+
+
+def test_frf_of_a_ride_on_the_road_says_the_coil_does_not_move_the_saddle(rides, capsys):
+    code, _, err = mrs(capsys, "identify", "frf", rides / "rides" / "ride-0002.bin", "--out", rides / "K.json")
+    assert code == 2 and "the road, not the coil, moves the saddle" in err and len(err.splitlines()) == 1
