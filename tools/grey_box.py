@@ -23,6 +23,11 @@ From a log to the model's inputs:
   integrals' small errors flipping the damper's Bouc-Wen hysteresis (on the plant's own
   axle accelerations, noise-free: VAF 95.9 % unfiltered, 99.4 % at 10 Hz).
 
+The sensors' sensitivities (each part within ±5 %) are fitted beside the parameters,
+relative to the saddle's: the front and rear axles' scale the inputs, the bars' its
+output. Left in, a 2 % error of an axle's made a 2 % error of the strut's travel — a
+small difference of two large motions — and biased the spring rate by tens of per cent.
+
 A fit reports each parameter with a 95 % confidence interval from the Jacobian at the
 solution (s²·(JᵀJ)⁻¹; the residuals are not white, so read it as a lower bound), and
 refuses — rather than return numbers — when the data cannot identify a parameter: its
@@ -53,6 +58,7 @@ INPUT_HZ = 50.0
 SCORE_LOW_HZ = 1.0
 STEP_S = 5e-4                    # the plant's integration step
 IDENTIFIABLE = 0.25
+GAIN_SPAN = 0.1
 MIN_SCORED = 2000
 CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
 
@@ -193,10 +199,12 @@ class Model:
         return (BIKE_SCHEMA if name in BIKE_SCHEMA else DAMPER_SCHEMA)[name]
 
 
-def simulate(rows, data):
+def simulate(rows, data, gains=None):
     """The model's saddle and bars accelerations (as the sensors read them, scored form)
     for each parameter row, every segment: a list of (N, T−1, 2) arrays matching
-    segment.saddle[1:] and segment.bars[1:]."""
+    segment.saddle[1:] and segment.bars[1:]. ``gains`` (N, 3): the front axle's, rear
+    axle's and bars' sensors' sensitivities relative to the saddle's (1 by default)."""
+    gains = np.ones((len(rows), 3)) if gains is None else np.asarray(gains, dtype=float)
     fs = data.rate_hz
     sub = max(1, int(round(1 / fs / STEP_S)))
     h = 1 / fs / sub
@@ -211,7 +219,8 @@ def simulate(rows, data):
         for (z, v), zs, vs in ((seg.front, L.RF, L.RFD), (seg.rear, L.RR, L.RRD)):
             U[:, zs] = np.interp(tg, t, z)
             U[:, vs] = np.interp(tg, t, v)
-        a = driven.saddle(starts, rows, U, seg.volts[:-1], sub, h)
+        a = driven.saddle(starts, rows, U, seg.volts[:-1], sub, h, 1.0 / gains[:, :2])
+        a[:, :, 1] *= gains[:, 2:3]
         out.append(_scoring(signal.lfilter([alpha], [1, -(1 - alpha)], a, axis=1), fs, axis=1))
     return out
 
@@ -220,17 +229,17 @@ def _measured(seg):
     return np.stack((seg.saddle[1:], seg.bars[1:]), axis=-1)[seg.scored]
 
 
-def residuals(rows, data, sims=None):
+def residuals(rows, data, gains=None):
     """(N, scored, 2) model minus measurement, saddle and bars, on the scored records."""
-    sims = simulate(rows, data) if sims is None else sims
+    sims = simulate(rows, data, gains)
     return np.concatenate([sim[:, seg.scored] - _measured(seg) for sim, seg in zip(sims, data.segments)],
                           axis=1)
 
 
-def vaf(rows, data):
+def vaf(rows, data, gains=None):
     """Variance accounted for (%) of the saddle's acceleration, per row."""
     y = np.concatenate([seg.saddle[1:][seg.scored] for seg in data.segments])
-    r = residuals(rows, data)[:, :, 0]
+    r = residuals(rows, data, gains)[:, :, 0]
     return 100.0 * (1.0 - r.var(axis=1) / y.var())
 
 
@@ -245,6 +254,7 @@ class Fit:
     rms: float
     evaluations: int
     vaf_fit: float
+    gains: np.ndarray          # front axle, rear axle, bars sensors against the saddle's
 
 
 def fit(model, data, bounds=None):
@@ -267,36 +277,45 @@ def fit(model, data, bounds=None):
             raise UserError(f"--bound {name}={b[0]:g}:{b[1]:g}: it must stay positive")
         lo[i], hi[i] = b
     scale = start.copy()
+    n_free = len(start)
     count = [0]
 
     def rows(thetas):
-        return np.array([model.row(th * scale) for th in thetas])
+        return np.array([model.row(th[:n_free] * scale) for th in thetas])
+
+    def run(thetas):
+        thetas = np.asarray(thetas)
+        return residuals(rows(thetas), data, thetas[:, n_free:]).reshape(len(thetas), -1)
 
     def fun(th):
         count[0] += 1
-        return residuals(rows([th]), data)[0].ravel()
+        return run([th])[0]
 
     def jac(th):
         step = 1e-4 * np.maximum(np.abs(th), 1.0)
-        thetas = [th] + [th + step[i] * np.eye(len(th))[i] for i in range(len(th))]
-        r = residuals(rows(thetas), data).reshape(len(thetas), -1)
+        r = run([th] + [th + step[i] * np.eye(len(th))[i] for i in range(len(th))])
         return ((r[1:] - r[0]) / step[:, None]).T
 
     tlo, thi = lo / scale, hi / scale
     tlo, thi = np.minimum(tlo, thi), np.maximum(tlo, thi)
-    res = optimize.least_squares(fun, np.ones(len(start)), jac=jac, bounds=(tlo, thi),
+    # the sensors' sensitivities relative to the saddle's, nuisance parameters: each part
+    # is within ±5 % (MXA2312A), so one relative to another within ±10 %
+    tlo = np.concatenate((tlo, [1 - GAIN_SPAN] * 3))
+    thi = np.concatenate((thi, [1 + GAIN_SPAN] * 3))
+    res = optimize.least_squares(fun, np.ones(n_free + 3), jac=jac, bounds=(tlo, thi),
                                  method="trf", x_scale="jac", xtol=1e-8, ftol=1e-10)
     J = jac(res.x)
     m, n = J.shape
     s2 = float(res.fun @ res.fun) / max(1, m - n)
     sv = np.linalg.svd(J, compute_uv=False)
-    value = res.x * scale
+    value = res.x[:n_free] * scale
+    gains = res.x[n_free:]
     if sv[-1] <= 1e-9 * sv[0]:
         raise UserError("the data cannot identify " + ", ".join(model.free) + ": the saddle's "
                         "acceleration does not depend on them independently (no excitation, "
                         "or a parameter the axle inputs hide)")
     cov = s2 * np.linalg.inv(J.T @ J)
-    ci = 1.96 * np.sqrt(np.diag(cov)) * np.abs(scale)
+    ci = 1.96 * np.sqrt(np.diag(cov))[:n_free] * np.abs(scale)
     weak = [f"{name} (±{c / abs(v):.0%})" for name, v, c in zip(model.free, value, ci)
             if c > IDENTIFIABLE * abs(v)]
     if weak:
@@ -304,7 +323,7 @@ def fit(model, data, bounds=None):
                         f"than {IDENTIFIABLE:.0%} of the value (excite the suspension: ride, and "
                         "the identify strategy on the coil)")
     return Fit(list(model.free), start, value, ci, lo, hi, float(np.sqrt(res.fun @ res.fun / m)),
-               count[0], float(vaf(rows([res.x]), data)[0]))
+               count[0], float(vaf(rows([res.x]), data, [gains])[0]), gains)
 
 
 def at_bounds(fit):

@@ -190,7 +190,7 @@ def grey(args):
     fit = grey_box.fit(model, data, bounds)
     check = grey_box.data_of([held]) if held is not None else None
     row = np.array([model.row(fit.value)])
-    vaf_held = float(grey_box.vaf(row, check)[0]) if check is not None else None
+    vaf_held = float(grey_box.vaf(row, check, [fit.gains])[0]) if check is not None else None
     source = f"identified from {', '.join(names)} (mrs identify grey)"
     written = write_files(out, bike, model, fit, source)
     report(out, fit, data, names, held_name, vaf_held, check, row)
@@ -234,6 +234,9 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
              "| parameter | start | identified | 95 % interval | bounds |", "|---|---:|---:|---:|---:|"]
     for n, s, v, c, lo, hi in zip(fit.names, fit.start, fit.value, fit.ci95, fit.lower, fit.upper):
         lines.append(f"| {n} | {s:.6g} | {v:.6g} | ±{c:.3g} ({c / abs(v):.1%}) | {lo:.6g} .. {hi:.6g} |")
+    g = fit.gains
+    lines += ["", f"Sensor sensitivities against the saddle's, fitted beside them (each MXA2312A is "
+              f"within ±5 %): front axle {g[0]:.3f}, rear axle {g[1]:.3f}, bars {g[2]:.3f}."]
     for name in grey_box.at_bounds(fit):
         lines.append(f"\n**{name} ended on a bound**: the optimum lies beyond it, or the data "
                      "cannot tell it from another free parameter.")
@@ -246,12 +249,12 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
         out.with_suffix(".md").write_text("\n".join(lines))
     except OSError as e:
         raise UserError(f"{out.with_suffix('.md')}: cannot write ({e.strerror})") from None
-    plot(out.with_suffix(".png"), check or data, row, "held-out ride" if check else "fitted rides")
+    plot(out.with_suffix(".png"), check or data, row, fit.gains, "held-out ride" if check else "fitted rides")
 
 
-def plot(path, data, row, label):
+def plot(path, data, row, gains, label):
     seg = max(data.segments, key=lambda s: s.scored.sum())
-    sim = grey_box.simulate(row, grey_box.Data(data.rate_hz, [seg], len(seg.saddle), 0))[0][0, :, 0]
+    sim = grey_box.simulate(row, grey_box.Data(data.rate_hz, [seg], len(seg.saddle), 0), [gains])[0][0, :, 0]
     t = seg.t0 + np.arange(1, len(seg.saddle)) / data.rate_hz
     n = min(len(t), int(4 * data.rate_hz))
     start = int(np.argmax(seg.scored))

@@ -54,14 +54,16 @@ steps = integrator.stepper(evaluate, relative_velocity)
 
 
 @parallel_kernel
-def _saddle(S0, P, U, cmd, sub, h, out):
+def _saddle(S0, P, U, scale, cmd, sub, h, out):
     ticks = cmd.shape[0]
     for j in numba.prange(S0.shape[0]):
         s = S0[j].copy()
         Uj = U.copy()
         for i in range(U.shape[0]):
-            Uj[i, RF] += s[Z2]
-            Uj[i, RR] += s[Z3]
+            Uj[i, RF] = scale[j, 0] * U[i, RF] + s[Z2]
+            Uj[i, RFD] = scale[j, 0] * U[i, RFD]
+            Uj[i, RR] = scale[j, 1] * U[i, RR] + s[Z3]
+            Uj[i, RRD] = scale[j, 1] * U[i, RRD]
         work = np.empty((5, NSTATE))
         inp = np.empty(NINPUT)
         obs = np.empty(NOUTPUT)
@@ -73,14 +75,16 @@ def _saddle(S0, P, U, cmd, sub, h, out):
             out[j, k, 1] = obs[O_ACC_BARS]
 
 
-def saddle(S0, P, U, cmd, substeps, h):
+def saddle(S0, P, U, cmd, substeps, h, scale=None):
     """The saddle's and the bars' accelerations (N, T, 2) after each of T ticks for N bikes (rows of the
     start states S0 and parameters P) on the inputs U (T·substeps + 1, NINPUT), sampled
     on the step grid, with the driver command cmd (T,) volts held over each tick. U's
     axle positions are deviations from each bike's start (S0's, where its tyres put
-    them at rest), its velocities absolute."""
+    them at rest), its velocities absolute; ``scale`` (N, 2) multiplies each bike's
+    front and rear axle inputs (a sensor's gain taken out), 1 by default."""
     out = np.empty((S0.shape[0], len(cmd), 2))
+    scale = np.ones((S0.shape[0], 2)) if scale is None else scale
     _saddle(np.ascontiguousarray(S0, dtype=float), np.ascontiguousarray(P, dtype=float),
-            np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(cmd, dtype=float),
-            substeps, h, out)
+            np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(scale, dtype=float),
+            np.ascontiguousarray(cmd, dtype=float), substeps, h, out)
     return out
