@@ -6,30 +6,34 @@ that is Q14 (a1 of a resonant pole pair reaches ±2, which Q15 cannot hold):
 
 Samples int16, each product int32, the sum an int32 accumulator (declared: checking mode
 proves on a trace that it never leaves int32 — ``mrs design shape`` runs its worst-case
-input through this code), rounded half up and saturated to int16: the next section's
-input and this one's state. Coefficients as ``scipy.signal`` gives a section (b0, b1, b2,
-1, a1, a2), each times 2^14, rounded.
+input through this code), shifted down and saturated to int16: the next section's input
+and this one's state. The bits shifted out are kept and added to the next sum (fraction
+saving, first-order error feedback): the rounding error then reaches the output through
+(1 − z⁻¹)/A(z) instead of 1/A(z), whose gain near a pole pair of a few Hz at a 1 kHz tick
+(A(1) ≈ 0.001) would otherwise make the error hundreds of steps. Coefficients as
+``scipy.signal`` gives a section (b0, b1, b2, 1, a1, a2), each times 2^14, rounded.
 """
 from firmware.fixed import i16, i32, sat16
 
 Q = 14
-HALF = 1 << (Q - 1)
+FRACTION = (1 << Q) - 1
 
 
 class Biquad:
-    __slots__ = ("b0", "b1", "b2", "a1", "a2", "x1", "x2", "y1", "y2")
+    __slots__ = ("b0", "b1", "b2", "a1", "a2", "x1", "x2", "y1", "y2", "frac")
 
     def __init__(self, b0, b1, b2, a1, a2):
         self.b0, self.b1, self.b2, self.a1, self.a2 = b0, b1, b2, a1, a2
-        self.x1 = self.x2 = self.y1 = self.y2 = 0
+        self.x1 = self.x2 = self.y1 = self.y2 = self.frac = 0
 
     def step(self, x):
-        acc = i32(self.b0 * i16(x))
+        acc = i32(self.b0 * i16(x) + self.frac)
         acc = i32(acc + self.b1 * self.x1)
         acc = i32(acc + self.b2 * self.x2)
         acc = i32(acc - self.a1 * self.y1)
         acc = i32(acc - self.a2 * self.y2)
-        y = sat16((acc + HALF) >> Q)
+        y = sat16(acc >> Q)
+        self.frac = acc & FRACTION if y == acc >> Q else 0
         self.x2, self.x1 = self.x1, x
         self.y2, self.y1 = self.y1, y
         return y

@@ -1,0 +1,78 @@
+"""``mrs design shape`` on a known K(s): the C it writes meets the |T| bound it was asked
+for in the band, in float and in Q14 — checked here independently, from the written
+parameter file with scipy — and imports into a board; bad input is one line, exit 2."""
+import json
+import tomllib
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from tools import cli
+
+W = 2 * np.pi * 4.0
+K = {"num": [30.0 * W, 0.0], "den": [1.0, 2 * 0.25 * W, W * W]}
+FS = 1e9 / 1_000_434
+
+
+def mrs(capsys, *args):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    here = tmp_path_factory.mktemp("design")
+    (here / "K.json").write_text(json.dumps(K))
+    assert cli.main([str(a) for a in ("design", "shape", here / "K.json", "--band", "2-6", "--target", "-10",
+                                      "--out", here / "shaped.toml")]) == 0
+    return here
+
+
+def rejection(values, f):
+    """|T| of the written C(z) (Q14 and sh_gain) with K discretised by ZOH at the tick rate."""
+    sos = np.array([[values[f"sh{k}_{c}"] for c in ("b0", "b1", "b2")] + [2 ** 14] +
+                    [values[f"sh{k}_{c}"] for c in ("a1", "a2")] for k in (1, 2, 3)], float) / 2 ** 14
+    _, hc = signal.sosfreqz(sos, worN=f, fs=FS)
+    kz = signal.cont2discrete((K["num"], K["den"]), 1 / FS, method="zoh")
+    _, hk = signal.freqz(np.ravel(kz[0]), kz[1], worN=f, fs=FS)
+    return np.abs(1 / (1 + hk * hc * values["sh_gain"] / 1000))
+
+
+def test_the_written_controller_meets_its_bound_in_q14(designed):
+    values = tomllib.loads((designed / "shaped.toml").read_text())
+    assert values["strategy"] == "shaped"
+    band = np.linspace(2, 6, 80)
+    assert 20 * np.log10(rejection(values, band).max()) <= -10
+    wide = np.logspace(-1, np.log10(400), 400)
+    assert 20 * np.log10(rejection(values, wide).max()) <= 6.5       # --peak 6 and Q14 0.5 dB
+    text = (designed / "shaped.md").read_text()
+    assert "| 2-6 Hz |" in text and (designed / "shaped.png").stat().st_size > 10_000
+
+
+def test_the_parameters_import_into_a_board(designed, capsys):
+    from tools import recording
+    board = designed / "board"
+    board.mkdir()
+    (board / "userblock.bin").write_bytes(recording.user_block(1, "passive-soft"))
+    code, _, err = mrs(capsys, "param", "import", designed / "shaped.toml", "--board-dir", board, "--yes")
+    assert code == 0, err
+    code, out, _ = mrs(capsys, "param", "get", "strategy", "sh1_a1", "--board-dir", board)
+    values = tomllib.loads((designed / "shaped.toml").read_text())
+    assert code == 0 and "shaped" in out and str(values["sh1_a1"]) in out
+
+
+@pytest.mark.parametrize("model, extra, says", [
+    ("missing.json", (), "cannot read"),
+    ("bad.json", (), "not a K(s)"),
+    ("K.json", ("--band", "6-2"), "0 < F1 < F2"),
+    ("K.json", ("--band", "2-6:x"), "weight"),
+    ("K.json", ("--band", "2-6", "--target", "-60"), "not reached"),
+    ("K.json", ("--band", "2-6", "--sections", "4"), "--sections 4"),
+])
+def test_bad_input_is_one_line_and_exit_2(designed, capsys, model, extra, says):
+    (designed / "bad.json").write_text("{\"num\": [1]}")
+    args = extra if any(a == "--band" for a in extra) else ("--band", "2-6") + tuple(extra)
+    code, _, err = mrs(capsys, "design", "shape", designed / model, *args, "--out", designed / "x.toml")
+    assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err

@@ -1,0 +1,175 @@
+"""``mrs design``: controllers designed on an identified model, as parameter files for
+``mrs param import`` (or a board folder, or ``mrs deploy`` with them saved).
+
+    mrs design shape K.json --band F1-F2[:W] [--band ...] [--peak DB] [--target DB]
+                     [--sections N] [--bias MA] --out PARAMS.toml
+
+(seed §4.3, eq 18; ``tools.shaping``): C(s) minimising the weighted worst |T| = |1/(1+K·C)|
+over the bands, |T| ≤ --peak dB everywhere (default 6; Q14's rounding may add up to 0.5
+dB, more is refused), and with --target every band's |T| at most that in Q14; realised as the ``shaped``
+strategy's Q14 biquads at the tick rate and checked (stability of C(z) and of the loop,
+|T| in float and Q14, int32 headroom in the firmware's checking mode). Also writes
+PARAMS.md and PARAMS.png (|T| designed, discretised, quantised, with the bands).
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+
+from firmware import fixed
+from firmware.control import shaped
+from firmware.params import BY_NAME
+from tools import figures, shaping
+from tools.errors import UserError
+from tools.identify import parse_band
+
+TICK_HZ = 1e9 / 1_000_434          # Timer B's period at 1 kHz (the bench's board)
+
+
+def register(sub):
+    p = sub.add_parser("design", help="design a controller on an identified model",
+                       description="Design a controller on an identified model.")
+    how = p.add_subparsers(dest="method", required=True, metavar="METHOD")
+    s = how.add_parser("shape", help="frequency-response shaping of T = 1/(1+KC) (seed §4.3)",
+                       description=__doc__.splitlines()[0])
+    s.add_argument("model", metavar="K.json", help="K(s) from mrs identify frf")
+    s.add_argument("--band", action="append", required=True, metavar="F1-F2[:W]",
+                   help="a band (Hz) where |T| is to be small, with a weight (default 1)")
+    s.add_argument("--peak", type=float, default=6.0, metavar="DB", help="|T| bound everywhere (default 6 dB)")
+    s.add_argument("--target", type=float, metavar="DB",
+                   help="|T| wanted in every band: refuse a design that does not reach it in Q14")
+    s.add_argument("--sections", type=int, default=2, metavar="N",
+                   help=f"second-order sections of C (1 to {shaped.SECTIONS}, default 2)")
+    s.add_argument("--bias", type=int, default=500, metavar="MA", help="sh_bias_ma (default 500)")
+    s.add_argument("--out", required=True, metavar="PARAMS.toml")
+    s.set_defaults(run=shape)
+
+
+def load_k(path):
+    try:
+        doc = json.loads(Path(path).read_text())
+        num, den = np.array(doc["num"], float), np.array(doc["den"], float)
+    except OSError as e:
+        raise UserError(f"{path}: cannot read ({e.strerror})") from None
+    except (ValueError, KeyError, TypeError):
+        raise UserError(f"{path}: not a K(s) from mrs identify frf (num, den)") from None
+    if len(den) < 2 or not np.all(np.isfinite(num)) or not np.all(np.isfinite(den)) or len(num) > len(den):
+        raise UserError(f"{path}: K(s) must be proper with finite coefficients")
+    if np.any(np.roots(den).real >= 0):
+        raise UserError(f"{path}: K(s) has poles in the right half plane")
+    return num, den
+
+
+def parse_bands(texts):
+    bands = []
+    for text in texts:
+        span, colon, weight = text.partition(":")
+        lo, hi = parse_band(span)
+        try:
+            w = float(weight) if colon else 1.0
+        except ValueError:
+            raise UserError(f"--band {text}: the weight after ':' is not a number") from None
+        if not w > 0:
+            raise UserError(f"--band {text}: the weight must be positive")
+        bands.append((lo, hi, w))
+    return bands
+
+
+def write_params(path, values, header):
+    lines = [f"# {h}" for h in header] + [""]
+    for name, value in values.items():
+        lines.append(f'{name} = "{value}"' if isinstance(value, str) else f"{name} = {value}")
+    try:
+        Path(path).write_text("\n".join(lines) + "\n")
+    except OSError as e:
+        raise UserError(f"{path}: cannot write ({e.strerror})") from None
+
+
+def shape(args):
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise UserError(f"--out {out}: a parameter file is a .toml")
+    if not 1 <= args.sections <= shaped.SECTIONS:
+        raise UserError(f"--sections {args.sections}: 1 to {shaped.SECTIONS}")
+    if not BY_NAME["sh_bias_ma"].allows(args.bias):
+        raise UserError(f"--bias {args.bias}: out of range 0 .. 2000 mA")
+    kn, kd = load_k(args.model)
+    bands = parse_bands(args.band)
+    if max(b[1] for b in bands) >= TICK_HZ / 2:
+        raise UserError(f"--band: beyond half the tick rate ({TICK_HZ / 2:.0f} Hz)")
+    found = shaping.search(kn, kd, bands, args.peak, args.sections, TICK_HZ)
+    if found is None:
+        raise UserError(f"no C(s) of {args.sections} sections keeps |T| ≤ {args.peak:g} dB with a "
+                        "stable loop: allow a higher --peak, or more sections")
+    x, achieved, peak = found
+    design = shaping.realise(x, args.sections, TICK_HZ)
+    if design is None:
+        raise UserError("the C(s) found needs more gain than sh_gain holds")
+    if not shaping.stable(kn, kd, design, TICK_HZ):
+        raise UserError("quantised to Q14 the loop is unstable: fewer sections or wider bands")
+    try:
+        saturations = shaping.headroom(design)
+    except fixed.WidthError as e:
+        raise UserError(f"the Q14 cascade overflows int32 on a worst-case input ({e})") from None
+    rows = []
+    for lo, hi, _ in bands:
+        f = np.logspace(np.log10(lo), np.log10(hi), 60)
+        rows.append((lo, hi, 20 * np.log10(shaping.rejection(kn, kd, *shaping.controller(x, args.sections), f,
+                                                             0.5 / TICK_HZ).max()),
+                     20 * np.log10(shaping.discrete_rejection(kn, kd, design, f, TICK_HZ, quantised=False).max()),
+                     20 * np.log10(shaping.discrete_rejection(kn, kd, design, f, TICK_HZ).max())))
+    wide = np.logspace(np.log10(shaping.GRID[0]), np.log10(TICK_HZ / 2.01), 600)
+    peak = 20 * np.log10(shaping.discrete_rejection(kn, kd, design, wide, TICK_HZ).max())
+    if peak > args.peak + shaping.QUANT_DB:
+        raise UserError(f"quantised to Q14 at the tick rate |T| peaks at {peak:.1f} dB, above --peak "
+                        f"{args.peak:g}: fewer sections or a lower gain")
+    worst = max(q for *_, q in rows)
+    if args.target is not None and worst > args.target:
+        raise UserError(f"--target {args.target:g} dB not reached: |T| reaches {worst:.1f} dB in a band "
+                        "(in Q14); more sections, narrower bands or a higher --peak")
+    values = {"strategy": "shaped", "sh_bias_ma": args.bias, "sh_gain": design.sh_gain / 10}
+    for names, coeffs in zip(shaped.NAMES, design.coefficients):
+        values.update(zip(names, coeffs))
+    write_params(out, values, [f"mrs design shape {args.model}: C(z) for the shaped strategy",
+                               "bands: " + ", ".join(f"{lo:g}-{hi:g} Hz (weight {w:g})" for lo, hi, w in bands)])
+    linear = shaping.linear_range(design)
+    report(out, args, rows, peak, design, saturations, linear, kn, kd, bands)
+    for lo, hi, cont, disc, q in rows:
+        print(f"|T| in {lo:g}-{hi:g} Hz: at most {cont:.1f} dB designed, {disc:.1f} dB at the tick "
+              f"rate, {q:.1f} dB in Q14")
+    print(f"|T| peak {peak:.1f} dB (Q14, tick rate); sh_gain {design.sh_gain / 10:.1f} mA per m/s²; C(z) stable, the loop "
+          f"stable in Q14; no int32 overflow on the worst-case inputs; the sections stay linear up to {linear:.1f} m/s²")
+    print(f"written {out}, {out.with_suffix('.md')}, {out.with_suffix('.png')}")
+    return 0
+
+
+def report(out, args, rows, peak, design, saturations, linear, kn, kd, bands):
+    lines = [f"# Shaped controller for {args.model}", "",
+             f"{args.sections} section(s), |T| ≤ {args.peak:g} dB everywhere (Q14 at the tick rate: "
+             f"{peak:.2f} dB).", "",
+             "| band | designed | at the tick rate | Q14 |", "|---|---:|---:|---:|"]
+    lines += [f"| {lo:g}-{hi:g} Hz | {c:.2f} dB | {d:.2f} dB | {q:.2f} dB |" for lo, hi, c, d, q in rows]
+    lines += ["", f"sh_gain {design.sh_gain / 10:.1f} mA per m/s²; coefficients (Q14): "
+              + "; ".join(str(c) for c in design.coefficients) + ".", "",
+              f"Checking mode on the worst-case input at 170 m/s²: no int32 overflow; {saturations} "
+              f"section outputs saturated int16 (by design); linear up to {linear:.1f} m/s².", "",
+              f"![|T|]({out.with_suffix('.png').name})", ""]
+    try:
+        out.with_suffix(".md").write_text("\n".join(lines))
+    except OSError as e:
+        raise UserError(f"{out.with_suffix('.md')}: cannot write ({e.strerror})") from None
+    f = np.logspace(-1, np.log10(TICK_HZ / 2.2), 300)
+    fig, ax = figures.subplots(figsize=(8, 4))
+    ax.semilogx(f, 20 * np.log10(shaping.discrete_rejection(kn, kd, design, f, TICK_HZ, quantised=False)),
+                lw=1.5, label="C(z) at the tick rate")
+    ax.semilogx(f, 20 * np.log10(shaping.discrete_rejection(kn, kd, design, f, TICK_HZ)), "--", lw=1.2,
+                label="C(z) in Q14")
+    for lo, hi, _ in bands:
+        ax.axvspan(lo, hi, color="0.9", zorder=0)
+    ax.axhline(args.peak, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("|T| = |1/(1+KC)| (dB)")
+    ax.legend()
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    figures.save(fig, out.with_suffix(".png"))
