@@ -10,8 +10,17 @@ dB, more is refused), and with --target every band's |T| at most that in Q14; re
 strategy's Q14 biquads at the tick rate and checked (stability of C(z) and of the loop,
 |T| in float and Q14, int32 headroom in the firmware's checking mode). Also writes
 PARAMS.md and PARAMS.png (|T| designed, discretised, quantised, with the bands).
+
+    mrs design lqr FILE.toml [--effort MA] --out PARAMS.toml
+
+(seed §4.2; ``tools.lqr``): the bike file's model linearised at rest, the LQR on the
+Wk-weighted saddle acceleration, projected onto the four signals of the
+``clipped-optimal`` strategy, its RMS demand on an ISO C road at 5 m/s ``--effort`` mA
+(default 100: for g-zero, on the bench's six ISO C and D roads, 50 mA gave −3.9 %, 100 mA
+−4.6 % and 200 mA +2.8 % mean Wk RMS against passive-soft).
 """
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +52,39 @@ def register(sub):
     s.add_argument("--bias", type=int, default=500, metavar="MA", help="sh_bias_ma (default 500)")
     s.add_argument("--out", required=True, metavar="PARAMS.toml")
     s.set_defaults(run=shape)
+    q = how.add_parser("lqr", help="LQR on the model, as clipped-optimal gains (seed §4.2)",
+                       description="An LQR on the bike file's linearised model, realised as "
+                                   "the clipped-optimal strategy's gains.")
+    q.add_argument("bike", metavar="FILE.toml", help="a bike file (mrs identify grey writes one) or a name")
+    q.add_argument("--effort", type=float, default=100.0, metavar="MA",
+                   help="RMS current demand on the reference road (default 100 mA)")
+    q.add_argument("--out", required=True, metavar="PARAMS.toml")
+    q.set_defaults(run=lqr_command)
+
+
+def lqr_command(args):
+    from emulator.plant.params import load_bike
+    from tools import lqr
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise UserError(f"--out {out}: a parameter file is a .toml")
+    if not 10 <= args.effort <= 1000:
+        raise UserError(f"--effort {args.effort}: 10 to 1000 mA")
+    bike = load_bike(args.bike)
+    d = lqr.design(bike, args.effort)
+    values = {"strategy": "clipped-optimal"}
+    for name, raw in d.gains.items():
+        values[name] = raw * 10 ** BY_NAME[name].scale_exp if BY_NAME[name].scale_exp else raw
+    write_params(out, values, [f"mrs design lqr {args.bike}: the LQR on the Wk-weighted saddle acceleration "
+                               f"as clipped-optimal gains", f"rho {d.rho:.3g}; demand {d.demand_rms_ma:.0f} mA "
+                               f"RMS on ISO C at 5 m/s; the four signals carry {d.fit_r2:.0%} of it"])
+    for name in d.clipped:
+        print(f"mrs design: warning: {name} met its bound in the parameter table", file=sys.stderr)
+    print(", ".join(f"{n} {v}" for n, v in values.items() if n != "strategy"))
+    print(f"rho {d.rho:.3g}: demand {d.demand_rms_ma:.0f} mA RMS on ISO C at 5 m/s, {d.fit_r2:.0%} of it "
+          f"carried by the four signals the board estimates")
+    print(f"written {out}")
+    return 0
 
 
 def load_k(path):

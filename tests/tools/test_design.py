@@ -76,3 +76,43 @@ def test_bad_input_is_one_line_and_exit_2(designed, capsys, model, extra, says):
     args = extra if any(a == "--band" for a in extra) else ("--band", "2-6") + tuple(extra)
     code, _, err = mrs(capsys, "design", "shape", designed / model, *args, "--out", designed / "x.toml")
     assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_lqr_is_optimal_and_stabilising():
+    """Against the Lyapunov equation: the closed loop is stable and its cost
+    trace(P_K) grows for any perturbation of K (a Riccati solution's property)."""
+    from scipy import linalg
+    from emulator.plant.params import load_bike
+    from tools import lqr
+    lin = lqr.linearise(load_bike("g-zero"))
+    A, B, C, D = lqr.weighted(lin)
+    rho = 1e-4
+    K = lqr.gain(lin, rho)
+    Acl = A - np.outer(B, K)
+    assert np.linalg.eigvals(Acl).real.max() < 0
+
+    def cost(k):
+        acl = A - np.outer(B, k)
+        if np.linalg.eigvals(acl).real.max() >= 0:
+            return np.inf
+        ck = C - D * k                                  # a_w = (C − D·K)·x
+        Q = np.outer(ck, ck) + rho * np.outer(k, k)
+        return np.trace(linalg.solve_continuous_lyapunov(acl.T, -Q))
+
+    base = cost(K)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        assert cost(K * (1 + 0.05 * rng.standard_normal(len(K)))) > base
+
+
+def test_design_lqr_writes_clipped_optimal_gains(tmp_path, capsys):
+    code, out, err = mrs(capsys, "design", "lqr", "g-zero", "--out", tmp_path / "lqr.toml")
+    assert code == 0, err
+    values = tomllib.loads((tmp_path / "lqr.toml").read_text())
+    assert values["strategy"] == "clipped-optimal"
+    assert values["co_v_saddle"] > 0 and set(values) == {"strategy", "co_v_saddle", "co_v_rel",
+                                                         "co_a_saddle", "co_a_rear"}
+    code, _, err = mrs(capsys, "design", "lqr", "g-zero", "--effort", "5000", "--out", tmp_path / "x.toml")
+    assert code == 2 and "--effort" in err
+    code, _, err = mrs(capsys, "design", "lqr", tmp_path / "nope.toml", "--out", tmp_path / "x.toml")
+    assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1
