@@ -1,6 +1,7 @@
 """The firmware's parameter table (PROTOCOL.md §5): one row per tunable, with its type,
 bounds, default, unit and scaling (physical = raw · 10^scale_exp unit), and the record
-that keeps them in the user block power-fail safe: two copies, each with a CRC-32.
+that keeps them in the user block power-fail safe: two copies, each with a CRC-32 and a
+save count, so that the newer of two whole copies wins.
 """
 import binascii
 import struct
@@ -83,8 +84,9 @@ TABLE = (
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}
 
-MAGIC = 0x4D525031          # "MRP1"
-RECORD = struct.Struct("<II" + "i" * len(TABLE))   # magic, crc, values
+MAGIC_V1 = 0x4D525031       # "MRP1": magic, crc, values (older firmware)
+MAGIC = 0x4D525032          # "MRP2": magic, crc, save count, values; crc over count and values
+RECORD = struct.Struct("<III" + "i" * len(TABLE))
 COPY_OFFSETS = (0, 512)     # two copies in the user block
 
 
@@ -100,6 +102,7 @@ class Params:
     def __init__(self):
         self.values = {p.name: p.default for p in TABLE}
         self.version = 0
+        self.saves = 0              # the save count of the record loaded or last written
 
     def __getitem__(self, name):
         return self.values[name]
@@ -122,45 +125,53 @@ class Params:
         self.version += 1
 
     def _record(self):
-        body = struct.pack("<" + "i" * len(TABLE), *(self.values[p.name] for p in TABLE))
-        return RECORD.pack(MAGIC, binascii.crc32(body), *(self.values[p.name] for p in TABLE))
+        body = struct.pack("<I" + "i" * len(TABLE), self.saves, *(self.values[p.name] for p in TABLE))
+        return struct.pack("<II", MAGIC, binascii.crc32(body)) + body
 
     def save(self, nvm):
         """Write both copies, a damaged one first: a power cut during either write then
         leaves a whole one. (Written in a fixed order, a cut that tore the second copy,
-        and one later that tore the first, lost the parameters: the fault campaign.)"""
+        and one later that tore the first, lost the parameters: the fault campaign.) The
+        record's save count is one more than either copy's: a cut that left the copy
+        written first whole, the other one old, loads the new values."""
+        copies = [_copy(nvm, off) for off in COPY_OFFSETS]
+        self.saves = max([self.saves] + [c[0] for c in copies if c is not None]) + 1
         rec = self._record()
-        damaged = [off for off in COPY_OFFSETS if _copy(nvm, off) is None]
+        damaged = [off for off, c in zip(COPY_OFFSETS, copies) if c is None]
         for off in damaged + [off for off in COPY_OFFSETS if off not in damaged]:
             nvm.write(off, rec)
 
     def load(self, nvm):
-        """Take the first copy whose CRC holds; False (defaults kept) when neither does.
-        Rows are only ever appended to the table, so the record of an older firmware (its
-        first n rows) loads too, the newer rows at their defaults: an update keeps the
-        rider's settings."""
-        for off in COPY_OFFSETS:
-            vals = _copy(nvm, off)
-            if vals is not None:
-                self.defaults()
-                self.values.update((p.name, v) for p, v in zip(TABLE, vals))
-                self.version += 1
-                return True
-        return False
+        """Take the whole copy (its CRC holds) with the higher save count; False (defaults
+        kept) when neither is whole. Rows are only ever appended to the table, so the
+        record of an older firmware (its first n rows, or the MRP1 record without a save
+        count) loads too, the newer rows at their defaults: an update keeps the rider's
+        settings."""
+        copies = [c for c in (_copy(nvm, off) for off in COPY_OFFSETS) if c is not None]
+        if not copies:
+            return False
+        saves, vals = max(copies, key=lambda c: c[0])     # the first of equals
+        self.defaults()
+        self.values.update((p.name, v) for p, v in zip(TABLE, vals))
+        self.saves = saves
+        self.version += 1
+        return True
 
 
 def _copy(nvm, off):
-    """The values of the copy at ``off`` (the first n rows of the table), or None when its
-    magic, CRC or a value's bounds do not hold."""
+    """(save count, the values: the table's first n rows) of the copy at ``off``, or None
+    when its magic, CRC or a value's bounds do not hold. An MRP1 record counts 0."""
     raw = nvm.read(off, RECORD.size)
     magic, crc = struct.unpack_from("<II", raw)
-    if magic != MAGIC:
+    if magic not in (MAGIC, MAGIC_V1):
         return None
+    head = 4 if magic == MAGIC else 0               # the save count, under the CRC
     for n in range(len(TABLE), 0, -1):
-        body = raw[8:8 + 4 * n]
+        body = raw[8:8 + head + 4 * n]
         if crc != binascii.crc32(body):
             continue
-        vals = struct.unpack("<" + "i" * n, body)
+        saves = struct.unpack_from("<I", body)[0] if head else 0
+        vals = struct.unpack_from("<" + "i" * n, body, head)
         if all(p.allows(v) for p, v in zip(TABLE, vals)):
-            return vals
+            return saves, vals
     return None

@@ -6,7 +6,7 @@ import pytest
 
 import hal
 from firmware import calibration
-from firmware.params import BY_NAME, COPY_OFFSETS, MAGIC, TABLE, OutOfRange, Params
+from firmware.params import BY_NAME, COPY_OFFSETS, MAGIC, MAGIC_V1, TABLE, OutOfRange, Params
 from firmware.safety import (CONFIRM_TICKS, FAULT_IMPLAUSIBLE, FAULT_RAILED, FAULT_STUCK,
                              STUCK_TICKS, CoilLimiter, SensorMonitor)
 
@@ -89,13 +89,33 @@ def test_params_bounds_and_two_copy_record():
     assert not r.load(nvm) and r["strategy"] == BY_NAME["strategy"].default
 
 
+def test_the_newer_of_two_whole_copies_wins():
+    """A cut after the copy written first (here the second: the first was damaged) left
+    it whole with the new values, the other whole with the old: the save count decides."""
+    nvm = RamNvm()
+    p = Params()
+    p.set("sky_gain", 800)
+    p.save(nvm)
+    old = nvm.read(COPY_OFFSETS[0], 512)
+    p.set("sky_gain", 900)
+    p.save(nvm)
+    nvm.write(COPY_OFFSETS[0], old)                # as if the cut came before its write
+    q = Params()
+    assert q.load(nvm) and q["sky_gain"] == 900
+    nvm.write(COPY_OFFSETS[1], old)
+    assert Params().load(nvm) and Params().load(nvm) is True
+    r = Params()
+    r.load(nvm)
+    assert r["sky_gain"] == 800
+
+
 def test_a_record_of_an_older_table_keeps_its_values():
     """An older firmware's record: the magic, a CRC-32 over its 16 values, the values."""
     old = [p.default for p in TABLE[:16]]
     old[2] = 150                                   # soft_ma, tuned by the rider
     body = struct.pack("<16i", *old)
     nvm = RamNvm()
-    nvm.write(COPY_OFFSETS[0], struct.pack("<II", MAGIC, zlib.crc32(body)) + body)
+    nvm.write(COPY_OFFSETS[0], struct.pack("<II", MAGIC_V1, zlib.crc32(body)) + body)
     q = Params()
     assert q.load(nvm) and q["soft_ma"] == 150
     assert q["co_v_saddle"] == BY_NAME["co_v_saddle"].default
@@ -168,7 +188,7 @@ def test_a_record_whose_crc_holds_but_a_value_is_out_of_range_is_not_loaded():
     vals = [p[row.name] for row in TABLE]
     i = TABLE.index(BY_NAME["sky_gain"])
     vals[i] = BY_NAME["sky_gain"].max + 1
-    body = struct.pack("<" + "i" * len(vals), *vals)
+    body = struct.pack("<I" + "i" * len(vals), 7, *vals)        # a save count, the values
     for off in COPY_OFFSETS:
         nvm.write(off, struct.pack("<II", MAGIC, zlib.crc32(body)) + body)
     fresh = Params()
@@ -217,13 +237,18 @@ def test_a_save_writes_a_damaged_copy_first_so_two_cuts_in_turn_leave_a_whole_on
     save()
     second = (COPY_OFFSETS if record == "params" else calibration.NVM_OFFSETS)[1]
     nvm.data[second + 9] ^= 0x40                       # the second copy damaged
+    first = (COPY_OFFSETS if record == "params" else calibration.NVM_OFFSETS)[0]
+    good = bytes(nvm.data[first:first + 512])
     p.set("sky_gain", 900)
     offsets = [6] * 8
     nvm.cut = True
     with pytest.raises(RuntimeError):
         save()
+    assert bytes(nvm.data[first:first + 512]) == good  # the good copy was not the one written
     if record == "params":
+        # the torn half reached past sky_gain, the only value that changed: that copy holds
+        # the new record whole, and its save count is the higher
         q = Params()
-        assert q.load(nvm) and q["sky_gain"] == 800
+        assert q.load(nvm) and q["sky_gain"] == 900
     else:
         assert calibration.load(nvm) == [5] * 8
