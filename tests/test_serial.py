@@ -82,7 +82,8 @@ def test_agent_run_is_bit_identical_to_in_process(emulator, strategy):
     ref_metrics, ref_writes = in_process(name, strategy, seed, duration)
     assert len(writes) == 1000 and writes == ref_writes
     assert metrics == ref_metrics
-    assert len(set(writes)) > 1 or strategy.startswith("passive")
+    constant = strategy.startswith("passive") or strategy == "shaped"   # sh_gain 0 at its default
+    assert (len(set(writes)) == 1) == constant
 
 
 def test_noisy_line_changes_nothing_and_executes_nothing_twice(emulator):

@@ -22,7 +22,8 @@ def register(sub):
     p.add_argument("--scenario", nargs="+", metavar="NAME", help="scenarios (default: all)")
     p.add_argument("--road", metavar="FILE.csv", help="a road file (header x_m,z_m) to ride")
     p.add_argument("--speed", type=float, metavar="M/S", help="speed on --road")
-    p.add_argument("--strategy", nargs="+", metavar="NAME", help="strategies (default: all)")
+    p.add_argument("--strategy", nargs="+", metavar="NAME",
+                   help="strategies (default: all but identify and shaped)")
     p.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration")
     p.add_argument("--seed", type=int, default=1, help="board seed: sensor units and noise (default 1)")
     bikes.add_argument(p)

@@ -74,7 +74,8 @@ def lqr_command(args):
     d = lqr.design(bike, args.effort)
     values = {"strategy": "clipped-optimal"}
     for name, raw in d.gains.items():
-        values[name] = raw * 10 ** BY_NAME[name].scale_exp if BY_NAME[name].scale_exp else raw
+        exp = BY_NAME[name].scale_exp
+        values[name] = round(raw * 10 ** exp, -exp) if exp else raw
     write_params(out, values, [f"mrs design lqr {args.bike}: the LQR on the Wk-weighted saddle acceleration "
                                f"as clipped-optimal gains", f"rho {d.rho:.3g}; demand {d.demand_rms_ma:.0f} mA "
                                f"RMS on ISO C at 5 m/s; the four signals carry {d.fit_r2:.0%} of it"])

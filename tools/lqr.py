@@ -145,10 +145,12 @@ def closed_loop(lin, K, road):
     E = np.vstack((lin.E, np.zeros((A.shape[0] - len(MECH), 4))))   # the road moves the axles only
     Acl = A - np.outer(B, K)
     sysd = signal.cont2discrete((Acl, E, np.eye(len(A)), np.zeros((len(A), 4))), 1 / FS, method="zoh")
-    x = np.zeros((len(road), len(A)))
     Ad, Ed = sysd[0], sysd[1]
-    for k in range(1, len(road)):
-        x[k] = Ad @ x[k - 1] + Ed @ road[k - 1]
+    # x[k+1] = Ad·x[k] + Ed·road[k] in the modes of Ad: one first-order filter each
+    lam, V = np.linalg.eig(Ad)
+    w = (np.linalg.inv(V) @ Ed) @ road.T
+    modes = np.array([signal.lfilter([0.0, 1.0], [1.0, -l], wi) for l, wi in zip(lam, w)])
+    x = np.real(V @ modes).T
     return x, -x @ K
 
 
@@ -191,7 +193,7 @@ def design(bike, effort_ma=400.0):
         return K, sig, d
 
     lo, hi = -12.0, 0.0                    # log10 ρ: the demand falls as ρ grows
-    for _ in range(40):
+    for _ in range(24):                    # log10 ρ to 1e-6
         mid = (lo + hi) / 2
         _, _, d = attempt(10 ** mid)
         if np.sqrt(np.mean(d ** 2)) > effort_ma:

@@ -17,6 +17,9 @@ from tools.recording import SETTLE_S, result, ride, user_block
 JSON_KEYS = ("wk_rms_saddle_ms2", "vdv_saddle", "peak_saddle_ms2", "rear_travel_max_m",
              "bottom_outs", "contact_loss_s", "tyre_load_rms_n", "bob_energy_j", "coil_energy_j")
 PASSIVE = tuple(s for s in STRATEGIES if s.startswith("passive"))
+# not in the default set: an excitation for identification rides, and a law whose
+# coefficients only ``mrs design shape`` gives (at its defaults it holds sh_bias_ma)
+BY_NAME_ONLY = ("identify", "shaped")
 
 
 def run_pair(pair):
@@ -42,11 +45,12 @@ def choose(args):
 
 
 def pick_strategies(names):
-    """The named strategies (all of them for None); an unknown name lists the valid ones."""
+    """The named strategies (for None all but BY_NAME_ONLY); an unknown name lists the
+    valid ones."""
     for s in names or ():
         if s not in STRATEGIES:
             raise UserError(f"unknown strategy '{s}'; valid: {', '.join(STRATEGIES)}")
-    return list(names or STRATEGIES)
+    return list(names or (s for s in STRATEGIES if s not in BY_NAME_ONLY))
 
 
 def check_duration(duration):

@@ -26,7 +26,7 @@ def designed(tmp_path_factory):
     here = tmp_path_factory.mktemp("design")
     (here / "K.json").write_text(json.dumps(K))
     assert cli.main([str(a) for a in ("design", "shape", here / "K.json", "--band", "2-6", "--target", "-10",
-                                      "--out", here / "shaped.toml")]) == 0
+                                      "--sections", "1", "--out", here / "shaped.toml")]) == 0
     return here
 
 
@@ -68,7 +68,7 @@ def test_the_parameters_import_into_a_board(designed, capsys):
     ("bad.json", (), "not a K(s)"),
     ("K.json", ("--band", "6-2"), "0 < F1 < F2"),
     ("K.json", ("--band", "2-6:x"), "weight"),
-    ("K.json", ("--band", "2-6", "--target", "-60"), "not reached"),
+    ("K.json", ("--band", "2-6", "--target", "-60", "--sections", "1"), "not reached"),
     ("K.json", ("--band", "2-6", "--sections", "4"), "--sections 4"),
 ])
 def test_bad_input_is_one_line_and_exit_2(designed, capsys, model, extra, says):
