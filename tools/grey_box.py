@@ -4,7 +4,8 @@ The model is the plant's own (``emulator.plant.driven``): the frame driven by th
 the wheel-axle accelerations as inputs, the saddle's acceleration as the output, the
 coil command as logged (each record's DAC code, held until the next). The chosen
 parameters are fitted by bounded nonlinear least squares — scipy's ``least_squares``,
-trust-region reflective — on the saddle's acceleration, in units of their start values.
+trust-region reflective — on the saddle's and the bars' accelerations (the seed's
+"additional measurements"), in units of their start values.
 
 From a log to the model's inputs:
 - a segment is a run of records without a gap (a corrupt page skipped) of at least
@@ -15,13 +16,15 @@ From a log to the model's inputs:
   counted (on rough roads the axle sensors saturate often);
 - the sensors' first-order response (SENSOR_HZ, the datasheet's bandwidth) is undone on
   the axles (its exact inverse at the log rate) and applied to the model's saddle;
-- in each segment the axles' accelerations are integrated twice, each integral
-  high-passed (HIGHPASS_HZ, zero phase) against the offsets' drift; the model starts at
-  its static equilibrium and its first SETTLE_S is not scored either;
-- measured and modelled saddle are compared low-passed at SCORE_HZ (zero phase): the
-  frame's modes and the comfort band lie below it, while above it the residual is the
-  integrals' small errors flipping the damper's Bouc-Wen hysteresis (on the plant's own
-  axle accelerations, noise-free: VAF 95.9 % unfiltered, 99.4 % at 10 Hz).
+- in each segment the axles' accelerations, low-passed at INPUT_HZ (what lies above it is
+  aliased at a 1 kHz log), are integrated twice, each integral high-passed (HIGHPASS_HZ,
+  zero phase) against the offsets' drift; the model starts at its static equilibrium
+  and its first SETTLE_S is not scored either;
+- measured and modelled accelerations are compared band-passed to SCORE_LOW_HZ ..
+  SCORE_HZ (zero phase): the frame's modes and the comfort band lie there, while above
+  it the residual is the integrals' small errors flipping the damper's Bouc-Wen
+  hysteresis (on the plant's own axle accelerations, noise-free: VAF 95.9 % unfiltered,
+  99.4 % below 10 Hz).
 
 The sensors' sensitivities (each part within ±5 %) are fitted beside the parameters,
 relative to the saddle's: the front and rear axles' scale the inputs, the bars' its
@@ -44,6 +47,7 @@ import hal
 from emulator.plant import driven, layout as L
 from emulator.plant.equilibrium import equilibrium
 from emulator.plant.params import BIKE_SCHEMA, DAMPER_SCHEMA, POSITIVE, vector
+from tools import ridefile
 from tools.errors import UserError
 
 G = 9.80665                      # the sensor's g (the pipeline's 9807 mm/s²)
@@ -116,18 +120,15 @@ def _spread(mask, before, after):
 
 
 def _scoring(saddle, fs, axis=-1):
-    """The saddle's acceleration as it is scored: zero-phase low-passed at SCORE_HZ."""
+    """An acceleration as it is scored: zero-phase band-passed to SCORE_LOW_HZ .. SCORE_HZ."""
     sos = signal.butter(4, (SCORE_LOW_HZ, SCORE_HZ), "bandpass", fs=fs, output="sos")
     return signal.sosfiltfilt(sos, saddle, axis=axis)
 
 
 def data_of(rides):
     """The segments of ride files (``tools.ridefile.RideFile``), all at one log rate."""
-    rates = {rf.rate_hz for rf in rides}
-    if len(rates) != 1:
-        raise UserError(f"the rides were logged at different rates ({', '.join(map(str, sorted(rates)))} Hz)")
-    decimation = round(1e9 / rides[0].period_ns / rates.pop())
-    fs = 1e9 / (rides[0].period_ns * decimation)
+    fs = ridefile.record_hz(rides)
+    decimation = round(1e9 / rides[0].period_ns / fs)
     alpha = 1.0 - np.exp(-2 * np.pi * SENSOR_HZ / fs)
     settle, guard = int(round(SETTLE_S * fs)), int(round(GUARD_S * fs))
     rest = np.array([1.0 if ch % 2 == 0 else 0.0 for ch in range(8)])

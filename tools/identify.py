@@ -104,10 +104,7 @@ def frf_command(args):
     if not args.resolution > 0:
         raise UserError(f"--resolution {args.resolution}: must be positive")
     rides = [ridefile.load(p) for p in args.rides]
-    rates = {rf.rate_hz for rf in rides}
-    if len(rates) != 1:
-        raise UserError(f"the rides were logged at different rates ({', '.join(map(str, sorted(rates)))} Hz)")
-    fs = 1e9 / (rides[0].period_ns * round(1e9 / rides[0].period_ns / rates.pop()))
+    fs = ridefile.record_hz(rides)
     if band[1] >= fs / 2:
         raise UserError(f"--band {args.band}: beyond half the log rate ({fs / 2:.0f} Hz)")
     u = np.concatenate([rf.ma / 1000.0 for rf in rides])

@@ -38,7 +38,6 @@ ISO_C_GD = 256e-6                # m³, Gd(n0) of class C (ISO 8608), n0 = 0.1 c
 N0 = 0.1
 REFERENCE_SPEED = 5.0
 FS = 1000.0
-GAINS = ("co_v_saddle", "co_v_rel", "co_a_saddle", "co_a_rear")
 
 
 @dataclass
@@ -49,7 +48,6 @@ class Linear:
     saddle: tuple                # (C (8,), D) of the saddle's acceleration
     rear_axle: tuple
     arm4: float
-    p: np.ndarray
     wheelbase: float
 
 
@@ -92,7 +90,7 @@ def linearise(bike):
     B[5] = arm4 / p[L.P_J]                 # pitch, at the rear point
     B[7] = -1.0 / p[L.P_M3]                # the rear axle
     da = B[4] + arm4 * B[5]                # the saddle sits at the rear point
-    return Linear(A, B, E, (Ca, da), (Cr, B[7]), arm4, p, bike["geometry.wheelbase_m"])
+    return Linear(A, B, E, (Ca, da), (Cr, B[7]), arm4, bike["geometry.wheelbase_m"])
 
 
 def weighted(lin):
@@ -175,7 +173,7 @@ class Design:
     clipped: list                # rows that met a bound of the table
 
 
-def design(bike, effort_ma=400.0):
+def design(bike, effort_ma=100.0):
     lin = linearise(bike)
     damper = bike_damper(bike)
     road = reference_road(lin)

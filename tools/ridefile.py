@@ -53,6 +53,11 @@ class RideFile:
         return (self.codes - self.zero) / hal.ACCEL_CODES_PER_G
 
     @property
+    def record_hz(self):
+        """The records' actual rate: Timer B's period times the decimation."""
+        return 1e9 / (self.period_ns * round(1e9 / self.period_ns / self.rate_hz))
+
+    @property
     def duration_s(self):
         return float(self.t[-1] - self.t[0] + 1 / self.rate_hz) if len(self.ticks) else 0.0
 
@@ -108,6 +113,14 @@ def _block(data, first):
     return (heads, warnings, np.concatenate(ticks) if ticks else empty,
             np.array(recs, dtype=np.int64).reshape(-1, len(ridelog.FIELDS)),
             np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32))
+
+
+def record_hz(rides):
+    """The record rate the rides share; one line when they were logged at different rates."""
+    rates = {rf.rate_hz for rf in rides}
+    if len(rates) != 1:
+        raise UserError(f"the rides were logged at different rates ({', '.join(map(str, sorted(rates)))} Hz)")
+    return rides[0].record_hz
 
 
 def load(path):

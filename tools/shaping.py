@@ -12,8 +12,8 @@ the closed loop's poles left of −``margin`` and |C| within what ``sh_gain`` ca
 (C_MAX); SLSQP from a plain gain at several loop gains and from random shapes, the best
 feasible point kept.
 
-Realisation: Tustin's transform at the tick rate, each section prewarped at its own
-pole frequency; zeros and poles paired into sections (scipy's zpk2sos); the gain taken
+Realisation: Tustin's transform at the tick rate (the bands lie far below its warping);
+zeros and poles paired into sections (scipy's zpk2sos); the gain taken
 out into ``sh_gain`` (0.1 mA per m/s²), each section scaled so that the cascade up to
 it has a unit peak gain (no node outgrows the input) with its numerator inside Q14's ±2;
 coefficients rounded to Q14.
@@ -42,9 +42,6 @@ C_MAX = BY_NAME["sh_gain"].max / 10 / 1000      # A per m/s²: the most sh_gain 
 
 @dataclass
 class Design:
-    k: float
-    zeros: np.ndarray            # rad/s, continuous
-    poles: np.ndarray
     sos: np.ndarray              # (sections, 6) discrete, gain taken out
     gain: float                  # A per m/s²: C(z) = gain · Π sos
     coefficients: list           # Q14 (b0, b1, b2, a1, a2) per section
@@ -132,8 +129,7 @@ def realise(x, sections, fs):
     """The search vector as the firmware's Q14 cascade at ``fs``; None when its gain is
     beyond what sh_gain holds."""
     cn, cd = controller(x, sections)
-    z, p, k = signal.tf2zpk(cn, cd)
-    zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
+    zd, pd, kd = signal.bilinear_zpk(*signal.tf2zpk(cn, cd), fs)
     sos = signal.zpk2sos(zd, pd, kd)
     gain = 1.0
     for j, row in enumerate(sos):
@@ -146,10 +142,10 @@ def realise(x, sections, fs):
         m = max(1.0, np.abs(row[:3]).max() / 1.99)
         row[:3] /= m
         gain *= m
-    p = BY_NAME["sh_gain"]
+    row = BY_NAME["sh_gain"]
     # what sh_gain cannot hold (or its rounding) goes into the first section's numerator
     wanted = gain * 1000 * 10
-    sh = int(np.clip(round(wanted), p.min, p.max))
+    sh = int(np.clip(round(wanted), row.min, row.max))
     if sh == 0 or np.abs(sos[0, :3]).max() * wanted / sh >= 1.99:
         return None
     sos[0, :3] *= wanted / sh
@@ -159,13 +155,18 @@ def realise(x, sections, fs):
         return None
     while len(coefficients) < shaped.SECTIONS:
         coefficients.append((1 << Q, 0, 0, 0, 0))
-    return Design(float(np.exp(x[0])), z, p, sos, gain, coefficients, sh)
+    return Design(sos, gain, coefficients, sh)
+
+
+def q14_sos(design):
+    """The cascade as its Q14 coefficients stand, in scipy's (b0, b1, b2, 1, a1, a2) rows."""
+    return np.array([[b0, b1, b2, 1 << Q, a1, a2] for b0, b1, b2, a1, a2 in design.coefficients],
+                    float) / (1 << Q)
 
 
 def quantised_response(design, f, fs):
     """C(e^{jωT}) of the Q14 coefficients and the integer gain (A per m/s²)."""
-    sos = np.array([[b0, b1, b2, 1 << Q, a1, a2] for b0, b1, b2, a1, a2 in design.coefficients], float) / (1 << Q)
-    _, h = signal.sosfreqz(sos, worN=np.asarray(f), fs=fs)
+    _, h = signal.sosfreqz(q14_sos(design), worN=np.asarray(f), fs=fs)
     return h * design.sh_gain / 10 / 1000
 
 
@@ -183,8 +184,7 @@ def discrete_rejection(kn, kd, design, f, fs, quantised=True):
 
 def stable(kn, kd, design, fs):
     """The quantised C(z)'s poles and the closed loop's (K by ZOH) inside the unit circle."""
-    sos = np.array([[b0, b1, b2, 1 << Q, a1, a2] for b0, b1, b2, a1, a2 in design.coefficients], float) / (1 << Q)
-    cz, cp, ck = signal.sos2zpk(sos)
+    cz, cp, ck = signal.sos2zpk(q14_sos(design))
     if np.any(np.abs(cp) >= 1):
         return False
     cn, cd = signal.zpk2tf(cz, cp, ck * design.sh_gain / 10 / 1000)
@@ -198,7 +198,7 @@ def linear_range(design):
     """The largest saddle acceleration (m/s²) no section's output saturates int16 for,
     whatever its waveform: 32767 input steps over the largest l1 norm of a section's
     output's impulse response."""
-    sos = np.array([[b0, b1, b2, 1 << Q, a1, a2] for b0, b1, b2, a1, a2 in design.coefficients], float) / (1 << Q)
+    sos = q14_sos(design)
     imp = np.r_[1.0, np.zeros(16383)]
     l1 = max(np.abs(signal.sosfilt(sos[:j + 1], imp)).sum() for j in range(len(sos)))
     return fixed.INT16_MAX / l1 * shaped.IN_MM / 1000
@@ -210,7 +210,7 @@ def headroom(design, full_scale_mm=170_000):
     accumulator); raises fixed.WidthError if an int32 overflows, else returns how many
     section outputs saturated int16 (by design: sat16)."""
     x_max = full_scale_mm >> shaped.IN_SHIFT
-    sos = np.array([[b0, b1, b2, 1 << Q, a1, a2] for b0, b1, b2, a1, a2 in design.coefficients], float) / (1 << Q)
+    sos = q14_sos(design)
     saturated = 0
     was = fixed.checking(True)
     try:

@@ -1,7 +1,6 @@
 """``mrs identify grey`` on rides logged through the firmware on the emulated board, the
 whole way a user goes: ``mrs run --bike --board-dir``, ``mrs param set``, ``mrs logs
 download``, ``mrs identify grey``; and its refusals, each one line and exit 2."""
-from pathlib import Path
 
 import numpy as np
 import pytest
