@@ -15,7 +15,7 @@ from firmware import control, fixed
 from firmware.control.shaped import NAMES
 from firmware.params import Params
 from firmware.sensing import Pipeline
-from test_strategies import PERIOD_NS, record
+from test_strategies import PERIOD_NS, calibrated, record
 
 # two designs of mrs design shape (K = 30ω·s/(s² + 0.5ω·s + ω²), ω = 2π·4 Hz): one band
 # 2-6 Hz with two sections; bands 1-3 and 5-9 Hz with three
@@ -29,12 +29,8 @@ DESIGNS = {
 
 @pytest.fixture(scope="module")
 def trace(tmp_path_factory):
-    from test_strategies import Calibration
-    rest = record(tmp_path_factory.mktemp("rest"), Ride(speed_ms=0.0), 0.6)
-    cal = Calibration()
-    for codes in rest[:512]:
-        cal.add(codes.tolist())
-    return cal.offsets(), record(tmp_path_factory.mktemp("road"), Ride(road=Iso8608("C", seed=8), speed_ms=5.0), 3.0)
+    road = Ride(road=Iso8608("C", seed=8), speed_ms=5.0)
+    return calibrated(tmp_path_factory), record(tmp_path_factory.mktemp("road"), road, 3.0)
 
 
 def sos_of(coefficients):

@@ -51,15 +51,19 @@ def record(folder, ride, seconds, seed=3, code=800):
     return np.array(scans)
 
 
-@pytest.fixture(scope="module")
-def traces(tmp_path_factory):
+def calibrated(tmp_path_factory):
+    """The offsets a calibration at rest gives (the bench's board, seed 3)."""
     rest = record(tmp_path_factory.mktemp("rest"), Ride(speed_ms=0.0), 0.6)
     cal = Calibration()
     for codes in rest[:512]:
         cal.add(codes.tolist())
-    offsets = cal.offsets()
-    return offsets, {name: record(tmp_path_factory.mktemp(name), ride, 2.5)
-                     for name, ride in RIDES.items()}
+    return cal.offsets()
+
+
+@pytest.fixture(scope="module")
+def traces(tmp_path_factory):
+    return calibrated(tmp_path_factory), {name: record(tmp_path_factory.mktemp(name), ride, 2.5)
+                                          for name, ride in RIDES.items()}
 
 
 def fixed_run(codes, offsets, strategy, params):

@@ -15,12 +15,6 @@ K = {"num": [30.0 * W, 0.0], "den": [1.0, 2 * 0.25 * W, W * W]}
 FS = 1e9 / 1_000_434
 
 
-def mrs(capsys, *args):
-    code = cli.main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 @pytest.fixture(scope="module")
 def designed(tmp_path_factory):
     here = tmp_path_factory.mktemp("design")
@@ -51,14 +45,14 @@ def test_the_written_controller_meets_its_bound_in_q14(designed):
     assert "| 2-6 Hz |" in text and (designed / "shaped.png").stat().st_size > 10_000
 
 
-def test_the_parameters_import_into_a_board(designed, capsys):
+def test_the_parameters_import_into_a_board(designed, mrs_here):
     from tools import recording
     board = designed / "board"
     board.mkdir()
     (board / "userblock.bin").write_bytes(recording.user_block(1, "passive-soft"))
-    code, _, err = mrs(capsys, "param", "import", designed / "shaped.toml", "--board-dir", board, "--yes")
+    code, _, err = mrs_here("param", "import", designed / "shaped.toml", "--board-dir", board, "--yes")
     assert code == 0, err
-    code, out, _ = mrs(capsys, "param", "get", "strategy", "sh1_a1", "--board-dir", board)
+    code, out, _ = mrs_here("param", "get", "strategy", "sh1_a1", "--board-dir", board)
     values = tomllib.loads((designed / "shaped.toml").read_text())
     assert code == 0 and "shaped" in out and str(values["sh1_a1"]) in out
 
@@ -71,10 +65,10 @@ def test_the_parameters_import_into_a_board(designed, capsys):
     ("K.json", ("--band", "2-6", "--target", "-60", "--sections", "1"), "not reached"),
     ("K.json", ("--band", "2-6", "--sections", "4"), "--sections 4"),
 ])
-def test_bad_input_is_one_line_and_exit_2(designed, capsys, model, extra, says):
+def test_bad_input_is_one_line_and_exit_2(designed, mrs_here, model, extra, says):
     (designed / "bad.json").write_text("{\"num\": [1]}")
     args = extra if any(a == "--band" for a in extra) else ("--band", "2-6") + tuple(extra)
-    code, _, err = mrs(capsys, "design", "shape", designed / model, *args, "--out", designed / "x.toml")
+    code, _, err = mrs_here("design", "shape", designed / model, *args, "--out", designed / "x.toml")
     assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err
 
 
@@ -105,14 +99,14 @@ def test_the_lqr_is_optimal_and_stabilising():
         assert cost(K * (1 + 0.05 * rng.standard_normal(len(K)))) > base
 
 
-def test_design_lqr_writes_clipped_optimal_gains(tmp_path, capsys):
-    code, out, err = mrs(capsys, "design", "lqr", "g-zero", "--out", tmp_path / "lqr.toml")
+def test_design_lqr_writes_clipped_optimal_gains(tmp_path, mrs_here):
+    code, out, err = mrs_here("design", "lqr", "g-zero", "--out", tmp_path / "lqr.toml")
     assert code == 0, err
     values = tomllib.loads((tmp_path / "lqr.toml").read_text())
     assert values["strategy"] == "clipped-optimal"
     assert values["co_v_saddle"] > 0 and set(values) == {"strategy", "co_v_saddle", "co_v_rel",
                                                          "co_a_saddle", "co_a_rear"}
-    code, _, err = mrs(capsys, "design", "lqr", "g-zero", "--effort", "5000", "--out", tmp_path / "x.toml")
+    code, _, err = mrs_here("design", "lqr", "g-zero", "--effort", "5000", "--out", tmp_path / "x.toml")
     assert code == 2 and "--effort" in err
-    code, _, err = mrs(capsys, "design", "lqr", tmp_path / "nope.toml", "--out", tmp_path / "x.toml")
+    code, _, err = mrs_here("design", "lqr", tmp_path / "nope.toml", "--out", tmp_path / "x.toml")
     assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1

@@ -15,12 +15,6 @@ SCALE = {"mass.sprung_kg": RNG.uniform(0.8, 0.9), "rear.wheel_rate_n_per_m": RNG
          "model.c0a": RNG.uniform(1.1, 1.25)}
 
 
-def mrs(capsys, *args):
-    code = cli.main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 @pytest.fixture(scope="module")
 def rides(tmp_path_factory):
     """A bike whose spring, mass, tyre and damper differ from g-zero's by 10-25 %: one
@@ -52,12 +46,17 @@ class Still:
         return Ride(speed_ms=0.0)
 
 
-def test_the_sprung_mass_comes_back_within_5_percent(rides, capsys):
-    out = rides / "id" / "bike.toml"
+def identified(rides, mrs_here, folder, free):
+    out = rides / folder / "bike.toml"
     out.parent.mkdir()
-    code, text, err = mrs(capsys, "identify", "grey", rides / "rides" / "ride-0002.bin",
-                          "--free", "mass.sprung_kg", "--out", out)
+    code, text, err = mrs_here("identify", "grey", rides / "rides" / "ride-0002.bin", "--free", free,
+                               "--out", out)
     assert code == 0, err
+    return out, text
+
+
+def test_the_sprung_mass_comes_back_within_5_percent(rides, mrs_here):
+    out, text = identified(rides, mrs_here, "id", "mass.sprung_kg")
     truth = SCALE["mass.sprung_kg"] * 85.0
     got = load_bike(out)["mass.sprung_kg"]
     assert abs(got / truth - 1) < 0.05 and abs(85.0 / truth - 1) > 0.1
@@ -66,12 +65,8 @@ def test_the_sprung_mass_comes_back_within_5_percent(rides, capsys):
     assert "VAF" in text
 
 
-def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, capsys):
-    out = rides / "id2" / "bike.toml"
-    out.parent.mkdir()
-    code, _, err = mrs(capsys, "identify", "grey", rides / "rides" / "ride-0002.bin",
-                       "--free", "mass.sprung_kg,model.alpha_a", "--out", out)
-    assert code == 0, err
+def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, mrs_here):
+    out, _ = identified(rides, mrs_here, "id2", "mass.sprung_kg,model.alpha_a")
     bike = load_bike(out)
     damper = bike_damper(bike)
     assert damper.path == out.with_name("bike-damper.toml")
@@ -88,23 +83,23 @@ def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, capsys
     (("rides/ride-0002.bin", "--free", "mass.sprung_kg", "--bound", "mass.sprung_kg=90"), "not NAME=LO:HI"),
     (("rides/nope.bin", "--free", "mass.sprung_kg"), "cannot read"),
 ])
-def test_bad_input_is_one_line_and_exit_2(rides, capsys, args, says):
+def test_bad_input_is_one_line_and_exit_2(rides, mrs_here, args, says):
     argv = [rides / a if a.endswith(".bin") else a for a in args]
-    code, _, err = mrs(capsys, "identify", "grey", *argv, "--out", rides / "bad.toml")
+    code, _, err = mrs_here("identify", "grey", *argv, "--out", rides / "bad.toml")
     assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err
     assert not (rides / "bad.toml").exists()
 
 
-def test_bench_rides_the_bike_it_is_given(rides, capsys):
+def test_bench_rides_the_bike_it_is_given(rides, mrs_here):
     base = ["bench", "--scenario", "bump-50", "--strategy", "passive-soft", "--json"]
-    code, ours, _ = mrs(capsys, *base, "--bike", rides / "true.toml")
-    code2, theirs, _ = mrs(capsys, *base)
+    code, ours, _ = mrs_here(*base, "--bike", rides / "true.toml")
+    code2, theirs, _ = mrs_here(*base)
     assert code == code2 == 0 and ours != theirs
-    code, _, err = mrs(capsys, *base, "--bike", rides / "nope.toml")
+    code, _, err = mrs_here(*base, "--bike", rides / "nope.toml")
     assert code == 2 and "nope.toml" in err and len(err.strip().splitlines()) == 1
 
 
-def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, capsys):
+def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, mrs_here):
     """A ride file whose saddle follows the logged current through a known second-order
     K(s) (plus sensor-like noise): mrs identify frf gives K back within 1 dB."""
     from scipy import signal
@@ -119,7 +114,7 @@ def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, capsys):
     records = [(0, 0, 4089, 0, int(z), 0, 4089, 0, int(m), 0, 12, 0) for z, m in zip(saddle, ma)]
     ride = tmp_path / "ride-0001.bin"
     ride.write_bytes(b"".join(_page_of(records)))
-    code, text, err = mrs(capsys, "identify", "frf", ride, "--order", "1/2", "--out", tmp_path / "K.json")
+    code, text, err = mrs_here("identify", "frf", ride, "--order", "1/2", "--out", tmp_path / "K.json")
     assert code == 0, err
     import json
     k = json.loads((tmp_path / "K.json").read_text())
@@ -131,6 +126,6 @@ def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, capsys):
     assert (tmp_path / "K.png").stat().st_size > 10_000 and "poles 4.0" in text
 
 
-def test_frf_of_a_ride_on_the_road_says_the_coil_does_not_move_the_saddle(rides, capsys):
-    code, _, err = mrs(capsys, "identify", "frf", rides / "rides" / "ride-0002.bin", "--out", rides / "K.json")
+def test_frf_of_a_ride_on_the_road_says_the_coil_does_not_move_the_saddle(rides, mrs_here):
+    code, _, err = mrs_here("identify", "frf", rides / "rides" / "ride-0002.bin", "--out", rides / "K.json")
     assert code == 2 and "the road, not the coil, moves the saddle" in err and len(err.splitlines()) == 1
