@@ -160,6 +160,10 @@ def run(args):
     timeout_s, retries = patience.of(args)
     results = []
     if args.hal == "serial":
+        if args.board_dir:
+            raise UserError("--board-dir is for --hal emulated (an agent's folder is mrs emulator's --board-dir)")
+        if args.bike != bikes.DEFAULT:
+            raise UserError("--bike with --hal serial: the board's bike is mrs emulator's --bike")
         if not args.port:
             raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
         try:
