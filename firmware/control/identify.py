@@ -11,10 +11,10 @@ is id_lo_hz .. id_hi_hz:
 - 0, PRBS: a maximal-length sequence of an n-bit linear feedback shift register
   (s[i+n] = s[i] xor s[i+t] ... for the taps t of a primitive polynomial
   x^n + sum x^t + 1, Xilinx XAPP052's table), each bit held ``hold`` ticks. Its power
-  falls as sinc²(f/fc) of the bit rate fc = tick_hz/hold, 3 dB down at 0.443·fc, so
-  hold = tick_hz / (2.25·id_hi_hz) keeps the band within 3 dB; n is the least for
-  which one period (2^n − 1)·hold ticks lasts 1/id_lo_hz, so that the sequence's lines
-  are no coarser than the band's low edge.
+  falls as sinc²(f/fc) of the bit rate fc = 1/(hold·T), 3 dB down at 0.443·fc, so
+  hold·T ≤ 1/(2.25·id_hi_hz) keeps the band within 3 dB (T Timer B's actual period);
+  n is the least for which one period (2^n − 1)·hold ticks lasts 1/id_lo_hz, so that
+  the sequence's lines are no coarser than the band's low edge.
 - 1, multisine: TONES sines geometrically spaced from id_lo_hz to id_hi_hz with
   Schroeder's phases −π·k(k−1)/K (a low crest factor), each of amplitude
   id_amp_ma/3, their sum clipped to ±id_amp_ma; phase accumulators of 32 bits and a
@@ -76,10 +76,11 @@ def iroot(x, n):
     return lo
 
 
-def prbs_shape(tick_hz, lo_dhz, hi_dhz):
-    """(hold ticks, register bits) for a band lo..hi in 0.1 Hz."""
-    hold = max(1, tick_hz * 40 // (9 * hi_dhz))
-    ticks_needed = tick_hz * 10 // lo_dhz
+def prbs_shape(period_ns, lo_dhz, hi_dhz):
+    """(hold ticks, register bits) for a band lo..hi in 0.1 Hz at Timer B's period: a bit
+    at most 1/(2.25·hi) long, a period at least 1/lo."""
+    hold = max(1, 40 * NS_PER_S // (9 * hi_dhz * period_ns))
+    ticks_needed = -(-10 * NS_PER_S // (lo_dhz * period_ns))
     for n in TAPS:
         if ((1 << n) - 1) * hold >= ticks_needed:
             return hold, n
@@ -98,10 +99,9 @@ class Identify:
         self.mean, self.amp = params["id_mean_ma"], params["id_amp_ma"]
         lo, hi = params["id_lo_hz"], params["id_hi_hz"]
         lo, hi = min(lo, hi), max(lo, hi)
-        tick_hz = (NS_PER_S + period_ns // 2) // period_ns
         self.left = params["id_length_s"] * NS_PER_S // period_ns or -1
         self.signal = params["id_signal"]
-        self.hold, self.bits = prbs_shape(tick_hz, lo, hi)
+        self.hold, self.bits = prbs_shape(period_ns, lo, hi)
         self.taps = TAPS[self.bits]
         self.register = (1 << self.bits) - 1          # all ones, as scipy's max_len_seq
         self.held = 0

@@ -125,12 +125,12 @@ def identify(s, p, period_s=1.000434e-3):
     firmware's taps, or the Schroeder multisine from np.sin, at mean ± amplitude."""
     from firmware.control.identify import TAPS, TONES
     n = len(s["a_saddle"])
-    tick_hz = round(1 / period_s)
     lo, hi = sorted((p["id_lo_hz"], p["id_hi_hz"]))
     amp = p["id_amp_ma"]
     if p["id_signal"] == 0:
-        hold = max(1, int(tick_hz * 40 // (9 * hi)))
-        bits = next((b for b in TAPS if (2 ** b - 1) * hold >= tick_hz * 10 // lo), max(TAPS))
+        # a bit at most 1/(2.25·hi) long, a period at least 1/lo (the band in 0.1 Hz)
+        hold = max(1, int(np.floor(40 / (9 * hi * period_s) + 1e-9)))
+        bits = next((b for b in TAPS if (2 ** b - 1) * hold * period_s >= 10 / lo - 1e-12), max(TAPS))
         seq = signal.max_len_seq(bits, taps=list(TAPS[bits]), length=n // hold + 1)[0]
         swing = np.where(np.repeat(seq, hold)[:n] == 1, amp, -amp)
     else:

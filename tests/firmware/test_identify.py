@@ -43,6 +43,19 @@ def test_every_register_is_maximal_length(bits):
     assert all(seq[:period] != seq[d:period + d] for d in range(1, period) if period % d == 0)
 
 
+@settings(max_examples=50, deadline=None)
+@given(st.integers(1, 2000), st.integers(10, 5000))
+def test_the_prbs_covers_its_band(lo, hi):
+    """What the band promises, stated as time: a bit is held no longer than 1/(2.25·f_hi)
+    (the sinc² of the bit rate 3 dB down at f_hi or beyond, unless one tick is already
+    too long), and a period lasts at least 1/f_lo (or the longest register's)."""
+    law = Identify(params(id_lo_hz=lo, id_hi_hz=hi), PERIOD_NS)
+    tick_s = PERIOD_NS * 1e-9
+    lo_hz, hi_hz = min(lo, hi) / 10, max(lo, hi) / 10
+    assert law.hold == 1 or law.hold * tick_s <= 1 / (2.25 * hi_hz)
+    assert ((1 << law.bits) - 1) * law.hold * tick_s >= 1 / lo_hz * 0.999 or law.bits == max(TAPS)
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(1, 200), st.integers(10, 5000), st.integers(0, 1000), st.integers(0, 2000))
 def test_prbs_is_scipys_sequence(lo, hi, amp, mean):
@@ -82,6 +95,7 @@ def test_power_lies_in_the_band(kind):
     else:
         assert pxx[(f >= 0.4) & (f <= 32)].sum() / pxx[f > 0].sum() > 0.95
     assert abs(x.mean() - 500) < 25 and x.min() >= 100 and x.max() <= 900
+    assert x.std() > 200                            # it swings (±400 mA), not a held mean
 
 
 def test_after_its_length_the_mean_is_held():

@@ -103,10 +103,26 @@ def test_the_newer_of_two_whole_copies_wins():
     q = Params()
     assert q.load(nvm) and q["sky_gain"] == 900
     nvm.write(COPY_OFFSETS[1], old)
-    assert Params().load(nvm) and Params().load(nvm) is True
     r = Params()
-    r.load(nvm)
-    assert r["sky_gain"] == 800
+    assert r.load(nvm) and r["sky_gain"] == 800
+
+
+def test_a_save_counts_on_from_the_copies_in_the_block():
+    """A board whose RAM knows no count (a fresh Params, as after a boot without a load)
+    still writes a count above both copies'; an MRP1 copy beside an MRP2 one loses."""
+    nvm = RamNvm()
+    p = Params()
+    for _ in range(3):
+        p.save(nvm)                                 # counts 1, 2, 3
+    q = Params()
+    q.set("sky_gain", 700)
+    q.save(nvm)
+    assert struct.unpack_from("<I", nvm.read(COPY_OFFSETS[0], 12), 8)[0] == 4
+    vals = [p[row.name] for row in TABLE]
+    body = struct.pack("<" + "i" * len(vals), *vals)
+    nvm.write(COPY_OFFSETS[1], struct.pack("<II", MAGIC_V1, zlib.crc32(body)) + body)
+    r = Params()
+    assert r.load(nvm) and r["sky_gain"] == 700
 
 
 def test_a_record_of_an_older_table_keeps_its_values():
@@ -250,5 +266,16 @@ def test_a_save_writes_a_damaged_copy_first_so_two_cuts_in_turn_leave_a_whole_on
         # the new record whole, and its save count is the higher
         q = Params()
         assert q.load(nvm) and q["sky_gain"] == 900
+        # a change in the record's second half too: the torn copy is not whole, the old loads
+        p.set("sh3_a2", 123)
+        nvm.cut = False
+        nvm.data[second + 9] ^= 0x40
+        before = Params()
+        before.load(nvm)
+        nvm.cut = True
+        with pytest.raises(RuntimeError):
+            save()
+        after = Params()
+        assert after.load(nvm) and after.values == before.values and after["sh3_a2"] == 0
     else:
         assert calibration.load(nvm) == [5] * 8

@@ -70,3 +70,32 @@ def test_shaped_follows_its_float_law_within_the_quantisation_bound(trace, desig
     inside = (want > p["soft_ma"]) & (want < p["firm_ma"])
     assert inside.mean() > 0.3                      # the law does move the current
     assert np.abs(got - want).max() <= bound, (np.abs(got - want).max(), bound)
+
+
+def test_the_current_is_bias_minus_gain_times_the_filtered_acceleration():
+    """Units, independently of the float law: pass-through sections, 1 m/s² in and
+    sh_gain 10.0 mA per m/s² give bias − 10 mA; −1 m/s², bias + 10 mA."""
+    p = Params()
+    p.set("firm_ma", 2000)
+    p.set("sh_gain", 100)                           # 0.1 mA per m/s² a unit
+    law = control.make("shaped", p, PERIOD_NS)
+    s = type("S", (), {})()
+    for a, want in ((1000, 490), (-1000, 510), (0, 500)):
+        s.a_saddle = a
+        for _ in range(3):
+            got = law.command(s)
+        assert got == want, (a, got)
+
+
+def test_a_section_saturates_at_int16_and_does_not_wrap():
+    """A section of gain ~2 on a large input: its output holds at ±32767 (sat16), never
+    wraps to the other sign, and its kept fraction does not carry the overflow."""
+    from firmware.dsp.biquad import Biquad
+    was = fixed.checking(True)
+    try:
+        q = Biquad(32767, 0, 0, 0, 0)
+        outs = [q.step(30000) for _ in range(5)] + [q.step(-30000) for _ in range(5)] + [q.step(100)]
+    finally:
+        fixed.checking(was)
+    assert outs[:5] == [32767] * 5 and outs[5:10] == [-32768] * 5
+    assert outs[10] == (32767 * 100) >> 14          # 199: no fraction left from a clipped sum

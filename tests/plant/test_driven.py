@@ -27,3 +27,25 @@ def test_driven_by_the_plants_axles_the_frame_moves_as_the_plants():
         want = obs[1:, 0, o]
         assert np.std(out[0, :, k] - want) < 0.02 * np.std(want)     # VAF > 99.96 %
         assert np.std(out[1, :, k] - want) > 0.05 * np.std(want)   # it does depend on the row
+
+
+def test_the_scale_multiplies_each_axles_inputs():
+    """Inputs divided by (1.05, 0.95) and the scale (1.05, 0.95): the same ride as the
+    inputs at scale 1; the scale swapped between the axles: another."""
+    plant = Plant()
+    ticks = 400
+    grid = np.arange(2 * ticks + 1) * plant.h
+    U = np.zeros((len(grid), L.NINPUT))
+    U[:, L.RF] = 0.01 * np.sin(2 * np.pi * 3 * grid)
+    U[:, L.RFD] = 0.01 * 2 * np.pi * 3 * np.cos(2 * np.pi * 3 * grid)
+    U[:, L.RR] = 0.008 * np.sin(2 * np.pi * 5 * grid)
+    U[:, L.RRD] = 0.008 * 2 * np.pi * 5 * np.cos(2 * np.pi * 5 * grid)
+    scaled = U.copy()
+    scaled[:, [L.RF, L.RFD]] /= 1.05
+    scaled[:, [L.RR, L.RRD]] /= 0.95
+    S0, cmd = plant.S[:1], np.full(ticks, 1.0)
+    plain = driven.saddle(S0, plant.P, U, cmd, 2, plant.h)
+    same = driven.saddle(S0, plant.P, scaled, cmd, 2, plant.h, np.array([[1.05, 0.95]]))
+    swapped = driven.saddle(S0, plant.P, scaled, cmd, 2, plant.h, np.array([[0.95, 1.05]]))
+    assert np.allclose(same, plain, rtol=1e-9, atol=1e-9)
+    assert np.abs(swapped - plain).max() > 0.01 * np.abs(plain).max()

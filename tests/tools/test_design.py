@@ -2,6 +2,7 @@
 for in the band, in float and in Q14 — checked here independently, from the written
 parameter file with scipy — and imports into a board; bad input is one line, exit 2."""
 import json
+import re
 import tomllib
 
 import numpy as np
@@ -52,9 +53,13 @@ def test_the_parameters_import_into_a_board(designed, mrs_here):
     (board / "userblock.bin").write_bytes(recording.user_block(1, "passive-soft"))
     code, _, err = mrs_here("param", "import", designed / "shaped.toml", "--board-dir", board, "--yes")
     assert code == 0, err
-    code, out, _ = mrs_here("param", "get", "strategy", "sh1_a1", "--board-dir", board)
     values = tomllib.loads((designed / "shaped.toml").read_text())
-    assert code == 0 and "shaped" in out and str(values["sh1_a1"]) in out
+    from firmware.params import Params
+    from emulator.board import UserBlock
+    saved = Params()
+    assert saved.load(UserBlock(board / "userblock.bin"))
+    assert saved["strategy"] == 12 and saved["sh_gain"] == round(values["sh_gain"] * 10)
+    assert all(saved[k] == v for k, v in values.items() if k.startswith("sh") and k != "sh_gain")
 
 
 @pytest.mark.parametrize("model, extra, says", [
@@ -70,6 +75,26 @@ def test_bad_input_is_one_line_and_exit_2(designed, mrs_here, model, extra, says
     args = extra if any(a == "--band" for a in extra) else ("--band", "2-6") + tuple(extra)
     code, _, err = mrs_here("design", "shape", designed / model, *args, "--out", designed / "x.toml")
     assert code == 2 and says in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_linear_model_is_the_hand_linearisation():
+    """lqr.linearise (the plant's rates, differentiated) against tests/plant/linear_model
+    (by hand), the damper without hysteresis or inner spring, on the mechanical states."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parents[1] / "plant"))
+    import linear_model as LM
+    from emulator.plant import layout as L
+    from emulator.plant.equilibrium import equilibrium
+    from emulator.plant.params import load_bike
+    from tools import lqr
+    lin = lqr.linearise(load_bike("g-zero"))
+    from emulator.plant.params import bike_damper, vector
+    bike = load_bike("g-zero")
+    p = vector(bike, bike_damper(bike))
+    p[L.P_ALA] = p[L.P_ALB] = p[L.P_K0] = 0.0
+    hand = LM.matrix(p, equilibrium(p))[:8, :8]
+    assert np.allclose(lin.A, hand, rtol=1e-4, atol=1e-3 * np.abs(hand).max())
 
 
 def test_the_lqr_is_optimal_and_stabilising():
@@ -102,6 +127,8 @@ def test_the_lqr_is_optimal_and_stabilising():
 def test_design_lqr_writes_clipped_optimal_gains(tmp_path, mrs_here):
     code, out, err = mrs_here("design", "lqr", "g-zero", "--out", tmp_path / "lqr.toml")
     assert code == 0, err
+    demand = float(re.search(r"demand (\d+) mA RMS", out).group(1))
+    assert abs(demand - 100) <= 5                                  # --effort's default
     values = tomllib.loads((tmp_path / "lqr.toml").read_text())
     assert values["strategy"] == "clipped-optimal"
     assert values["co_v_saddle"] > 0 and set(values) == {"strategy", "co_v_saddle", "co_v_rel",

@@ -70,7 +70,9 @@ def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, mrs_he
     bike = load_bike(out)
     damper = bike_damper(bike)
     assert damper.path == out.with_name("bike-damper.toml")
-    assert damper["model.alpha_a"] != 15000.0 and "identified from" in damper.path.read_text()
+    truth = SCALE["model.alpha_a"] * 15000.0
+    assert abs(damper["model.alpha_a"] / truth - 1) < 0.15, (damper["model.alpha_a"], truth)
+    assert "identified from" in damper.path.read_text()
 
 
 @pytest.mark.parametrize("args, says", [
@@ -123,6 +125,8 @@ def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, mrs_here):
     got = np.polyval(k["num"], s) / np.polyval(k["den"], s)
     want = np.polyval(num, s) / np.polyval(den, s)
     assert np.abs(20 * np.log10(np.abs(got / want))).max() < 1.0
+    mid = (f > 1) & (f < 25)                        # where |K| stands well above the noise
+    assert np.abs(np.degrees(np.angle(got[mid] / want[mid]))).max() < 10.0  # and its sign
     assert (tmp_path / "K.png").stat().st_size > 10_000 and "poles 4.0" in text
 
 
