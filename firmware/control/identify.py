@@ -80,7 +80,8 @@ def prbs_shape(period_ns, lo_dhz, hi_dhz):
     """(hold ticks, register bits) for a band lo..hi in 0.1 Hz at Timer B's period: a bit
     at most 1/(2.25·hi) long, a period at least 1/lo."""
     hold = max(1, 40 * NS_PER_S // (9 * hi_dhz * period_ns))
-    ticks_needed = -(-10 * NS_PER_S // (lo_dhz * period_ns))
+    per = lo_dhz * period_ns
+    ticks_needed = (10 * NS_PER_S + per - 1) // per          # rounded up, on non-negatives
     for n in TAPS:
         if ((1 << n) - 1) * hold >= ticks_needed:
             return hold, n
