@@ -144,7 +144,7 @@ def shape(args):
     if found is None:
         raise UserError(f"no C(s) of {args.sections} sections keeps |T| ≤ {args.peak:g} dB with a "
                         "stable loop: allow a higher --peak, or more sections")
-    x, achieved, peak = found
+    x = found[0]
     design = shaping.realise(x, args.sections, TICK_HZ)
     if design is None:
         raise UserError("the C(s) found needs more gain than sh_gain holds")

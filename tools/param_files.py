@@ -34,7 +34,7 @@ def replaced(text, values, strings=None):
             number, source = values[name]
             unit = re.search(r'unit\s*=\s*("(?:[^"\\]|\\.)*")', line)
             unit_part = f", unit = {unit.group(1)}" if unit else ""
-            lines[i] = (f"{key} = {{ value = {number!r}{unit_part}, "
+            lines[i] = (f"{key} = {{ value = {float(number)!r}{unit_part}, "
                         f"source = {_quote(source)} }}\n")
             left.discard(name)
         elif name in strings:
