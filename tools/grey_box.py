@@ -196,6 +196,10 @@ class Model:
     def row(self, values):
         return vector(*self.sets(values))
 
+    def limits(self, name):
+        """(min, max) of a parameter as its file gives them, or None."""
+        return self._set(name).limits.get(name)
+
     def rule(self, name):
         return (BIKE_SCHEMA if name in BIKE_SCHEMA else DAMPER_SCHEMA)[name]
 
@@ -260,7 +264,8 @@ class Fit:
 
 def fit(model, data, bounds=None):
     """Fit the free parameters; ``bounds`` {name: (lo, hi)} in physical units (default:
-    half to twice the start). UserError when the data cannot identify them."""
+    the file's min and max, else half to twice the start). UserError when the data
+    cannot identify them."""
     if data.scored < MIN_SCORED:
         raise UserError(f"{data.scored} usable samples of {data.records} (need {MIN_SCORED}): ride "
                         f"longer, or on a smoother road ({data.saturated} records had a sensor "
@@ -271,7 +276,7 @@ def fit(model, data, bounds=None):
     for i, name in enumerate(model.free):
         if start[i] == 0:
             raise UserError(f"--free {name}: its start value is 0; only non-zero values are fitted")
-        b = bounds.get(name, sorted((start[i] / 2, start[i] * 2)))
+        b = bounds.get(name) or model.limits(name) or sorted((start[i] / 2, start[i] * 2))
         if not b[0] <= start[i] <= b[1] or b[0] == b[1]:
             raise UserError(f"--bound {name}={b[0]:g}:{b[1]:g} excludes its start value {start[i]:g}")
         if model.rule(name) == POSITIVE and b[0] <= 0:

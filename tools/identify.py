@@ -9,8 +9,8 @@
 The rides are ``ride-NNNN.bin`` files (``mrs logs download``), best logged at the tick
 rate (``log_hz`` 1000) with the ``identify`` strategy exciting the coil, on a road smooth
 enough that the ±2 g axle sensors rarely clip. ``--free`` names parameters of the bike
-file (``mass.sprung_kg``) or of its damper's (``model.alpha_a``); ``--bound`` overrides
-the default bounds (half to twice the start). The last ride is held out to score the
+file (``mass.sprung_kg``) or of its damper's (``model.alpha_a``); ``--bound`` gives a
+parameter's bounds, else its file's ``min`` and ``max``, else half to twice the start. The last ride is held out to score the
 fit (VAF of the saddle's acceleration) when there are two or more and no ``--holdout``.
 
 Writes FILE.toml (the bike file with the fitted values, each ``source = "identified
@@ -51,7 +51,7 @@ def register(sub):
                    help="the parameters to fit, as section.key of the bike or damper file")
     bikes.add_argument(g)
     g.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
-                   help="bounds of a free parameter (default: half to twice its start)")
+                   help="bounds of a free parameter (default: the file's min/max, else half to twice its start)")
     g.add_argument("--holdout", metavar="RIDE.bin", help="the ride that scores the fit")
     g.add_argument("--out", required=True, metavar="FILE.toml", help="the identified bike file")
     g.set_defaults(run=grey)

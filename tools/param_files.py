@@ -1,6 +1,6 @@
 """Writing the plant's parameter files (``emulator/plant/data``): a file copied with some
-of its values replaced, each new one with its own ``source``, every other line (comments,
-units, the other sources) kept as it was, so that an identified bike reads and diffs
+of its values replaced, each new one with its own ``source`` (its unit, min and max
+kept), every other line (comments, units, the other sources) kept as it was, so that an identified bike reads and diffs
 like the file it came from. The copy is parsed and checked again before it is written.
 """
 import re
@@ -33,8 +33,10 @@ def replaced(text, values, strings=None):
         if name in values:
             number, source = values[name]
             unit = re.search(r'unit\s*=\s*("(?:[^"\\]|\\.)*")', line)
+            kept = "".join(f", {k} = {m.group(1)}" for k in ("min", "max")
+                           if (m := re.search(rf"\b{k}\s*=\s*([-+0-9.eE]+)", line)))
             unit_part = f", unit = {unit.group(1)}" if unit else ""
-            lines[i] = (f"{key} = {{ value = {float(number)!r}{unit_part}, "
+            lines[i] = (f"{key} = {{ value = {float(number)!r}{kept}{unit_part}, "
                         f"source = {_quote(source)} }}\n")
             left.discard(name)
         elif name in strings:

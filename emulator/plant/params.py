@@ -1,14 +1,16 @@
 """Parameter sets of the plant: bikes and dampers, as TOML data files.
 
 Every value is a table ``{ value = …, unit = "…", source = "…" }`` so that each number
-carries where it comes from (a datasheet, a paper, or ``estimate: …``). ``load_bike`` and
+carries where it comes from (a datasheet, a paper, or ``estimate: …``); optional ``min``
+and ``max`` say the range the value is known to lie in (the bounds ``mrs identify grey``
+fits within). ``load_bike`` and
 ``load_damper`` take a name from ``data/`` or a path, check every key against the schema
 below (present, a number, physical) and raise ``ParamError`` naming the file and the key.
 ``vector`` turns a (bike, damper) pair into the parameter row of ``layout``.
 """
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +64,7 @@ class ParamSet:
     kind: str
     text: dict
     values: dict
+    limits: dict = field(default_factory=dict)     # key → (min, max) where the file gives them
 
     def __getitem__(self, key):
         return self.values[key]
@@ -109,7 +112,7 @@ def _load(name_or_path, kind, schema, text_keys):
     doc = _read(path)
     if doc.get("kind") != kind:
         raise ParamError(f"{path}: key 'kind' must be \"{kind}\"")
-    values = {}
+    values, limits = {}, {}
     for key, rule in schema.items():
         section, field = key.split(".")
         entry = doc.get(section, {}).get(field) if isinstance(doc.get(section), dict) else None
@@ -123,6 +126,14 @@ def _load(name_or_path, kind, schema, text_keys):
         if rule == POSITIVE and v <= 0 or rule == NONNEGATIVE and v < 0:
             raise ParamError(f"{path}: key '{key}' must be {rule}, not {v}")
         values[key] = float(v)
+        lo, hi = entry.get("min", -math.inf), entry.get("max", math.inf)
+        for bound in (lo, hi):
+            if isinstance(bound, bool) or not isinstance(bound, (int, float)) or math.isnan(bound):
+                raise ParamError(f"{path}: key '{key}': min and max must be numbers, not {bound!r}")
+        if "min" in entry or "max" in entry:
+            if not lo <= v <= hi:
+                raise ParamError(f"{path}: key '{key}' = {v} lies outside its min {lo} .. max {hi}")
+            limits[key] = (float(lo), float(hi))
     text = {}
     for key in text_keys:
         section, field = key.split(".")
@@ -130,7 +141,7 @@ def _load(name_or_path, kind, schema, text_keys):
         if not isinstance(v, str):
             raise ParamError(f"{path}: missing key '{key}' (a string)")
         text[key] = v
-    return ParamSet(path.stem, path, kind, text, values)
+    return ParamSet(path.stem, path, kind, text, values, limits)
 
 
 def load_damper(name_or_path):

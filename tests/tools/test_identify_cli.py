@@ -133,3 +133,26 @@ def test_frf_of_a_known_system_logged_in_a_ride_file(tmp_path, mrs_here):
 def test_frf_of_a_ride_on_the_road_says_the_coil_does_not_move_the_saddle(rides, mrs_here):
     code, _, err = mrs_here("identify", "frf", rides / "rides" / "ride-0002.bin", "--out", rides / "K.json")
     assert code == 2 and "the road, not the coil, moves the saddle" in err and len(err.splitlines()) == 1
+
+
+def test_the_bounds_come_from_the_bike_file(rides, mrs_here):
+    """A bike file saying the sprung mass lies in 80..90 kg (the true one is below): the
+    fit stays inside, says it ended on the bound, and the file it writes keeps them; a
+    file whose value lies outside its own range is refused in one line."""
+    base = load_bike("g-zero").path.read_text()
+    ranged = base.replace('sprung_kg = { value = 85.0,', 'sprung_kg = { value = 85.0, min = 80, max = 90,')
+    assert ranged != base
+    (rides / "ranged.toml").write_text(ranged)
+    out = rides / "ranged-id.toml"
+    code, _, err = mrs_here("identify", "grey", rides / "rides" / "ride-0002.bin", "--free", "mass.sprung_kg",
+                            "--bike", rides / "ranged.toml", "--out", out)
+    assert code == 0, err
+    assert "mass.sprung_kg ended on a bound" in err
+    got = load_bike(out)
+    assert got["mass.sprung_kg"] == pytest.approx(80.0) and got.limits["mass.sprung_kg"] == (80.0, 90.0)
+    assert "| 80 .. 90 |" in out.with_suffix(".md").read_text()
+    (rides / "wrong.toml").write_text(base.replace('sprung_kg = { value = 85.0,',
+                                                   'sprung_kg = { value = 85.0, min = 90, max = 120,'))
+    code, _, err = mrs_here("identify", "grey", rides / "rides" / "ride-0002.bin", "--free", "mass.sprung_kg",
+                            "--bike", rides / "wrong.toml", "--out", out)
+    assert code == 2 and "lies outside its min 90 .. max 120" in err and len(err.strip().splitlines()) == 1
