@@ -29,6 +29,7 @@ acceleration (m/s²), H1 with its coherence, and a rational K(s) fitted over the
 K(s) and the estimate line by line; K.png is the Bode plot with the coherence beneath.
 """
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -215,9 +216,7 @@ def write_files(out, bike, model, fit, source):
         damper_path = out.with_name(out.stem + "-damper.toml")
         written.append(param_files.write(model.damper.path, damper_path, damper_values))
     if damper_values or Path(bike.text["rear.damper"]).suffix == ".toml":
-        strings["rear.damper"] = str(damper_path.resolve().relative_to(out.parent.resolve())
-                                     if damper_path.resolve().is_relative_to(out.parent.resolve())
-                                     else damper_path.resolve())
+        strings["rear.damper"] = os.path.relpath(damper_path.resolve(), out.parent.resolve())
     written.insert(0, param_files.write(bike.path, out, bike_values, strings))
     return written
 

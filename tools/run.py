@@ -108,16 +108,17 @@ def ticks(board, duration, label, progress):
 
 
 def kept_block(where, strategy, fresh):
-    """The user block to ride with in the board folder ``where``: ``fresh`` (the bench's)
-    when it has none; else None, its own kept, ``strategy`` saved in its parameters and
-    the bench's calibration only where it has none."""
-    path = where / "userblock.bin"
-    if not path.exists():
-        return fresh
+    """The user block to ride with: ``fresh()`` (the bench's, made only when needed) without
+    a board folder ``where`` or when it has none; else None, its own kept, ``strategy``
+    saved in its parameters and the bench's calibration only where it has none."""
+    path = where / "userblock.bin" if where else None
+    if path is None or not path.exists():
+        return fresh()
     nvm = UserBlock(path)
     if calibration.load(nvm) is None:
+        block = fresh()
         for at in calibration.NVM_OFFSETS:
-            nvm.write(at, fresh[at:at + calibration.RECORD.size])
+            nvm.write(at, block[at:at + calibration.RECORD.size])
     params = Params()
     params.load(nvm)
     params.set("strategy", STRATEGIES.index(strategy))
@@ -183,9 +184,7 @@ def run(args):
         where = make_folder(args.board_dir, "--board-dir") if args.board_dir else None
         for sc in chosen:
             for st in strategies:
-                block = recording.user_block(args.seed, st, bike=bike)
-                if where:
-                    block = kept_block(where, st, block)
+                block = kept_block(where, st, lambda: recording.user_block(args.seed, st, bike=bike))
                 rec = recording.ride(sc, st, args.seed, args.duration or sc.duration_s,
                                      block, bike=bike, folder=where)
                 results.append((sc.name, st, rec.indices()))
