@@ -142,8 +142,9 @@ class Client:
     @contextmanager
     def faster(self, baud):
         """The link at ``baud`` inside the block, and back to 115200 after (a board that
-        cannot switch stays where it was; when the way back fails on the line, the board
-        is looked for at 115200, then at the other rates, and set back)."""
+        cannot switch stays where it was; a switch whose answer the line lost is followed
+        to the new rate; when the way back fails on the line, the board is looked for at
+        115200, then at the other rates, and set back)."""
         switched = False
         if baud != DEFAULT_BAUD:
             try:
@@ -152,6 +153,8 @@ class Client:
                 switched = True
             except StatusError:
                 pass
+            except LinkError:
+                switched = self._followed(baud)
         try:
             yield
         finally:
@@ -168,6 +171,23 @@ class Client:
                         self._find()
                     except LinkError:
                         pass                # the next call says so, in one line
+
+    def _followed(self, baud):
+        """After a SET_BAUD to ``baud`` that was not answered: when its answer was what the
+        line lost, the board went to ``baud`` and stays there until BAUD_FALLBACK_MS pass
+        without a frame at it, deaf to the retries at ours — a host with less patience than
+        that gave up on a board that had switched. Look for it at ``baud`` (True: found,
+        switched), else at ours and the other rates (False: found, not switched); the
+        LinkError when it is at none."""
+        self.link.abandon()
+        self.port.baudrate = baud
+        try:
+            self._ping(SYNC_TIMEOUT_S, SYNC_TRIES)
+            return True
+        except LinkError:
+            self.port.baudrate = DEFAULT_BAUD
+            self._find()
+            return False
 
     def call(self, cmd, payload=b""):
         """Send one request, wait for its response; returns the response payload."""

@@ -311,3 +311,51 @@ def test_a_board_left_at_another_rate_is_deaf_at_ours_and_the_next_host_finds_it
     with Client(e.url) as second:
         assert second.call(Cmd.PING, b"found") == b"found" and second.port.baudrate == 115200
     assert [f.cmd for f in raw_ping(e.url, 115200, 203)] == [Cmd.PING]
+
+
+class LosesTheFirstSetBaudAnswer:
+    """A real port to the board that loses what comes back to the first SET_BAUD request
+    written — its answer, all of it — until the host changes its rate."""
+
+    def __init__(self, port):
+        self._port, self._decoder, self.lost = port, Decoder(), 0
+        self._dropping = self._done = False
+
+    def write(self, data):
+        if not self._done and any(f.cmd == Cmd.SET_BAUD for f in self._decoder.feed(data)):
+            self._dropping = self._done = True
+        return self._port.write(data)
+
+    def read(self, n):
+        data = self._port.read(n)
+        if self._dropping:
+            self.lost += len(data)
+            return b""
+        return data
+
+    @property
+    def baudrate(self):
+        return self._port.baudrate
+
+    @baudrate.setter
+    def baudrate(self, baud):
+        self._dropping = False
+        self._port.baudrate = baud
+
+    def __getattr__(self, name):
+        return getattr(self._port, name)
+
+
+def test_a_switch_whose_answer_was_lost_is_followed_to_the_new_rate(emulator):
+    """The board sent SET_BAUD's answer and went to 921600; the line lost the answer. The
+    host's retries at 115200 reach a board that no longer listens there, and with 0.4 s
+    of patience it gives up long before the board's 2 s fallback: it looks for the board
+    at the new rate, finds it, and the transfer runs there, then comes home."""
+    e = emulator("--mode", "app")
+    port = LosesTheFirstSetBaudAnswer(serial.serial_for_url(e.url, baudrate=115200, timeout=0.002))
+    with Client(e.url, timeout_s=0.1, retries=3, port=port) as host:
+        with host.faster(921600):
+            assert host.call(Cmd.PING, b"fast") == b"fast" and host.port.baudrate == 921600
+        assert port.lost > 0
+        assert host.call(Cmd.PING, b"home") == b"home" and host.port.baudrate == 115200
+    assert [f.cmd for f in raw_ping(e.url, 115200, 204)] == [Cmd.PING]

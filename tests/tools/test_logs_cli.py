@@ -134,7 +134,7 @@ def test_a_noisy_line_still_gives_the_exact_bytes(logged, tmp_path):
     e = Emulator(folder, "--mode", "app", "--drop", "0.01", "--corrupt", "0.01")
     try:
         p = mrs("logs", "download", "--port", e.url, "1", "--out", tmp_path / "dl",
-                "--timeout", "0.2", timeout=300)
+                "--timeout", "0.05", timeout=300)
     finally:
         e.stop()
     assert p.returncode == 0, p.stderr
