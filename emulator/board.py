@@ -27,7 +27,7 @@ from emulator.chips.dac7513 import DAC7513, word
 from emulator.chips.hd44780 import HD44780, ROW_BASE
 from emulator.chips.keypad import Keypad
 from emulator.chips.rabbit import PERCLK_HZ, TimerB, Uart, Watchdog
-from emulator.plant import integrator, layout as L
+from emulator.plant import bicycle, integrator, layout as L
 from emulator.plant.jit import kernel
 from emulator.plant.ride import Ride
 from emulator.plant.simulation import Plant, ride_inputs
@@ -49,12 +49,15 @@ NOISY_V = 0.05                  # its rms: 160 mg at 312 mV/g
 
 
 @kernel
-def _analog(S, P, chunk, k, sub, cmd, h, work, obs, sens, noise, row, codes):
+def _analog(S, P, chunk, k, sub, cmd, h, work, obs, site_v, sens, noise, row, codes):
     """The analog side of one frame, in one compiled call: the plant over the frame's
-    steps (inputs chunk[0, k·sub … (k+1)·sub]), the accelerometers, and the ADS8345's
-    single-ended results of their volts."""
+    steps (inputs chunk[0, k·sub … (k+1)·sub]), the accelerometers on the sites' mean
+    accelerations over it, and the ADS8345's single-ended results of their volts."""
+    bicycle.site_velocities(S[0], P[0], site_v[0])
     integrator.bike_tick(S[0], P[0], chunk[0, k * sub:(k + 1) * sub + 1], cmd, h, work, obs[0])
-    memsic.sense(sens, obs[0], S[0, L.PHI], P[0, L.P_G], noise[row])
+    bicycle.site_velocities(S[0], P[0], site_v[1])
+    site_v[2] = (site_v[1] - site_v[0]) / (sub * h)
+    memsic.sense(sens, site_v[2], S[0, L.PHI], P[0, L.P_G], noise[row])
     ads8345.convert(sens[memsic.VOLTS], hal.ADC_VREF_V, hal.ADC_COM_V, codes)
 
 
@@ -239,8 +242,8 @@ class EmulatedBoard:
         self.sensors = Accelerometers(self.period.seconds, seed=seed)
         self._g = self.plant.P[0, L.P_G]
         obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
-        self.sensors.settle(obs[0], self.plant.S[0, L.PHI], self._g)
-        self._volts = self.sensors.update(obs[0], self.plant.S[0, L.PHI], self._g)
+        self.sensors.settle(memsic.sites(obs[0]), self.plant.S[0, L.PHI], self._g)
+        self._volts = self.sensors.update(memsic.sites(obs[0]), self.plant.S[0, L.PHI], self._g)
         self.ads.set_inputs(self._volts)
         self.nvm = UserBlock(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
@@ -261,6 +264,7 @@ class EmulatedBoard:
         self._fault_rng = np.random.default_rng([seed, 0x464C54])
         self._entry = None
         self._work = integrator.scratch()
+        self._site_v = np.zeros((3, 4))        # the sites' velocities before and after a frame, their mean accelerations
         self._codes = np.zeros(8, dtype=np.int64)
 
     # --- time -------------------------------------------------------------------------
@@ -349,7 +353,7 @@ class EmulatedBoard:
         plant, sensors = self.plant, self.sensors
         noise, row = sensors.noise_block()
         _analog(plant.S, plant.P, self._chunk, k, plant.substeps, self.dac_chip.vout, plant.h,
-                self._work, plant.obs, sensors.sens, noise, row, self._codes)
+                self._work, plant.obs, self._site_v, sensors.sens, noise, row, self._codes)
         if self.sensor_faults:
             vin = self._volts.tolist()
             for ch, volts in self.sensor_faults.items():

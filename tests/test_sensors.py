@@ -2,19 +2,22 @@
 import numpy as np
 import pytest
 
+import hal
+from emulator.board import EmulatedBoard
 from emulator.plant import layout as L
-from emulator.sensors.memsic import Accelerometers, SensorSpec
+from emulator.plant.ride import Ride
+from emulator.plant.road import Iso8608
+from emulator.sensors.memsic import LP, Accelerometers, SensorSpec
+from firmware.app import main as firmware
 
 TICK = 1e-3
 G = 9.81
 
 
 def run(sensors, ticks, acc=0.0, phi=0.0):
-    obs = np.zeros(L.NOUTPUT)
-    obs[[L.O_ACC_FRONT_AXLE, L.O_ACC_BARS, L.O_ACC_SADDLE, L.O_ACC_REAR_AXLE]] = acc
     out = np.empty((ticks, 8))
     for k in range(ticks):
-        out[k] = sensors.update(obs, phi, G)
+        out[k] = sensors.update(np.full(4, acc), phi, G)
     return out
 
 
@@ -43,7 +46,7 @@ def test_pitch_projects_gravity_onto_the_longitudinal_axis():
 def test_thermal_lag_is_first_order_at_30_hz():
     spec = SensorSpec(offset_sigma_g=0, gain_sigma=0, noise_g_rthz=0)
     s = Accelerometers(TICK, spec=spec)
-    s.settle(np.zeros(L.NOUTPUT), 0.0, G)
+    s.settle(np.zeros(4), 0.0, G)
     step = in_g(run(s, 40, acc=G)[:, 4])                   # 1 g → 2 g on the saddle
     tau = 1 / (2 * np.pi * 30)
     k63 = np.argmax(step - 1.0 >= 1 - np.exp(-1))
@@ -53,7 +56,7 @@ def test_thermal_lag_is_first_order_at_30_hz():
 def test_noise_density():
     spec = SensorSpec(offset_sigma_g=0, gain_sigma=0)
     s = Accelerometers(TICK, seed=4, spec=spec)
-    s.settle(np.zeros(L.NOUTPUT), 0.0, G)
+    s.settle(np.zeros(4), 0.0, G)
     x = in_g(run(s, 4000)[:, 0]) - 1.0
     # white noise of density N through a first-order low-pass at fc: rms = N·√(π·fc/2)
     want = spec.noise_g_rthz * np.sqrt(np.pi * 30 / 2)
@@ -74,3 +77,28 @@ def test_saturation_and_rails():
     tight = SensorSpec(mv_per_g=1500)                       # a hotter sensor would hit the rails
     v = run(Accelerometers(TICK, seed=0, spec=tight), 200, acc=30 * G)[-1]
     assert v[0::2].max() == pytest.approx(tight.rail_high_v)
+
+
+def test_a_tick_of_readings_is_the_sites_mean_acceleration_over_it(tmp_path):
+    """The thermal element feels the whole tick: the low-pass undone, the rear axle's
+    readings — where the damper's hysteresis puts sub-millisecond transients — sum to the
+    axle's change of velocity (sampled at each tick's end instead they were 6 % rms off)."""
+    board = EmulatedBoard(tmp_path, ride=Ride(road=Iso8608("B", seed=5), speed_ms=5.0), seed=3)
+    board.boot(firmware)
+    sensors = board.sensors
+    sensors.noise_sigma = 0.0                    # from the next block of noise on
+    board.run(1.2)                               # calibration, and past the first block
+    alpha = 1.0 - np.exp(-2 * np.pi * sensors.spec.bandwidth_hz * board.period.seconds)
+    g = board.plant.P[0, L.P_G]
+    lp, phi, v = [], [], []
+    for _ in range(1000):
+        board.frame()
+        lp.append(sensors.sens[LP, hal.CH_REAR_Z])
+        phi.append(board.plant.S[0, L.PHI])
+        v.append(board.plant.S[0, L.VZ3])
+    lp, v = np.array(lp), np.array(v)
+    force = (lp[1:] - (1 - alpha) * lp[:-1]) / alpha
+    mean_acc = force * g / np.cos(phi[1:]) - g
+    dt = board.plant.substeps * board.plant.h
+    summed = v[0] + np.cumsum(mean_acc) * dt
+    assert np.abs(summed - v[1:]).max() < 1e-6 * np.abs(v).max() + 1e-9 and v.std() > 0.01

@@ -16,15 +16,19 @@ From a log to the model's inputs:
   counted (on rough roads the axle sensors saturate often);
 - the sensors' first-order response (SENSOR_HZ, the datasheet's bandwidth) is undone on
   the axles (its exact inverse at the log rate) and applied to the model's saddle;
-- in each segment the axles' accelerations, low-passed at INPUT_HZ (what lies above it is
-  aliased at a 1 kHz log), are integrated twice, each integral high-passed (HIGHPASS_HZ,
-  zero phase) against the offsets' drift; the model starts at its static equilibrium
-  and its first SETTLE_S is not scored either;
+- a sensor feels each record's mean acceleration over the record (its velocity's change:
+  ``emulator.sensors.memsic``), so in each segment the axles' velocities are the running
+  sums of their records and their positions the velocities' trapezoid integrals, each
+  high-passed (HIGHPASS_HZ, zero phase) against the offsets' drift. Nothing is low-passed:
+  the damper's Bouc-Wen hysteresis turns on the strut's velocity, and the model driven by
+  the plant's own axle motion low-passed at 50 Hz, or delayed by half a record (what the
+  trapezoid rule makes of record means), missed the spring rate by 13 % and c0 by 50 %.
+  The model starts at its static equilibrium and its first SETTLE_S is not scored;
 - measured and modelled accelerations are compared band-passed to SCORE_LOW_HZ ..
-  SCORE_HZ (zero phase): the frame's modes and the comfort band lie there, while above
-  it the residual is the integrals' small errors flipping the damper's Bouc-Wen
-  hysteresis (on the plant's own axle accelerations, noise-free: VAF 95.9 % unfiltered,
-  99.4 % below 10 Hz).
+  SCORE_HZ (zero phase): the frame's modes and the comfort band lie there, while outside
+  it the residual is the high-passed integrals' small errors (below) and what they do to
+  the damper's Bouc-Wen hysteresis (above): on the plant's own motion, noise-free, VAF
+  99.93 % unfiltered, 99.998 % in the band, at the true parameters.
 
 The sensors' sensitivities (each part within ±5 %) are fitted beside the parameters,
 relative to the saddle's: the front and rear axles' scale the inputs, the bars' its
@@ -58,7 +62,6 @@ MIN_SEGMENT_S = 2.0
 SETTLE_S = 0.5
 HIGHPASS_HZ = 0.3
 SCORE_HZ = 10.0
-INPUT_HZ = 50.0
 SCORE_LOW_HZ = 1.0
 STEP_S = 5e-4                    # the plant's integration step
 IDENTIFIABLE = 0.25
@@ -103,12 +106,10 @@ def _runs(mask):
 
 
 def _integrated(acc, fs):
-    """Velocity and position from an acceleration, each integral high-passed."""
+    """Velocity and position from the records' mean accelerations, each integral high-passed."""
     sos = signal.butter(2, HIGHPASS_HZ, "highpass", fs=fs, output="sos")
     pad = min(len(acc) - 1, int(3 * fs / HIGHPASS_HZ))
-    acc = signal.sosfiltfilt(signal.butter(4, INPUT_HZ, fs=fs, output="sos"), acc)
-    # the trapezoid rule: a running sum would lead by half a record, 5° at a 30 Hz hop
-    v = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(acc, dx=1 / fs, initial=0), padlen=pad)
+    v = signal.sosfiltfilt(sos, np.concatenate(([0.0], np.cumsum(acc[1:]) / fs)), padlen=pad)
     z = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(v, dx=1 / fs, initial=0), padlen=pad)
     return z, v
 

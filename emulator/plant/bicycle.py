@@ -40,6 +40,19 @@ def point(s, ax, az, sphi, cphi):
 
 
 @register_jitable
+def site_velocities(s, p, v):
+    """Vertical velocities into ``v`` of the four sites whose accelerations the plant
+    observes (O_ACC_FRONT_AXLE, O_ACC_BARS, O_ACC_SADDLE, O_ACC_REAR_AXLE, in that
+    order): their change over a tick is the tick's mean acceleration, exactly."""
+    sphi = np.sin(s[PHI])
+    cphi = np.cos(s[PHI])
+    v[0] = s[VZ2]
+    v[1] = point(s, p[P_F_AX], p[P_F_AZ], sphi, cphi)[1]
+    v[2] = point(s, p[P_R_AX], p[P_R_AZ], sphi, cphi)[1]
+    v[3] = s[VZ3]
+
+
+@register_jitable
 def stops(c, travel, p):
     """Bump-stop (compression beyond travel − engage) and top-out (c < 0) force, N."""
     eb = np.maximum(c - (travel - p[P_BS_ENGAGE]), 0.0)

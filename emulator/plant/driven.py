@@ -12,7 +12,8 @@ driver — the plant's own equations (``bicycle.evaluate``) and its own Strang-s
 Inputs ride in the road slots of the input vector: RF/RFD the front axle's position and
 velocity, RR/RRD the rear's (rider forces zero: a rider who pedals is a disturbance the
 model does not see). ``saddle`` runs N parameter rows over the same inputs and returns
-the saddle's acceleration after every tick, and the bars' (seed: "additional
+the saddle's mean acceleration over every tick, as the board's sensors feel it
+(``emulator.sensors.memsic``), and the bars' (seed: "additional
 measurements of the accelerations z_1, z_4, z_r could be used as additional
 information").
 """
@@ -22,8 +23,7 @@ from numba.extending import register_jitable
 
 from emulator.plant import bicycle, integrator
 from emulator.plant.jit import parallel_kernel
-from emulator.plant.layout import (NINPUT, NOUTPUT, NSTATE, O_ACC_BARS, O_ACC_SADDLE, RF, RFD,
-                                   RR, RRD, VZ2, VZ3, Z2, Z3)
+from emulator.plant.layout import NINPUT, NOUTPUT, NSTATE, RF, RFD, RR, RRD, VZ2, VZ3, Z2, Z3
 
 
 @register_jitable(inline="always")
@@ -67,16 +67,18 @@ def _saddle(S0, P, U, scale, cmd, sub, h, out):
         work = np.empty((5, NSTATE))
         inp = np.empty(NINPUT)
         obs = np.empty(NOUTPUT)
-        ds = np.empty(NSTATE)
+        before = np.empty(4)
+        after = np.empty(4)
         for k in range(ticks):
+            bicycle.site_velocities(s, P[j], before)
             steps(s, P[j], Uj[k * sub:(k + 1) * sub + 1], cmd[k], h, work, inp, obs)
-            evaluate(s, P[j], Uj[(k + 1) * sub], cmd[k], ds, obs)
-            out[j, k, 0] = obs[O_ACC_SADDLE]
-            out[j, k, 1] = obs[O_ACC_BARS]
+            bicycle.site_velocities(s, P[j], after)
+            out[j, k, 0] = (after[2] - before[2]) / (sub * h)
+            out[j, k, 1] = (after[1] - before[1]) / (sub * h)
 
 
 def saddle(S0, P, U, cmd, substeps, h, scale=None):
-    """The saddle's and the bars' accelerations (N, T, 2) after each of T ticks for N bikes (rows of the
+    """The saddle's and the bars' mean accelerations (N, T, 2) over each of T ticks for N bikes (rows of the
     start states S0 and parameters P) on the inputs U (T·substeps + 1, NINPUT), sampled
     on the step grid, with the driver command cmd (T,) volts held over each tick. U's
     axle positions are deviations from each bike's start (S0's, where its tyres put

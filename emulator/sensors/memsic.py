@@ -6,6 +6,12 @@ vertical acceleration is a and with the frame pitched nose-up by φ, the specifi
 (a + g) upwards, so  f_Z = (a + g)·cos φ,  f_X = (a + g)·sin φ  — +1 g on Z at rest, −1 g
 upside down. The unsprung sites (fork, rear axle) are taken to pitch with the frame.
 
+The thermal element responds to the motion over the whole tick, not to the instant
+the ADC samples it: its input is each site's mean acceleration over the tick (its
+velocity's change, ``bicycle.site_velocities``, divided by the tick). Sampled at the tick's
+end instead, the broadband transients of the damper's hysteresis on the 3 kg rear axle
+aliased: the samples integrated to the axle's velocity with a 6 % rms error.
+
 The chain per axis, once per control tick: white noise of density ``noise_g_rthz``
 (0.75 mg/√Hz) → the thermal sensor's first-order low-pass (~30 Hz) → per-unit gain and
 offset errors (seeded: the same seed gives the same sensors) → saturation of the sensing
@@ -46,13 +52,14 @@ C_ALPHA, C_SAT, C_V_PER_G, C_COM, C_RAIL_LO, C_RAIL_HI = range(6)
 
 
 @register_jitable
-def sense(sens, obs, phi, g, noise):
-    """Advance the 8 axes one tick from the plant's observables; volts into sens[VOLTS]."""
+def sense(sens, acc, phi, g, noise):
+    """Advance the 8 axes one tick from the four sites' mean accelerations ``acc``
+    (m/s², SITE_OUTPUTS order); volts into sens[VOLTS]."""
     c = sens[CONST]
     cz = np.cos(phi) / g
     cx = np.sin(phi) / g
     for k in range(4):
-        a = obs[SITE_OUTPUTS[k]] + g
+        a = acc[k] + g
         for axis in range(2):
             i = 2 * k + axis
             force = a * (cz if axis == 0 else cx)
@@ -63,8 +70,14 @@ def sense(sens, obs, phi, g, noise):
 
 
 @kernel
-def _update(sens, obs, phi, g, noise):
-    sense(sens, obs, phi, g, noise)
+def _update(sens, acc, phi, g, noise):
+    sense(sens, acc, phi, g, noise)
+
+
+def sites(obs):
+    """The four sites' accelerations among the plant's observables (a board at rest:
+    the instant's is the tick's mean)."""
+    return np.asarray(obs)[list(SITE_OUTPUTS)]
 
 
 class Accelerometers:
@@ -97,15 +110,15 @@ class Accelerometers:
         self._k += 1
         return self._noise, self._k - 1
 
-    def settle(self, obs, phi, g):
-        """Start the low-pass at its steady value for the present motion (a board at rest)."""
+    def settle(self, acc, phi, g):
+        """Start the low-pass at its steady value for the sites' accelerations ``acc``."""
         c, s = np.cos(phi) / g, np.sin(phi) / g
-        for k, o in enumerate(SITE_OUTPUTS):
-            self.sens[LP, 2 * k] = (obs[o] + g) * c
-            self.sens[LP, 2 * k + 1] = (obs[o] + g) * s
+        for k, a in enumerate(acc):
+            self.sens[LP, 2 * k] = (a + g) * c
+            self.sens[LP, 2 * k + 1] = (a + g) * s
 
-    def update(self, obs, phi, g):
-        """Advance one tick with the plant's observables; returns the 8 ADC input volts."""
+    def update(self, acc, phi, g):
+        """Advance one tick with the sites' mean accelerations; returns the 8 ADC input volts."""
         block, row = self.noise_block()
-        _update(self.sens, obs, phi, g, block[row])
+        _update(self.sens, np.asarray(acc, dtype=float), phi, g, block[row])
         return self.volts

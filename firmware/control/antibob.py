@@ -12,10 +12,14 @@ once when the road envelope reaches ``ROAD_STOP`` times ``bob_mg``, so a rough r
 not mistaken for pedalling (the gap between the two keeps a road envelope that hovers
 at one of them, as it decays after a jolt, from flapping the damper).
 
-On the emulated G-Zero (bench seed 1) the bob envelope holds 4.8-12 mg at 60 rpm and
-350 N, 6.1-11 at 75, 7.4-13 at 90, 10-14 at 110 and 7.1-15 standing at 70 rpm; the rear
-axle's stays below 27 mg. Standing still the sensors' noise gives 2 and 8 mg, an ISO
-8608 class B road at 3 m/s 57-80 and 250 mg.
+The firm current is reached over ONSET_MS from the skyhook's: a step to firm while the
+strut moves jolts the frame (standing at 70 rpm, anti-bob switching on as the ride's
+start died away peaked at 1.13 m/s² on the saddle, passive-soft at 0.75).
+
+On the emulated G-Zero (bench seed 1) the bob envelope holds 4.1-10 mg at 60 rpm and
+350 N, 6.1-11.7 at 75, 7.5-12.7 at 90, 10-16 at 110 and 7.1-14 standing at 70 rpm; the
+rear axle's stays below 10 mg, its sensor's noise (9 mg standing still, where the bob
+envelope reads 1.4-2.9 mg). An ISO 8608 class B road at 3 m/s gives 57-108 and 357 mg.
 """
 from firmware.control.skyhook_cont import SkyhookCont
 from firmware.dsp.first_order import HighPass, LowPass
@@ -23,6 +27,7 @@ from firmware.fixed import div_pos
 from firmware.sensing import G_MM
 
 ROAD_START, ROAD_STOP = 3, 5
+ONSET_MS = 100
 
 
 class AntiBob:
@@ -34,6 +39,8 @@ class AntiBob:
         self.env = LowPass(8)
         self.road_hp, self.road_env = HighPass(3), LowPass(8)
         self.pedalling = False
+        self.rise = max(1, self.firm * period_ns // (ONSET_MS * 1_000_000))
+        self.ma = 0
 
     def command(self, s):
         b = self.band_lp.step(self.band_hp.step(s.a_saddle))
@@ -45,4 +52,8 @@ class AntiBob:
             self.pedalling = False
         elif bob > th and road < ROAD_START * th:
             self.pedalling = True
-        return self.firm if self.pedalling else self.sky.command(s)
+        if self.pedalling:
+            self.ma = min(self.firm, self.ma + self.rise)
+        else:
+            self.ma = self.sky.command(s)
+        return self.ma

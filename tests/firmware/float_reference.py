@@ -107,17 +107,21 @@ def antibob_envelopes(s):
             "env_road": ema(np.abs(s["a_rear"] - ema(s["a_rear"], 3)), 8)}
 
 
-def antibob(s, p):
+def antibob(s, p, period_s=1.000434e-3):
     """Firm while pedalling: from the bob envelope above the threshold (the road's below
     3 times it) until the bob envelope falls below half of it or the road's reaches 5
-    times it (Schmitt triggers)."""
+    times it (Schmitt triggers); the firm current reached in a straight line over 100 ms
+    from the last skyhook command."""
     env = s if "env_bob" in s else antibob_envelopes(s)
     th = p["bob_mg"] * G / 1000
-    on, pedalling = False, np.zeros(len(env["env_bob"]), dtype=bool)
+    sky = skyhook_cont(s, p)
+    rise = p["firm_ma"] * period_s / 0.1
+    on, ma, out = False, 0.0, np.empty(len(sky))
     for k, (bob, road) in enumerate(zip(env["env_bob"], env["env_road"])):
         on = False if road >= 5 * th or bob < th / 2 else True if bob > th and road < 3 * th else on
-        pedalling[k] = on
-    return np.where(pedalling, p["firm_ma"], skyhook_cont(s, p))
+        ma = min(p["firm_ma"], ma + rise) if on else sky[k]
+        out[k] = ma
+    return out
 
 
 def identify(s, p, period_s=1.000434e-3):

@@ -1,9 +1,9 @@
 """The grey-box model's structure is the plant's: driven by the plant's own axle motion,
-the frame gives the plant's saddle and bars accelerations (only the linear
-interpolation of the axles within a tick differs)."""
+the frame gives the plant's saddle and bars mean accelerations over each tick (only the
+linear interpolation of the axles within a tick differs)."""
 import numpy as np
 
-from emulator.plant import driven, layout as L
+from emulator.plant import bicycle, driven, layout as L
 from emulator.plant.ride import Ride
 from emulator.plant.road import Iso8608
 from emulator.plant.simulation import Plant, simulate
@@ -12,7 +12,7 @@ from emulator.plant.simulation import Plant, simulate
 def test_driven_by_the_plants_axles_the_frame_moves_as_the_plants():
     plant = Plant()
     cmds = np.repeat(np.random.default_rng(1).choice([0.5, 3.0], size=300), 10)
-    t, obs, states = simulate(plant, Ride(road=Iso8608("C", seed=5), speed_ms=5.0), 2.5,
+    t, _, states = simulate(plant, Ride(road=Iso8608("C", seed=5), speed_ms=5.0), 2.5,
                               cmd=lambda k, o: cmds[k:k + 1])
     S = states[:, 0]
     ticks = len(t) - 1
@@ -23,8 +23,12 @@ def test_driven_by_the_plants_axles_the_frame_moves_as_the_plants():
     other = plant.P.copy()
     other[0, L.P_MR] *= 1.1
     out = driven.saddle(np.vstack([S[:1], S[:1]]), np.vstack([plant.P, other]), U, cmds[:ticks], 2, plant.h)
-    for k, o in enumerate((L.O_ACC_SADDLE, L.O_ACC_BARS)):
-        want = obs[1:, 0, o]
+    v = np.empty((len(S), 4))
+    for row, s in zip(v, S):
+        bicycle.site_velocities(s, plant.P[0], row)
+    mean = np.diff(v, axis=0) / (2 * plant.h)
+    for k, site in enumerate((2, 1)):                                   # saddle, bars
+        want = mean[:, site]
         assert np.std(out[0, :, k] - want) < 0.02 * np.std(want)     # VAF > 99.96 %
         assert np.std(out[1, :, k] - want) > 0.05 * np.std(want)   # it does depend on the row
 
