@@ -2,7 +2,8 @@
 (scenario, strategy) pair, ISO 2631-1 indices, a comparison table and a report with plots.
 
     mrs bench [--scenario NAME ...] [--road FILE --speed V] [--strategy NAME ...]
-              [--duration S] [--seed N] [--bike FILE.toml] [--jobs N] [--out DIR] [--json]
+              [--duration S] [--seed N] [--param NAME=VALUE …] [--bike FILE.toml] [--jobs N]
+              [--out DIR] [--json]
     mrs bench --profile [--json]
 
 The command's shell: the pairs are ridden by ``tools.suite`` (each one a
@@ -12,8 +13,8 @@ The command's shell: the pairs are ridden by ``tools.suite`` (each one a
 import json
 from pathlib import Path
 
-from tools import bikes, suite
-from tools.errors import folder
+from tools import bikes, suite, sweep_plan
+from tools.errors import UserError, folder
 
 
 def register(sub):
@@ -26,6 +27,8 @@ def register(sub):
                    help="strategies (default: all but identify and shaped)")
     p.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration")
     p.add_argument("--seed", type=int, default=1, help="board seed: sensor units and noise (default 1)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter's value in every ride's user block (physical units, as mrs param)")
     bikes.add_argument(p)
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="processes (default 1)")
     p.add_argument("--out", metavar="DIR", help="write report.md and PNG plots here")
@@ -42,8 +45,14 @@ def run(args):
     bike = bikes.of(args)
     if args.out:
         folder(args.out, "--out")
+    values = {}
+    for text in args.param:
+        axis = sweep_plan.axis(text)
+        if len(axis.raws) != 1:
+            raise UserError(f"--param {text}: the bench takes one value (mrs sweep takes more)")
+        values[axis.name] = axis.raws[0]
     results = suite.suite(chosen, strategies, args.seed, args.duration, args.jobs,
-                          progress=not args.json, bike=bike)
+                          progress=not args.json, bike=bike, values=values)
     if args.json:
         print(json.dumps({"results": [{"scenario": r.scenario, "strategy": r.strategy,
                                        "metrics": {k: r.metrics[k] for k in suite.JSON_KEYS}}

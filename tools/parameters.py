@@ -66,7 +66,7 @@ class Row:
         return raw
 
 
-def _table_rows(values):
+def table_rows(values):
     return [Row(p.id, p.name, p.type, p.scale_exp, p.min, p.max, p.default, p.unit, values[p.name])
             for p in table.TABLE]
 
@@ -84,7 +84,7 @@ class FolderParams:
         self.saved = self.params.load(self.block)
 
     def rows(self):
-        return _table_rows(self.params.values)
+        return table_rows(self.params.values)
 
     def set(self, row, raw):
         self.params.set(row.name, raw)

@@ -58,8 +58,8 @@ def check_duration(duration):
         raise UserError(f"--duration {duration} s is out of range ({SETTLE_S + 0.5} to 600)")
 
 
-def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True, bike=DEFAULT_BIKE):
-    blocks = {s: user_block(seed, s, bike=bike) for s in strategies}
+def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True, bike=DEFAULT_BIKE, values=None):
+    blocks = {s: user_block(seed, s, bike=bike, **(values or {})) for s in strategies}
     pairs = [(sc, st, seed, duration or sc.duration_s, blocks[st], bike)
              for sc in chosen for st in strategies]
     bar = tqdm(total=len(pairs), desc="bench", unit="run", disable=not progress, file=sys.stderr)
