@@ -15,6 +15,7 @@ started again with the same arguments rides only what is missing. The table
 order: strategy, scenario, seed, road shift, each swept parameter (physical units) and
 every index; ``DIR/report.md`` is ``tools.sweep_report``'s.
 """
+import json
 import sys
 from pathlib import Path
 
@@ -61,8 +62,6 @@ def _check(args):
         raise UserError(f"--index {args.index}: no such index; valid: {', '.join(KEYS)}")
     if not 1 <= args.jobs <= 64:
         raise UserError(f"--jobs {args.jobs} is out of range (1 to 64)")
-    if not args.param:
-        raise UserError("give at least one --param NAME=RANGE")
     names = [sc.name for sc in scenarios.pick(args.scenario or list(DEFAULT_SCENARIOS))]
     strategies = suite.pick_strategies(args.strategy or ["clipped-optimal"])
     suite.check_duration(args.duration)
@@ -165,6 +164,8 @@ def _optimize(args, sweep, axes, names, strategies, seed_list, out):
         raise UserError(f"--against {args.against}: unknown strategy; valid: {', '.join(STRATEGIES)}")
     if not 1 <= args.generations <= 1000 or not 1 <= args.popsize <= 100:
         raise UserError("--generations is 1 to 1000, --popsize 1 to 100")
+    if not axes:
+        raise UserError("--optimize needs at least one --param NAME=LO:HI:STEP")
     bounds = []
     for a, text in zip(axes, args.param):
         if len(a.raws) < 2 or ":" not in text:
@@ -182,6 +183,11 @@ def _optimize(args, sweep, axes, names, strategies, seed_list, out):
     ranked = sorted(dict(opt.history).items(), key=lambda cs: cs[1])
     lines += [f"| {', '.join(a.show(r) for a, r in zip(axes, c))} | {s:+.2f} % |" for c, s in ranked[:20]]
     (out / "optimize.md").write_text("\n".join(lines) + "\n")
+    (out / "optimize.json").write_text(json.dumps({
+        "index": args.index, "against": args.against, "score_pct": score,
+        "best": {a.name: float(a.show(r)) for a, r in zip(axes, best)},
+        "best_raw": {a.name: r for a, r in zip(axes, best)},
+        "candidates": [[list(c), s] for c, s in ranked]}, indent=1) + "\n")
     print(f"best: {shown}: {score:+.2f} % {args.index} against {args.against}")
-    print(f"written {out / 'optimize.md'}")
+    print(f"written {out / 'optimize.md'}, {out / 'optimize.json'}")
     return 0

@@ -149,3 +149,33 @@ def test_a_torn_last_line_of_the_journal_is_ridden_again(tmp_path):
     path = tmp_path / sweep_journal.JOURNAL
     path.write_bytes(path.read_bytes()[:-7])
     assert set(sweep_journal.Journal(tmp_path, spec).done) == {"k1"}
+
+
+def test_optimize_finds_a_gain_whose_score_the_bench_confirms_and_resumes(tmp_path, mrs_here):
+    """Differential evolution on one gain, its populations ridden as batches: the best
+    candidate's score is the bench's own figure for it (Wk RMS against passive-soft on
+    the same road and board, %), no candidate scored better, and the same command again
+    rides nothing new and finds the same."""
+    out = tmp_path / "opt"
+    args = ["sweep", "--optimize", "--param", "co_v_saddle=0:3000:1", "--scenario", "iso-c-5",
+            "--strategy", "clipped-optimal", "--seeds", "2", "--duration", "3", "--generations", "2",
+            "--popsize", "3", "--jobs", "2", "--out", out]
+    code, text, err = mrs_here(*args)
+    assert code == 0, err
+    found = json.loads((out / "optimize.json").read_text())
+    gain = found["best_raw"]["co_v_saddle"]
+    assert 0 <= gain <= 3000 and len(found["candidates"]) >= 5
+    assert found["score_pct"] == min(s for _, s in found["candidates"])
+    wk = {}
+    for strategy, extra in (("clipped-optimal", ["--param", f"co_v_saddle={gain}"]), ("passive-soft", [])):
+        code, text, err = mrs_here("bench", "--scenario", "iso-c-5", "--strategy", strategy, "--duration", "3",
+                                   "--seed", "2", *extra, "--json")
+        assert code == 0, err
+        wk[strategy] = json.loads(text)["results"][0]["metrics"]
+    want = 100 * (wk["clipped-optimal"]["wk_rms_saddle_ms2"] / wk["passive-soft"]["wk_rms_saddle_ms2"] - 1) \
+        + 50 * wk["clipped-optimal"]["bottom_outs"]
+    assert found["score_pct"] == pytest.approx(want, abs=1e-9)
+    lines = len((out / sweep_journal.JOURNAL).read_text().splitlines())
+    code, text, err = mrs_here(*args)
+    assert code == 0 and json.loads((out / "optimize.json").read_text())["best_raw"] == found["best_raw"]
+    assert len((out / sweep_journal.JOURNAL).read_text().splitlines()) == lines
