@@ -42,7 +42,7 @@ def timed(backend, plan, duration):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rides", type=int, default=24)
-    ap.add_argument("--duration", type=float, default=6.0)
+    ap.add_argument("--duration", type=float, default=8.0, help="seconds a ride (default 8: an ISO road of the bench)")
     ap.add_argument("--rounds", type=int, default=3)
     a = ap.parse_args(argv)
     plan = rides(a.rides)

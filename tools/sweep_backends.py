@@ -104,7 +104,10 @@ class Dask:
         self._distributed = distributed
         self.cluster = None
         if address == "local":
-            dask.config.set({"distributed.scheduler.allowed-failures": 0})
+            # glibc's own trim threshold: Dask's 64 KiB (against memory held by long-lived
+            # workers) made a ride 10 % slower; a ride frees what it allocates
+            dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                             "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
             self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
                                                     processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)

@@ -87,15 +87,21 @@ def test_an_interrupted_sweep_resumes_and_rides_only_what_is_missing(tmp_path, u
     assert read_table(out / "rides.parquet") == uninterrupted
 
 
-def test_a_worker_killed_under_a_ride_costs_that_ride_not_the_sweep(tmp_path, uninterrupted):
+def is_worker(pid, sweep_pid):
+    """A local pool's workers are forks of the sweep (its command line); a LocalCluster's are
+    spawned (multiprocessing's spawn_main); multiprocessing's resource tracker is neither."""
+    cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    return cmdline == Path(f"/proc/{sweep_pid}/cmdline").read_bytes() or b"spawn_main" in cmdline
+
+
+@pytest.mark.parametrize("backend", [[], ["--cluster", "local"]], ids=["local", "LocalCluster"])
+def test_a_worker_killed_under_a_ride_costs_that_ride_not_the_sweep(tmp_path, uninterrupted, backend):
     out = tmp_path / "killed"
-    p = start(*SLOW, "--jobs", "2", "--out", out)
+    p = start(*SLOW, "--jobs", "2", *backend, "--out", out)
     journaled(out, 1, p)
     children = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
-    own = Path(f"/proc/{p.pid}/cmdline").read_bytes()
-    # the pool's workers are forks of the sweep (its command line); not multiprocessing's tracker
-    workers = [c for c in children if Path(f"/proc/{c}/cmdline").read_bytes() == own]
-    assert workers
+    workers = [c for c in children if is_worker(c, p.pid)]
+    assert len(workers) == 2
     subprocess.run(["kill", "-9", workers[0]], check=True)
     text, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
