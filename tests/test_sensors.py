@@ -90,15 +90,17 @@ def test_a_tick_of_readings_is_the_sites_mean_acceleration_over_it(tmp_path):
     board.run(1.2)                               # calibration, and past the first block
     alpha = 1.0 - np.exp(-2 * np.pi * sensors.spec.bandwidth_hz * board.period.seconds)
     g = board.plant.P[0, L.P_G]
+    sites = ((hal.CH_REAR_Z, L.VZ3), (hal.CH_FRONT_Z, L.VZ2))
     lp, phi, v = [], [], []
     for _ in range(1000):
         board.frame()
-        lp.append(sensors.sens[LP, hal.CH_REAR_Z])
+        lp.append([sensors.sens[LP, ch] for ch, _ in sites])
         phi.append(board.plant.S[0, L.PHI])
-        v.append(board.plant.S[0, L.VZ3])
-    lp, v = np.array(lp), np.array(v)
+        v.append([board.plant.S[0, col] for _, col in sites])
+    lp, v, phi = np.array(lp), np.array(v), np.array(phi)[:, None]
     force = (lp[1:] - (1 - alpha) * lp[:-1]) / alpha
     mean_acc = force * g / np.cos(phi[1:]) - g
     dt = board.plant.substeps * board.plant.h
-    summed = v[0] + np.cumsum(mean_acc) * dt
-    assert np.abs(summed - v[1:]).max() < 1e-6 * np.abs(v).max() + 1e-9 and v.std() > 0.01
+    summed = v[0] + np.cumsum(mean_acc, axis=0) * dt
+    assert (np.abs(summed - v[1:]).max(axis=0) < 1e-6 * np.abs(v).max(axis=0) + 1e-9).all()
+    assert (v.std(axis=0) > 0.01).all()

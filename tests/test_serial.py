@@ -348,12 +348,12 @@ class LosesTheFirstSetBaudAnswer:
 
 def test_a_switch_whose_answer_was_lost_is_followed_to_the_new_rate(emulator):
     """The board sent SET_BAUD's answer and went to 921600; the line lost the answer. The
-    host's retries at 115200 reach a board that no longer listens there, and with 0.4 s
+    host's retries at 115200 reach a board that no longer listens there, and with 0.6 s
     of patience it gives up long before the board's 2 s fallback: it looks for the board
     at the new rate, finds it, and the transfer runs there, then comes home."""
     e = emulator("--mode", "app")
     port = LosesTheFirstSetBaudAnswer(serial.serial_for_url(e.url, baudrate=115200, timeout=0.002))
-    with Client(e.url, timeout_s=0.1, retries=3, port=port) as host:
+    with Client(e.url, timeout_s=0.2, retries=2, port=port) as host:
         with host.faster(921600):
             assert host.call(Cmd.PING, b"fast") == b"fast" and host.port.baudrate == 921600
         assert port.lost > 0

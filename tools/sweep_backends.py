@@ -106,10 +106,10 @@ class Dask:
         if address == "local":
             # glibc's own trim threshold: Dask's 64 KiB (against memory held by long-lived
             # workers) made a ride 10 % slower; a ride frees what it allocates
-            dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                             "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
-            self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
-                                                    processes=True, dashboard_address=None)
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                                  "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+                self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
+                                                        processes=True, dashboard_address=None)
             self.client = distributed.Client(self.cluster)
             self.name = f"a Dask LocalCluster of {jobs} workers"
         else:

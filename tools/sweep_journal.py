@@ -36,13 +36,14 @@ class Journal:
         self.path = self.folder / JOURNAL
         self.done = {}
         if self.path.exists():
-            with open(self.path, encoding="utf-8") as f:
-                for line in f:
-                    try:
-                        entry = json.loads(line)
-                    except ValueError:
-                        continue                        # a torn last line: ridden again
-                    self.done[entry["key"]] = entry
+            data = self.path.read_bytes()
+            whole = data[:data.rfind(b"\n") + 1]
+            if len(whole) != len(data):                 # a torn last line: ridden again,
+                with open(self.path, "r+b") as f:       # and cut so the next is not glued on
+                    f.truncate(len(whole))
+            for line in whole.decode("utf-8").splitlines():
+                entry = json.loads(line)
+                self.done[entry["key"]] = entry
         self._file = open(self.path, "a", encoding="utf-8")
 
     def add(self, key, row, tries):

@@ -115,7 +115,7 @@ def antibob(s, p, period_s=1.000434e-3):
     env = s if "env_bob" in s else antibob_envelopes(s)
     th = p["bob_mg"] * G / 1000
     sky = skyhook_cont(s, p)
-    rise = p["firm_ma"] * period_s / 0.1
+    rise = max(1, int(p["firm_ma"] * period_s / 0.1))       # whole mA a tick, as the firmware stores it
     on, ma, out = False, 0.0, np.empty(len(sky))
     for k, (bob, road) in enumerate(zip(env["env_bob"], env["env_road"])):
         on = False if road >= 5 * th or bob < th / 2 else True if bob > th and road < 3 * th else on

@@ -90,7 +90,10 @@ def test_an_interrupted_sweep_resumes_and_rides_only_what_is_missing(tmp_path, u
 def is_worker(pid, sweep_pid):
     """A local pool's workers are forks of the sweep (its command line); a LocalCluster's are
     spawned (multiprocessing's spawn_main); multiprocessing's resource tracker is neither."""
-    cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except FileNotFoundError:                  # gone since pgrep listed it
+        return False
     return cmdline == Path(f"/proc/{sweep_pid}/cmdline").read_bytes() or b"spawn_main" in cmdline
 
 
@@ -117,6 +120,7 @@ def test_the_same_arguments_or_none_on_a_sweeps_folder(tmp_path, mrs_here):
     assert mrs_here("sweep", *args)[0] == 0
     code, text, _ = mrs_here("sweep", *args)
     assert code == 0 and "2 rides on local processes; 2 already in" in text
+    assert len((out / sweep_journal.JOURNAL).read_text().splitlines()) == 2
     code, _, err = mrs_here("sweep", *args[:-2], "--seeds", "2", "--out", out)
     assert code == 2 and "holds another sweep" in err and len(err.splitlines()) == 1
 
@@ -154,7 +158,11 @@ def test_a_torn_last_line_of_the_journal_is_ridden_again(tmp_path):
     j.close()
     path = tmp_path / sweep_journal.JOURNAL
     path.write_bytes(path.read_bytes()[:-7])
-    assert set(sweep_journal.Journal(tmp_path, spec).done) == {"k1"}
+    j = sweep_journal.Journal(tmp_path, spec)
+    assert set(j.done) == {"k1"}
+    j.add("k3", {"x": 3.0}, 1)
+    j.close()
+    assert set(sweep_journal.Journal(tmp_path, spec).done) == {"k1", "k3"}
 
 
 def test_optimize_finds_a_gain_whose_score_the_bench_confirms_and_resumes(tmp_path, mrs_here):
@@ -182,6 +190,14 @@ def test_optimize_finds_a_gain_whose_score_the_bench_confirms_and_resumes(tmp_pa
         + 50 * wk["clipped-optimal"]["bottom_outs"]
     assert found["score_pct"] == pytest.approx(want, abs=1e-9)
     lines = len((out / sweep_journal.JOURNAL).read_text().splitlines())
+    assert lines == 1 + len(found["candidates"])          # passive-soft once, each candidate once
     code, text, err = mrs_here(*args)
     assert code == 0 and json.loads((out / "optimize.json").read_text())["best_raw"] == found["best_raw"]
     assert len((out / sweep_journal.JOURNAL).read_text().splitlines()) == lines
+
+
+def test_without_dask_a_cluster_is_one_line(tmp_path, mrs_here, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    code, _, err = mrs_here("sweep", "--param", "co_v_saddle=1,2", "--cluster", "local", "--out", tmp_path / "x")
+    assert code == 2 and "--cluster needs Dask: pip install 'mtb-mrs[cluster]'" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
