@@ -7,10 +7,9 @@ different co_v_saddle per ride) is ridden in this process, one after another (th
 rides' own cost), then on local processes with 1 and 2 workers and on a Dask
 LocalCluster with 1 and 2 workers (``tools.sweep_backends``, as ``mrs sweep`` rides).
 Each backend is timed from its first ride submitted to its last row back (its start —
-starting a cluster — is printed apart; a local pool is forked by every run, as each sweep
-and each generation of --optimize does), with the workers warmed by one ride first so
-that the numba kernels' load is not counted, in ``--rounds`` interleaved rounds (the
-machine is shared: medians). Printed: rides/s, the ratio
+forking the pool, starting the cluster — and one warm-up ride per worker, so that the
+numba kernels' load is not counted, are printed apart), in ``--rounds`` interleaved
+rounds (the machine is shared: medians). Printed: rides/s, the ratio
 of 2 workers to 1 (goal ≥ 1.8), of the cluster to local processes (goal within 10 %),
 and the scheduling overhead per ride: a 1-worker backend's time per ride less the
 in-process time per ride.

@@ -9,7 +9,7 @@ pure Python wheels beside numpy.
 ``run`` yields ``(ride, row, tries)`` as rides finish (row None: it failed). A ride
 whose worker died under it is ridden once more; lost a second time it is reported
 failed and the sweep goes on. On local processes one death breaks the pool, so every
-ride in flight then is ridden again (each counts as retried); a LocalCluster is told to
+ride in flight then (up to two a worker) is ridden again, each counted; a LocalCluster is told to
 give up on a task at its first worker lost (``allowed-failures`` 0) so that it is
 counted here; a remote scheduler applies its own setting, and a ride it retried by
 itself is not seen.
@@ -43,18 +43,21 @@ class Local:
 
     def __init__(self, jobs):
         self.jobs = jobs
+        self._pool = None                    # forked at the first ride, kept for the next batches
 
     def run(self, rides, duration, bike):
         pending = deque(rides)
         tries = {}
-        pool = self._pool()
         in_flight = {}
         try:
             while pending or in_flight:
-                while pending and len(in_flight) < self.jobs:
+                if self._pool is None:
+                    self._pool = ProcessPoolExecutor(self.jobs, initializer=_ignore_interrupts)
+                # two a worker: the next ride waits in the pool's queue, not on this loop
+                while pending and len(in_flight) < 2 * self.jobs:
                     ride = pending.popleft()
                     tries[ride.key] = tries.get(ride.key, 0) + 1
-                    in_flight[pool.submit(ride_row, (ride, duration, bike))] = ride
+                    in_flight[self._pool.submit(ride_row, (ride, duration, bike))] = ride
                 done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
                 broken = False
                 for future in done:
@@ -75,16 +78,15 @@ class Local:
                         else:
                             yield ride, None, tries[ride.key]
                     in_flight = {}
-                    pool.shutdown(wait=True, cancel_futures=True)
-                    pool = self._pool()
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
-
-    def _pool(self):
-        return ProcessPoolExecutor(self.jobs, initializer=_ignore_interrupts)
+                    self.close()
+        except BaseException:
+            self.close()                     # an interrupt: the rides in flight are not waited for
+            raise
 
     def close(self):
-        pass
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
 
 
 def _ignore_interrupts():

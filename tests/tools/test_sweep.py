@@ -109,7 +109,7 @@ def test_a_worker_killed_under_a_ride_costs_that_ride_not_the_sweep(tmp_path, un
     text, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     retried = int(re.search(r"(\d+) ridden again after their worker died", text)[1])
-    assert 1 <= retried <= 2 and "0 failed" in text
+    assert 1 <= retried <= 4 and "0 failed" in text         # in flight: up to two a worker
     assert f"{retried} ridden again after their worker died" in (out / "report.md").read_text()
     assert read_table(out / "rides.parquet") == uninterrupted
 
