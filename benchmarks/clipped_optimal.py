@@ -28,8 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from firmware.params import BY_NAME  # noqa: E402
-from tools import cli  # noqa: E402
+from tools import cli, sweep_plan  # noqa: E402
 from tools.sweep_journal import read_table  # noqa: E402
 
 ROADS = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
@@ -61,7 +60,8 @@ def main(argv=None):
           "--seeds", a.board_seeds, "--road-seed-shift", TRAIN_SEED_SHIFT, "--generations", a.generations,
           "--popsize", a.popsize, *backend, "--out", out / "tune")
     found = json.loads((out / "tune" / "optimize.json").read_text())["best"]
-    defaults = {name: round(BY_NAME[name].default * 10.0 ** BY_NAME[name].scale_exp, 6) for name in RANGES}
+    rows = {r.name: r for r in sweep_plan.rows()}
+    defaults = {name: float(rows[name].show(rows[name].default)) for name in RANGES}
     laws = {"passive-soft": ("passive-soft", {}), "skyhook-cont": ("skyhook-cont", {}),
             "default gains": ("clipped-optimal", defaults), "gains found": ("clipped-optimal", found)}
     print(f"\ngains found on boards {a.board_seeds}: {found}; the firmware's defaults: {defaults}")

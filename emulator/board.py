@@ -242,8 +242,9 @@ class EmulatedBoard:
         self.sensors = Accelerometers(self.period.seconds, seed=seed)
         self._g = self.plant.P[0, L.P_G]
         obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
-        self.sensors.settle(memsic.sites(obs[0]), self.plant.S[0, L.PHI], self._g)
-        self._volts = self.sensors.update(memsic.sites(obs[0]), self.plant.S[0, L.PHI], self._g)
+        at_rest = memsic.sites(obs[0])
+        self.sensors.settle(at_rest, self.plant.S[0, L.PHI], self._g)
+        self._volts = self.sensors.update(at_rest, self.plant.S[0, L.PHI], self._g)
         self.ads.set_inputs(self._volts)
         self.nvm = UserBlock(folder / "userblock.bin")
         self.adc, self.dac, self.buttons = _Adc(self), _Dac(self), _Buttons(self)
