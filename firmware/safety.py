@@ -21,7 +21,7 @@ Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are cli
 the command to 1000 mA until it falls below (0.9 A)².
 """
 from itertools import compress
-from operator import eq, itemgetter
+from operator import eq, gt
 
 import hal
 
@@ -58,14 +58,6 @@ class SensorMonitor:
 
     def __init__(self, zero_codes, revision=1):
         self.implausible, self.in_range = limits(revision)
-        # the usual tick passes with a min and a max a group of channels of one window
-        # (rev 1: one group; rev 2: the MEMSIC sites, the ±16 g axles, the potentiometer)
-        groups = {}
-        for ch, lim in enumerate(self.implausible):
-            groups.setdefault(lim, []).append(ch)
-        self.windows = [(itemgetter(*chs) if len(chs) > 1 else (lambda c, ch=chs[0]: (c[ch],)), lim)
-                        for lim, chs in groups.items()]
-        self.window = IMPLAUSIBLE if len(self.windows) == 1 else None
         self.zero = list(zero_codes)
         self.last = [None] * 8
         self.same = {}
@@ -74,8 +66,8 @@ class SensorMonitor:
 
     def check(self, codes):
         faults = self.faults
-        if self._plausible(codes):
-            # the usual tick: every reading plausible, nothing to count
+        if all(map(gt, self.implausible, map(abs, codes))):
+            # the usual tick: every reading plausible (|code| inside its window), nothing to count
             if self.bad != _CLEAR:
                 self.bad = list(_CLEAR)
         else:
@@ -93,16 +85,6 @@ class SensorMonitor:
         self.last = codes            # a fresh list every tick (the ADC driver makes it)
         self.faults = faults
         return faults == 0
-
-    def _plausible(self, codes):
-        w = self.window
-        if w is not None:
-            return -w < min(codes) and max(codes) < w
-        for group, lim in self.windows:
-            g = group(codes)
-            if not (-lim < min(g) and max(g) < lim):
-                return False
-        return True
 
     def _out_of_range(self, codes):
         faults = 0

@@ -24,7 +24,9 @@ def profile(args):
     """Real-time factor of one pair at 1 kHz as a board in the field runs — logging at
     the default rate, the panel's menu, TELEMETRY at 100 Hz — and without logging, side
     by side (the median of PROFILE_RIDES rides each, alternated: the machines are
-    shared), then where its time goes (one more, instrumented ride, logging): the plant
+    shared; each timed over its frames, the firmware booted: setting the emulated board
+    up, its files and its plant at rest, is the bench's work, not the board's, and is
+    reported apart), then where its time goes (one more, instrumented ride, logging): the plant
     and sensors kernel, the board (its frame loop, SPI drivers and chip models) and the
     firmware's own code. The pair: iso-c-5 with skyhook-cont, or the first ``--strategy``
     given, on the ``--board`` revision."""
@@ -34,18 +36,20 @@ def profile(args):
     block = user_block(args.seed, strategy, revision=revision)
     quiet = user_block(args.seed, strategy, log_hz=0, revision=revision)
     log_hz = BY_NAME["log_hz"].default
-    factors, quiet_factors = [], []
+    factors, quiet_factors, setups = [], [], []
     timed_rides = {"logging": [], "no_log": []}       # what each timed ride did, looked at after it
     for _ in range(PROFILE_RIDES):
         for b, out, kind in ((block, factors, "logging"), (quiet, quiet_factors, "no_log")):
             t0 = time.perf_counter()
             rec = ride(scenario, strategy, args.seed, seconds, b, booted=field, revision=revision)
-            out.append(seconds / (time.perf_counter() - t0))
+            out.append(seconds / rec.riding_s)
+            setups.append(time.perf_counter() - t0 - rec.riding_s)
             logger = rec.board.main_loop.__self__.logger
             timed_rides[kind].append({"telemetry_events": rec.board.uart.wire_out.count(0),
                                       "log_pages": len(logger.recording.pages) if logger.recording else 0})
     factor = float(np.median(factors))
     quiet_factor = float(np.median(quiet_factors))
+    setup_ms = 1e3 * float(np.median(setups))
     spent = {"plant": 0.0, "hal": 0.0, "firmware": 0.0}
     calls = {k: 0 for k in spent}
     scans, records = [0], [0]
@@ -69,9 +73,8 @@ def profile(args):
         field(app)
         counted(app.logger, "sample", records)
 
-    t1 = time.perf_counter()
     rec = ride(scenario, strategy, args.seed, seconds, block, instrument, booted=booted, revision=revision)
-    total = time.perf_counter() - t1
+    total = rec.riding_s
     parts = {"plant": spent["plant"], "firmware": spent["firmware"] - spent["hal"]}
     parts["board"] = total - parts["plant"] - parts["firmware"]
     app = rec.board.main_loop.__self__
@@ -86,7 +89,7 @@ def profile(args):
               "simulated_s": seconds, "log_hz": log_hz, "telemetry_hz": TELEMETRY_MAX_HZ,
               "realtime_factor": factor,
               "realtime_factor_rides": factors, "realtime_factor_no_log": quiet_factor,
-              "realtime_factor_no_log_rides": quiet_factors,
+              "realtime_factor_no_log_rides": quiet_factors, "setup_ms": setup_ms,
               "breakdown_ms_per_simulated_s": {k: 1e3 * v / seconds for k, v in parts.items()},
               "breakdown_share": {k: v / total for k, v in parts.items()},
               "instrumented_ride": did, "timed_rides": timed_rides}
@@ -97,7 +100,8 @@ def profile(args):
               f"telemetry at {TELEMETRY_MAX_HZ} Hz: "
               f"real-time factor {factor:.1f}x (median of {len(factors)} rides, "
               f"{min(factors):.1f}-{max(factors):.1f}x); without logging {quiet_factor:.1f}x "
-              f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x)")
+              f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x); setting the board up and "
+              f"booting it {setup_ms:.0f} ms a ride, apart")
         for k, v in parts.items():
             print(f"  {k:<9}{1e3 * v / seconds:8.1f} ms per simulated s  {v / total:6.1%}")
         print(f"  the instrumented ride: {did['ticks']} ticks, {did['adc_scans']} ADC scans, "

@@ -5,6 +5,7 @@ after ``SETTLE_S`` (the bike starts at static equilibrium, the road does not sta
 under the rear wheel). A ride is deterministic for a seed.
 """
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +61,7 @@ class Recording:
         self.obs = np.empty((self.ticks, L.NOUTPUT))
         self.states = np.empty((2, L.NSTATE))
         self.frames = 0
+        self.riding_s = None                    # wall time of the frames (``ride``)
         self._now = board.plant.obs[0]          # the plant's observables, updated in place
         if self.settle == 0:
             self.states[0] = board.plant.S[0]
@@ -107,9 +109,11 @@ def ride(scenario, strategy, seed, duration, block, instrument=None, booted=None
         if booted:
             booted(board.main_loop.__self__)
         rec = Recording(board, scenario, duration)
+        t0 = time.perf_counter()
         while not rec.complete:
             board.frame()
             rec.after_frame()
+        rec.riding_s = time.perf_counter() - t0
         board.close()
         return rec
 

@@ -99,7 +99,8 @@ def test_a_stuck_axle_is_still_caught_on_rev2():
 
 
 @given(st.lists(st.integers(-32768, 32767), min_size=8, max_size=8), st.sampled_from((1, 2)))
-def test_the_grouped_windows_pass_exactly_what_the_per_channel_limits_pass(codes, revision):
+def test_a_tick_counts_exactly_the_channels_outside_their_windows(codes, revision):
     m = SensorMonitor([0] * 8, revision)
     implausible, _ = safety.limits(revision)
-    assert m._plausible(codes) == all(-lim < c < lim for c, lim in zip(codes, implausible))
+    m.check(codes)
+    assert m.bad == [0 if -lim < c < lim else 1 for c, lim in zip(codes, implausible)]

@@ -120,7 +120,7 @@ def test_bad_input(capsys, args, message):
 def test_profile_json(capsys):
     assert main(["bench", "--profile", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["realtime_factor"] > 1
+    assert doc["realtime_factor"] > 1 and doc["setup_ms"] > 0
     assert len(doc["realtime_factor_rides"]) == 5
     assert doc["realtime_factor"] == sorted(doc["realtime_factor_rides"])[2]   # the median
     assert doc["log_hz"] == 200 and len(doc["realtime_factor_no_log_rides"]) == 5
