@@ -39,9 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import ceiling, clairvoyant  # noqa: E402
 from benchmarks import observer as linear_estimate  # noqa: E402
-from emulator.plant import layout as L  # noqa: E402
 from firmware.params import BY_NAME  # noqa: E402
-from tools import recording, scenarios, suite  # noqa: E402
+from tools import estimator_design, recording, scenarios, suite  # noqa: E402
+from tools.bikes import DEFAULT as DEFAULT_BIKE  # noqa: E402
 
 ROUGH = ceiling.ROUGH
 CAUSAL_KNOTS = 25
@@ -96,34 +96,13 @@ def firmware_columns(revision, roads):
 
 def estimator(revision, name):
     """(corr x, RMS x mm, corr v, RMS v mm/s, sd of v) of the observer's estimator on a
-    bench ride, at the wheel, after the bench's settling time."""
+    bench ride, at the wheel, after the bench's settling time: the firmware's estimator
+    replayed on what the board's pipeline fed it (``tools.estimator_design``: the same
+    numbers as the board's, tested)."""
     sc = scenarios.SCENARIOS[name]
-    est = []
-
-    def booted(app):
-        law = app.strategy
-        command = law.command
-
-        def logged(s):
-            ma = command(s)
-            est.append((law.estimator.x, law.estimator.v))
-            return ma
-        law.command = logged
-
-    block = recording.user_block(SEED, "observer", revision=revision)
-    rec = recording.ride(sc, "observer", SEED, sc.duration_s, block, booted=booted, revision=revision)
-    lever = BY_NAME["leverage"].default / 1000
-    # a tick reads the codes the last frame left: estimate k against the plant after frame k − 1
-    e = np.array(est[1:rec.frames], dtype=float)
-    truth = rec.obs[:rec.frames - 1]
-    keep = slice(rec.settle, None)
-    x_true = -lever * 1e6 * truth[keep, L.O_STROKE]
-    x_true -= x_true.mean()
-    v_true = -lever * 1e3 * truth[keep, L.O_STROKE_VEL]
-    x, v = e[keep, 0], e[keep, 1]
-    cx = float(np.corrcoef(x, x_true)[0, 1]) if x.any() else float("nan")    # rev 1: x held at the sag
-    return (cx, float(np.sqrt(np.mean((x - x.mean() - x_true) ** 2))) / 1000,
-            float(np.corrcoef(v, v_true)[0, 1]), float(np.sqrt(np.mean((v - v_true) ** 2))), float(v_true.std()))
+    milli = BY_NAME["leverage"].default
+    r = estimator_design.ride(DEFAULT_BIKE, sc, SEED, sc.duration_s, milli / 1000, revision)
+    return estimator_design.compare(r, estimator_design.replay(r, milli, BY_NAME["est_blend"].default))
 
 
 def bob(revision):

@@ -12,9 +12,12 @@ potentiometer's difference and the relative acceleration, saddle minus rear axle
 
     v̂ ← v̂ + (a_saddle − a_rear)·dt;   v̂ ← v̂ + (Δx/dt − v̂)·2^−b
 
-— below the crossover fs/(2π·2^b) (20 Hz at b = 3, ``est_blend``) the difference, whose
-noise is the potentiometer's (4.5 µm rms, about 4 of its 1.14 µm codes) over a
-millisecond; above it the accelerometers, whose bias and lag the difference removes.
+— below the crossover fs/(2π·2^b) (``est_blend``) the difference, whose noise is the
+potentiometer's (4.5 µm rms, about 4 of its 1.14 µm codes) over a millisecond; above it
+the accelerometers, whose bias and lag the difference removes. The crossover and the
+leverage are designed on the host (``mrs design estimator``, ``tools.estimator_design``):
+for the G-Zero b = 4, 10 Hz, where the rate's error on its design rides is least
+(7.9 and 16.3 mm/s on ISO C and D at 5 m/s; 8.2 and 18.1 at 20 Hz, 9.1 and 17.9 at 5 Hz).
 
 Board revision 1 has no stroke sensor: v is the pipeline's v_rel (saddle minus rear axle,
 each integrated: it correlates 0.6-0.75 with the strut's rate), and x stays 0, at the

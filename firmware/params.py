@@ -86,7 +86,7 @@ TABLE = (
     Param(49, "obs_k_w", I16, -5000, 5000, -1497, "uA/mm/s", doc="observer: gain on rear wheel velocity"),
     Param(50, "leverage", U16, 1000, 4000, 2075, "", -3,
           doc="estimator: rear wheel travel over shock stroke"),
-    Param(51, "est_blend", U16, 0, 8, 3, "", doc="estimator: crossover shift, fs/(2pi 2^b)"),
+    Param(51, "est_blend", U16, 0, 8, 4, "", doc="estimator: crossover shift, fs/(2pi 2^b)"),
 )
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}

@@ -18,6 +18,12 @@ Wk-weighted saddle acceleration, projected onto the four signals of the
 ``clipped-optimal`` strategy, its RMS demand on an ISO C road at 5 m/s ``--effort`` mA
 (default 100: for g-zero, on the bench's six ISO C and D roads, 50 mA gave −3.9 %, 100 mA
 −4.6 % and 200 mA +2.8 % mean Wk RMS against passive-soft).
+
+    mrs design estimator FILE.toml [--seconds S] --out PARAMS.toml
+
+(``tools.estimator_design``): the observer's estimator on board rev 2, its leverage from
+the bike's linkage and its crossover ``est_blend`` where the firmware's own estimator,
+replayed on emulated design rides, tracks the plant's strut rate best.
 """
 import json
 import sys
@@ -60,6 +66,14 @@ def register(sub):
                    help="RMS current demand on the reference road (default 100 mA)")
     q.add_argument("--out", required=True, metavar="PARAMS.toml")
     q.set_defaults(run=lqr_command)
+    e = how.add_parser("estimator", help="the observer's estimator for a bike on a rev-2 board",
+                       description="The observer's estimator for a bike on board revision 2: its "
+                                   "leverage from the linkage, its crossover from emulated rides.")
+    e.add_argument("bike", metavar="FILE.toml", help="a bike file (mrs identify grey writes one) or a name")
+    e.add_argument("--seconds", type=float, default=6.0, metavar="S",
+                   help="each design ride's length (default 6 s; 2 to 60)")
+    e.add_argument("--out", required=True, metavar="PARAMS.toml")
+    e.set_defaults(run=estimator_command)
 
 
 def lqr_command(args):
@@ -84,6 +98,30 @@ def lqr_command(args):
     print(", ".join(f"{n} {v}" for n, v in values.items() if n != "strategy"))
     print(f"rho {d.rho:.3g}: demand {d.demand_rms_ma:.0f} mA RMS on ISO C at 5 m/s, {d.fit_r2:.0%} of it "
           f"carried by the four signals the board estimates")
+    print(f"written {out}")
+    return 0
+
+
+def estimator_command(args):
+    from tools import estimator_design
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise UserError(f"--out {out}: a parameter file is a .toml")
+    if not 2 <= args.seconds <= 60:
+        raise UserError(f"--seconds {args.seconds:g}: 2 to 60")
+    d = estimator_design.design(args.bike, args.seconds)
+    print("est_blend  crossover  " + "  ".join(f"{r} rate RMS (sd)" for r in estimator_design.ROADS))
+    for b, rows in d.table.items():
+        mark = "  <- least" if b == d.blend else ""
+        print(f"{b:9d}  {d.crossover_hz[b]:6.1f} Hz  " +
+              "  ".join(f"{rms:8.1f} mm/s ({sd:.0f})" for rms, sd, _ in rows) + mark)
+    x_rms = ", ".join(f"{x:.2f}" for _, _, x in d.table[d.blend])
+    values = {"leverage": d.leverage_milli / 1000, "est_blend": d.blend}
+    write_params(out, values, [f"mrs design estimator {args.bike}: the observer's estimator on board rev 2",
+                               f"crossover {d.crossover_hz[d.blend]:.1f} Hz; extension RMS {x_rms} mm on "
+                               + ", ".join(estimator_design.ROADS)])
+    print(f"leverage {d.leverage_milli / 1000:.3f}, est_blend {d.blend} ({d.crossover_hz[d.blend]:.1f} Hz); "
+          f"extension RMS {x_rms} mm")
     print(f"written {out}")
     return 0
 
