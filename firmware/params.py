@@ -87,6 +87,8 @@ TABLE = (
     Param(50, "leverage", U16, 1000, 4000, 2075, "", -3,
           doc="estimator: rear wheel travel over shock stroke"),
     Param(51, "est_blend", U16, 0, 8, 4, "", doc="estimator: crossover shift, fs/(2pi 2^b)"),
+    Param(52, "bob_gain", U16, 0, 2000, 520, "mA/mm/s",
+          doc="anti-bob on rev 2: current per mm/s of strut rate while pedalling (0: firm held)"),
 )
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}
