@@ -112,3 +112,20 @@ def test_a_rev1_log_has_no_travel_to_plot(tmp_path):
     p = mrs("logs", "report", tmp_path / "ride-0001.bin", "--plot", tmp_path / "t.png")
     assert p.returncode == 2 and "rev-1 board" in p.stderr and p.stderr.count("\n") == 1
     assert not (tmp_path / "t.png").exists()
+
+
+def test_the_plot_of_a_rev2_ride_draws_the_stroke_in_mm_not_as_a_g(rev2, monkeypatch, tmp_path):
+    from tools import figures, ride_plot, ridefile
+    drawn = []
+    save = figures.save
+    monkeypatch.setattr(figures, "save", lambda fig, path, *a, **k: (drawn.append(fig.axes), save(fig, path, *a, **k))[1])
+    rf = ridefile.load(rev2[0])
+    ride_plot.write(rf, tmp_path / "r.png")
+    axes = drawn[0]
+    longitudinal = [line.get_label() for line in axes[2].lines]
+    assert "stroke" not in longitudinal and len(longitudinal) == 3
+    assert all(np.isfinite(line.get_ydata()).all() for a in axes for line in a.lines)
+    stroke = axes[3].lines[0].get_ydata()
+    assert axes[3].get_ylabel() == "shock stroke (mm)" and np.array_equal(stroke, rf.stroke_mm)
+    assert 5 < stroke.mean() < 40                         # sagged, inside the shock's 53 mm
+    assert (tmp_path / "r.png").stat().st_size > 20_000
