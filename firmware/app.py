@@ -137,7 +137,7 @@ class App:
     def main_loop(self):
         if self.calibrating is not None and self.calibrating.done:
             self._calibrated()
-        now_ms = self.ticks * self.period_ns // 1_000_000      # now_ms(), once a pass
+        now_ms = self.now_ms()
         self.link.poll(now_ms)
         self.logger.poll(self.ticks)
         self.panel.poll(now_ms)

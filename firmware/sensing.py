@@ -32,7 +32,6 @@ HP_SHIFT = 8
 LEAK_SHIFT = 9
 SENSOR_HZ, LEAD_POLE_HZ = 30, 150
 PI_NUM, PI_DEN = 355, 113                     # π, to 8e-8
-SADDLE, FRONT, REAR, BARS = hal.CH_SADDLE_Z, hal.CH_FRONT_Z, hal.CH_REAR_Z, hal.CH_BARS_Z
 
 
 LEAD_Q = 12
@@ -84,24 +83,28 @@ class Pipeline:
         self.vel_rear = LeakyIntegrator(LEAK_SHIFT, dt_q)
         self.signals = Signals()
 
+    def accel(self, codes, ch):
+        """Vertical acceleration of a channel, gravity removed, mm/s²."""
+        return ((i32((codes[ch] - self.offsets[ch]) * self.k[ch]) + 2048) >> 12) - G_MM
+
     @staticmethod
     def _lead(section, a):
         # the section works on int16 samples of 4 mm/s² (±131 m/s²)
         return section.step(sat16(a >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
 
     def step(self, codes):
-        s, off, k = self.signals, self.offsets, self.k
-        # code → vertical acceleration, gravity removed, mm/s² (inline: four a tick)
-        a_s = ((i32((codes[SADDLE] - off[SADDLE]) * k[SADDLE]) + 2048) >> 12) - G_MM
-        s.a_front_raw = a_f = ((i32((codes[FRONT] - off[FRONT]) * k[FRONT]) + 2048) >> 12) - G_MM
-        s.a_rear_raw = a_r = ((i32((codes[REAR] - off[REAR]) * k[REAR]) + 2048) >> 12) - G_MM
+        s = self.signals
+        a_s = self.accel(codes, hal.CH_SADDLE_Z)
+        s.a_front_raw = self.accel(codes, hal.CH_FRONT_Z)
+        s.a_rear_raw = self.accel(codes, hal.CH_REAR_Z)
         if self.revision == 2:
+            a_f, a_r = s.a_front_raw, s.a_rear_raw
             s.stroke_um = hal.stroke_um(codes[hal.CH_STROKE])
         else:
-            a_f = self._lead(self.lead_front, a_f)
-            a_r = self._lead(self.lead_rear, a_r)
+            a_f = self._lead(self.lead_front, s.a_front_raw)
+            a_r = self._lead(self.lead_rear, s.a_rear_raw)
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
-        s.a_bars = ((i32((codes[BARS] - off[BARS]) * k[BARS]) + 2048) >> 12) - G_MM
+        s.a_bars = self.accel(codes, hal.CH_BARS_Z)
         s.v_saddle = v_s = self.vel_saddle.step(self.hp_saddle.step(a_s))
         s.v_rear = v_r = self.vel_rear.step(self.hp_rear.step(a_r))
         s.v_rel = v_s - v_r
