@@ -58,30 +58,39 @@ def register(sub):
     s.add_argument("--bias", type=int, default=500, metavar="MA", help="sh_bias_ma (default 500)")
     s.add_argument("--out", required=True, metavar="PARAMS.toml")
     s.set_defaults(run=shape)
-    q = how.add_parser("lqr", help="LQR on the model, as clipped-optimal gains (seed §4.2)",
-                       description="An LQR on the bike file's linearised model, realised as "
-                                   "the clipped-optimal strategy's gains.")
-    q.add_argument("bike", metavar="FILE.toml", help="a bike file (mrs identify grey writes one) or a name")
+    q = on_a_bike(how, "lqr", "LQR on the model, as clipped-optimal gains (seed §4.2)",
+                  "An LQR on the bike file's linearised model, realised as the clipped-optimal "
+                  "strategy's gains.", lqr_command)
     q.add_argument("--effort", type=float, default=100.0, metavar="MA",
                    help="RMS current demand on the reference road (default 100 mA)")
-    q.add_argument("--out", required=True, metavar="PARAMS.toml")
-    q.set_defaults(run=lqr_command)
-    e = how.add_parser("estimator", help="the observer's estimator for a bike on a rev-2 board",
-                       description="The observer's estimator for a bike on board revision 2: its "
-                                   "leverage from the linkage, its crossover from emulated rides.")
-    e.add_argument("bike", metavar="FILE.toml", help="a bike file (mrs identify grey writes one) or a name")
+    e = on_a_bike(how, "estimator", "the observer's estimator for a bike on a rev-2 board",
+                  "The observer's estimator for a bike on board revision 2: its leverage from the "
+                  "linkage, its crossover from emulated rides.", estimator_command)
     e.add_argument("--seconds", type=float, default=6.0, metavar="S",
                    help="each design ride's length (default 6 s; 2 to 60)")
-    e.add_argument("--out", required=True, metavar="PARAMS.toml")
-    e.set_defaults(run=estimator_command)
+
+
+def on_a_bike(how, name, help, description, run):
+    """A design method on a bike file, writing a parameter file."""
+    p = how.add_parser(name, help=help, description=description)
+    p.add_argument("bike", metavar="FILE.toml", help="a bike file (mrs identify grey writes one) or a name")
+    p.add_argument("--out", required=True, metavar="PARAMS.toml")
+    p.set_defaults(run=run)
+    return p
+
+
+def params_out(args):
+    """``--out`` as a parameter file's path, or a one-line error."""
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise UserError(f"--out {out}: a parameter file is a .toml")
+    return out
 
 
 def lqr_command(args):
     from emulator.plant.params import load_bike
     from tools import lqr
-    out = Path(args.out)
-    if out.suffix != ".toml":
-        raise UserError(f"--out {out}: a parameter file is a .toml")
+    out = params_out(args)
     if not 10 <= args.effort <= 1000:
         raise UserError(f"--effort {args.effort}: 10 to 1000 mA")
     bike = load_bike(args.bike)
@@ -104,9 +113,7 @@ def lqr_command(args):
 
 def estimator_command(args):
     from tools import estimator_design
-    out = Path(args.out)
-    if out.suffix != ".toml":
-        raise UserError(f"--out {out}: a parameter file is a .toml")
+    out = params_out(args)
     if not 2 <= args.seconds <= 60:
         raise UserError(f"--seconds {args.seconds:g}: 2 to 60")
     d = estimator_design.design(args.bike, args.seconds)
@@ -167,9 +174,7 @@ def write_params(path, values, header):
 
 
 def shape(args):
-    out = Path(args.out)
-    if out.suffix != ".toml":
-        raise UserError(f"--out {out}: a parameter file is a .toml")
+    out = params_out(args)
     if not 1 <= args.sections <= shaped.SECTIONS:
         raise UserError(f"--sections {args.sections}: 1 to {shaped.SECTIONS}")
     if not BY_NAME["sh_bias_ma"].allows(args.bias):
