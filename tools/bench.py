@@ -51,6 +51,8 @@ def run(args):
         axis = sweep_plan.axis(text)
         if len(axis.raws) != 1:
             raise UserError(f"--param {text}: the bench takes one value (mrs sweep takes more)")
+        if axis.name in values:
+            raise UserError(f"--param {text}: {axis.name} is given twice")
         values[axis.name] = axis.raws[0]
     results = suite.suite(chosen, strategies, args.seed, args.duration, args.jobs,
                           progress=not args.json, bike=bike, values=values, revision=boards.of(args))

@@ -110,6 +110,7 @@ def test_malformed_road_files_name_the_line(tmp_path, capsys, content, message):
     (["--duration", "0.1"], "--duration 0.1 s is out of range"),
     (["--speed", "3"], "--speed goes with --road"),
     (["--road", "/no/such.csv", "--speed", "3"], "cannot read"),
+    (["--param", "soft_ma=100", "--param", "soft_ma=200"], "--param soft_ma=200: soft_ma is given twice"),
 ])
 def test_bad_input(capsys, args, message):
     assert main(["bench", *args]) == 2
