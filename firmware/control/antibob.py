@@ -20,8 +20,8 @@ Board revision 2 measures the strut's rate (``firmware.estimator``): there, whil
 pedalling, the current is g·|v| (g up to ``bob_gain``, mA per mm/s) instead of firm held:
 the gain ramps up over ONSET_MS, and down at twice that rate while the coil's running
 mean square (~0.5 s) is above firm_ma², the budget a held firm would spend (at the
-table's highest gain the ride's mean square then stays within 5 % of it; at the same
-rate both ways, 6 %). A Bouc-Wen damper's force follows the current, so the coil's I²
+table's highest gain, 2000, the rides' mean squares stay at 0.95-1.00 A²; ramped down
+at the onset's own rate, standing overshot to 1.06). A Bouc-Wen damper's force follows the current, so the coil's I²
 goes where the strut moves and the damper burns the most. bob_gain 520 is the largest
 gain tried (370-700) that kept the mean square at or below 0.99 A² seated at 60-110 rpm
 on boards 2 and 3. On the bench's board it burns 31.1-31.7 % less bob energy than
