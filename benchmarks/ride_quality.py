@@ -41,6 +41,7 @@ from benchmarks import ceiling, clairvoyant  # noqa: E402
 from benchmarks import observer as linear_estimate  # noqa: E402
 from firmware.params import BY_NAME  # noqa: E402
 from tools import estimator_design, recording, scenarios, suite  # noqa: E402
+from emulator.plant.params import load_bike  # noqa: E402
 from tools.bikes import DEFAULT as DEFAULT_BIKE  # noqa: E402
 
 ROUGH = ceiling.ROUGH
@@ -100,8 +101,8 @@ def estimator(revision, name):
     replayed on what the board's pipeline fed it (``tools.estimator_design``: the same
     numbers as the board's, tested)."""
     sc = scenarios.SCENARIOS[name]
-    milli = BY_NAME["leverage"].default
-    r = estimator_design.ride(DEFAULT_BIKE, sc, SEED, sc.duration_s, milli / 1000, revision)
+    milli, lever = estimator_design.leverage(load_bike(DEFAULT_BIKE))
+    r = estimator_design.ride(DEFAULT_BIKE, sc, SEED, sc.duration_s, lever, revision)
     return estimator_design.compare(r, estimator_design.replay(r, milli, BY_NAME["est_blend"].default))
 
 

@@ -21,7 +21,7 @@ Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are cli
 the command to 1000 mA until it falls below (0.9 A)².
 """
 from itertools import compress
-from operator import eq, gt
+from operator import eq, lt
 
 import hal
 
@@ -58,6 +58,8 @@ class SensorMonitor:
 
     def __init__(self, zero_codes, revision=1):
         self.implausible, self.in_range = limits(revision)
+        # the windows' lower ends (not |code|: a 16-bit abs of the ADC's −32768 is itself)
+        self.below = [-lim for lim in self.implausible]
         self.zero = list(zero_codes)
         self.last = [None] * 8
         self.same = {}
@@ -66,8 +68,8 @@ class SensorMonitor:
 
     def check(self, codes):
         faults = self.faults
-        if all(map(gt, self.implausible, map(abs, codes))):
-            # the usual tick: every reading plausible (|code| inside its window), nothing to count
+        if all(map(lt, self.below, codes)) and all(map(lt, codes, self.implausible)):
+            # the usual tick: every reading plausible (inside its window), nothing to count
             if self.bad != _CLEAR:
                 self.bad = list(_CLEAR)
         else:

@@ -84,6 +84,8 @@ def params_out(args):
     out = Path(args.out)
     if out.suffix != ".toml":
         raise UserError(f"--out {out}: a parameter file is a .toml")
+    if not out.parent.is_dir():
+        raise UserError(f"--out {out}: no folder {out.parent}")
     return out
 
 
@@ -121,7 +123,7 @@ def estimator_command(args):
     for b, rows in d.table.items():
         mark = "  <- least" if b == d.blend else ""
         print(f"{b:9d}  {d.crossover_hz[b]:6.1f} Hz  " +
-              "  ".join(f"{rms:8.1f} mm/s ({sd:.0f})" for rms, sd, _ in rows) + mark)
+              "  ".join(f"{rms:8.2f} mm/s ({sd:.1f})" for rms, sd, _ in rows) + mark)
     x_rms = ", ".join(f"{x:.2f}" for _, _, x in d.table[d.blend])
     values = {"leverage": d.leverage_milli / 1000, "est_blend": d.blend}
     write_params(out, values, [f"mrs design estimator {args.bike}: the observer's estimator on board rev 2",

@@ -72,8 +72,8 @@ def design_scenario(name):
 
 def ride(bike_path, sc, board_seed, seconds, lever, revision=REVISION, booted=None):
     """What the estimator is fed on a ride of ``seconds`` of scenario ``sc`` with the
-    observer on a board (its seed and revision) of a bike whose leverage is ``lever``;
-    ``booted(app)`` runs after the boot."""
+    observer (its ``leverage`` the bike's) on a board (its seed and revision) of a bike
+    whose leverage is ``lever``; ``booted(app)`` runs after the boot."""
     codes, apps = [], []
 
     def instrument(board):
@@ -89,7 +89,8 @@ def ride(bike_path, sc, board_seed, seconds, lever, revision=REVISION, booted=No
         apps.append(app)
         if booted:
             booted(app)
-    block = recording.user_block(board_seed, STRATEGY, bike=bike_path, revision=revision)
+    block = recording.user_block(board_seed, STRATEGY, bike=bike_path, revision=revision,
+                                 leverage=round(1000 * lever))
     rec = recording.ride(sc, STRATEGY, board_seed, seconds, block, instrument, booted=boot,
                          bike=bike_path, revision=revision)
     app = apps[0]
@@ -129,6 +130,12 @@ def compare(r, est):
             float(np.corrcoef(v, v_true)[0, 1]), float(np.sqrt(np.mean((v - v_true) ** 2))), float(v_true.std()))
 
 
+def least(table):
+    """The shift whose rate error, in proportion to the rate's spread, sums least over the
+    roads (a rough road's larger errors do not outvote a smooth one's)."""
+    return min(table, key=lambda b: sum(rms / sd for rms, sd, _ in table[b]))
+
+
 def design(bike_name, seconds):
     """The estimator's parameters for a bike (a name or a file): a Design."""
     bike = load_bike(bike_name)
@@ -142,7 +149,9 @@ def design(bike_name, seconds):
         period_ns = r.period_ns
         for b in shifts:
             _, x_rms, _, v_rms, v_sd = compare(r, replay(r, milli, b))
+            if not v_sd > 0:
+                raise UserError(f"{bike.path}: the strut did not move on the {name} design ride")
             table[b].append((v_rms, v_sd, x_rms))
-    best = min(shifts, key=lambda b: sum(rms / sd for rms, sd, _ in table[b]))
+    best = least(table)
     fs = 1e9 / period_ns
     return Design(milli, best, table, {b: fs / (2 * np.pi * 2 ** b) for b in shifts})

@@ -65,7 +65,7 @@ class AntiBob:
         self.gain = params["bob_gain"]
         self.gain_rise = max(1, self.gain * period_ns // (ONSET_MS * 1_000_000))
         self.g = 0                              # the gain: up to bob_gain, down when over budget
-        self.budget = self.firm * self.firm     # the coil's mean square while pedalling, mA²
+        self.budget = self.firm * self.firm     # the coil's mean square while pedalling, mA² (0: none)
         self.duty = 0                           # its running mean, mA² (2^-DUTY_SHIFT a tick)
         self.estimator = Estimator(period_ns, params["leverage"], params["est_blend"])
 
@@ -82,7 +82,7 @@ class AntiBob:
         if s.stroke_um is not None and self.gain:
             vq = self.estimator.step(s).v_q >> (V_FRAC - 8)          # mm/s in Q8
             if self.pedalling:
-                g = self.g + self.gain_rise if self.duty <= self.budget else self.g - 2 * self.gain_rise
+                g = self.g + self.gain_rise if self.duty < self.budget else self.g - 2 * self.gain_rise
                 self.g = g = 0 if g < 0 else self.gain if g > self.gain else g
                 a = vq if vq > 0 else -vq
                 ma = min(MAX_MA, i32(g * (a if a < RATE_CAP_Q8 else RATE_CAP_Q8)) >> 8)

@@ -56,17 +56,22 @@ def test_the_coil_budget_holds_when_the_strut_moves_more_than_the_gain_was_set_f
 def test_the_rate_law_fits_int32_at_the_highest_gain_and_the_fastest_strut():
     """Checking mode (WidthError past int32) with bob_gain and firm_ma at their maxima:
     the saddle rocked at 3 Hz on a still road until pedalling is detected, then the
-    stroke swung by the estimator's ±8 mm a tick (its fastest rate)."""
+    stroke swung by the estimator's ±8 mm a tick, unfiltered (est_blend 0), so that the
+    rate passes the law's cap."""
     from firmware import control, fixed
+    from firmware.control import antibob
+    from firmware.estimator import V_FRAC
     from firmware.params import BY_NAME, Params
     from firmware.sensing import Signals
     p = Params()
     p.set("bob_gain", BY_NAME["bob_gain"].max)
     p.set("firm_ma", 2000)
     p.set("leverage", BY_NAME["leverage"].max)
+    p.set("est_blend", 0)
     law = control.make("antibob", p, 1_000_434)
     s = Signals()
     s.a_rear = s.v_saddle = s.v_rel = 0
+    fastest = 0
     was = fixed.checking(True)
     try:
         for k in range(3000):
@@ -74,6 +79,13 @@ def test_the_rate_law_fits_int32_at_the_highest_gain_and_the_fastest_strut():
             s.stroke_um = 40_000 + (8000 if k % 2 else -8000) * (k > 1500)
             ma = law.command(s)
             assert 0 <= ma <= 2000
+            fastest = max(fastest, abs(law.estimator.v_q >> (V_FRAC - 8)))
     finally:
         fixed.checking(was)
     assert law.pedalling and law.g > 0 and law.duty > 0
+    assert fastest >= antibob.RATE_CAP_Q8
+
+
+def test_with_no_budget_the_coil_stays_off_while_pedalling():
+    _, ms, amps = pedal("pedalling-90", firm_ma=0)
+    assert ms == 0 and not amps[len(amps) // 2:].any()

@@ -98,9 +98,23 @@ def test_a_stuck_axle_is_still_caught_on_rev2():
     assert run(m, codes, safety.STUCK_TICKS) & FAULT_STUCK
 
 
-@given(st.lists(st.integers(-32768, 32767), min_size=8, max_size=8), st.sampled_from((1, 2)))
-def test_a_tick_counts_exactly_the_channels_outside_their_windows(codes, revision):
+def counts_outside(codes, revision):
     m = SensorMonitor([0] * 8, revision)
     implausible, _ = safety.limits(revision)
     m.check(codes)
     assert m.bad == [0 if -lim < c < lim else 1 for c, lim in zip(codes, implausible)]
+
+
+@given(st.lists(st.integers(-32768, 32767), min_size=8, max_size=8), st.sampled_from((1, 2)))
+def test_a_tick_counts_exactly_the_channels_outside_their_windows(codes, revision):
+    counts_outside(codes, revision)
+
+
+# the windows' edges either side, and the ADC's negative end of scale (a 16-bit |−32768|)
+EDGES = [(codes, rev) for rev in (1, 2) for lim in sorted(set(safety.limits(rev)[0]))
+         for codes in ([lim] * 8, [-lim] * 8, [lim - 1] * 8, [1 - lim] * 8, [-32768] * 8)]
+
+
+@pytest.mark.parametrize("codes, revision", EDGES)
+def test_at_the_windows_edges(codes, revision):
+    counts_outside(codes, revision)

@@ -118,10 +118,24 @@ def test_bad_input(capsys, args, message):
     assert message in err and err.count("\n") == 1
 
 
+def test_a_rides_wall_time_is_its_frames_alone(monkeypatch):
+    """The real-time factor's denominator: the frame loop, not building the board or
+    booting it (a clock that steps a second a reading: the loop is one step)."""
+    from types import SimpleNamespace
+
+    from tools import recording, scenarios
+    clock = iter(range(1000))
+    monkeypatch.setattr(recording, "time", SimpleNamespace(perf_counter=lambda: float(next(clock))))
+    block = recording.user_block(1, "passive-soft")
+    readings = next(clock)
+    rec = recording.ride(scenarios.SCENARIOS["iso-c-5"], "passive-soft", 1, 0.01, block)
+    assert rec.riding_s == 1.0 and next(clock) == readings + 3 and rec.frames == rec.ticks
+
+
 def test_profile_json(capsys):
     assert main(["bench", "--profile", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["realtime_factor"] > 1 and doc["setup_ms"] > 0
+    assert all(0 < f < float("inf") for f in doc["realtime_factor_rides"]) and doc["setup_ms"] >= 0
     assert len(doc["realtime_factor_rides"]) == 5
     assert doc["realtime_factor"] == sorted(doc["realtime_factor_rides"])[2]   # the median
     assert doc["log_hz"] == 200 and len(doc["realtime_factor_no_log_rides"]) == 5

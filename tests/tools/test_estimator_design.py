@@ -48,12 +48,20 @@ def test_the_replay_is_what_the_board_estimated_on_the_ride(revision):
     got = estimator_design.replay(r, lever[0], BY_NAME["est_blend"].default)
     assert len(got) == len(r.signals) == len(r.v_true) + 1 > 900
     assert np.array_equal(got, np.array(seen[:len(got)], dtype=float))
-    # and on rev 2 it follows the plant's strut, a tick behind it
-    cx, _, cv, _, _ = estimator_design.compare(r, got)
+    # and on rev 2 it follows the plant's strut, a tick behind it (a tick off either way:
+    # 14 and 20 % of the rate's spread)
+    cx, _, cv, v_rms, v_sd = estimator_design.compare(r, got)
     if revision == 2:
-        assert cx > 0.99 and cv > 0.99
+        assert cx > 0.99 and cv > 0.99 and v_rms < 0.07 * v_sd
     else:
         assert np.isnan(cx) and 0.3 < cv < 0.9
+
+
+def test_the_crossover_is_the_least_error_in_proportion_to_each_roads_spread():
+    # road 2 is rougher: its errors are larger, but only in proportion do they count
+    table = {b: [(1.0 + (b - 6) ** 2, 10.0, 0.1), (300.0 + 5 * (b - 2) ** 2, 1000.0, 0.1)] for b in range(9)}
+    assert min(table, key=lambda b: sum(rms for rms, _, _ in table[b])) == 3
+    assert estimator_design.least(table) == 6
 
 
 def test_mrs_design_estimator_writes_the_least_error_crossover_and_it_imports(tmp_path, mrs_here):

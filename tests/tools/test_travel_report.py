@@ -127,5 +127,5 @@ def test_the_plot_of_a_rev2_ride_draws_the_stroke_in_mm_not_as_a_g(rev2, monkeyp
     assert all(np.isfinite(line.get_ydata()).all() for a in axes for line in a.lines)
     stroke = axes[3].lines[0].get_ydata()
     assert axes[3].get_ylabel() == "shock stroke (mm)" and np.array_equal(stroke, rf.stroke_mm)
-    assert 5 < stroke.mean() < 40                         # sagged, inside the shock's 53 mm
+    assert abs(np.median(stroke) - np.median(rev2[1][::5])) < 0.3       # the plant's, in mm
     assert (tmp_path / "r.png").stat().st_size > 20_000
