@@ -29,8 +29,11 @@ def test_the_leverage_is_the_wheel_travel_over_the_shock_stroke(tmp_path):
         estimator_design.leverage(load_bike(str(bike_with(tmp_path, 0.025))))      # 4.4
 
 
-@pytest.mark.parametrize("revision", (1, 2))
-def test_the_replay_is_what_the_board_estimated_on_the_ride(revision):
+@pytest.mark.parametrize("revision, stroke_m", [(1, None), (2, None), (2, 0.044)])
+def test_the_replay_is_what_the_board_estimated_on_the_ride(tmp_path, revision, stroke_m):
+    """On g-zero and on a bike of leverage 2.5 (the board's leverage its own, not the
+    default's 2.075)."""
+    bike = GZERO if stroke_m is None else bike_with(tmp_path, stroke_m)
     seen = []
 
     def booted(app):
@@ -42,8 +45,8 @@ def test_the_replay_is_what_the_board_estimated_on_the_ride(revision):
             seen.append((law.estimator.x, law.estimator.v))
             return ma
         law.command = watched
-    lever = estimator_design.leverage(load_bike("g-zero"))
-    r = estimator_design.ride(str(GZERO), estimator_design.design_scenario("iso-d-5"), 5, 1.0, lever[1],
+    lever = estimator_design.leverage(load_bike(str(bike)))
+    r = estimator_design.ride(str(bike), estimator_design.design_scenario("iso-d-5"), 5, 1.0, lever[1],
                               revision, booted)
     got = estimator_design.replay(r, lever[0], BY_NAME["est_blend"].default)
     assert len(got) == len(r.signals) == len(r.v_true) + 1 > 900
