@@ -51,11 +51,11 @@ def test_the_replay_is_what_the_board_estimated_on_the_ride(tmp_path, revision, 
     got = estimator_design.replay(r, lever[0], BY_NAME["est_blend"].default)
     assert len(got) == len(r.signals) == len(r.v_true) + 1 > 900
     assert np.array_equal(got, np.array(seen[:len(got)], dtype=float))
-    # and on rev 2 it follows the plant's strut, a tick behind it (a tick off either way:
-    # 14 and 20 % of the rate's spread)
+    # and on rev 2 it follows the plant's strut, a tick behind it (5 and 7 % of the rate's
+    # spread on the two bikes; a tick off either way on g-zero, 14 and 20 %)
     cx, _, cv, v_rms, v_sd = estimator_design.compare(r, got)
     if revision == 2:
-        assert cx > 0.99 and cv > 0.99 and v_rms < 0.07 * v_sd
+        assert cx > 0.99 and cv > 0.99 and v_rms < 0.1 * v_sd
     else:
         assert np.isnan(cx) and 0.3 < cv < 0.9
 
