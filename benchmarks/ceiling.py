@@ -1,6 +1,7 @@
 """What laws of the true states can do for ride quality on this bike.
 
-    .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant]      (~3 minutes)
+    .venv/bin/python benchmarks/ceiling.py [--seconds S] [--instant] [--roads NAME ...]
+                                           [--preview MS,MS,...] [--rounds N]    (~3 minutes)
 
 The bench's figures come from firmware that sees the bike through thermal accelerometers.
 This script asks the question under them: with no sensors, no estimation lag and no
@@ -21,7 +22,8 @@ seeded scenarios, N bikes at once, one per setting:
    and a searched law: a clipped linear feedback of six true states (strut extension and
    rate, saddle velocity, pitch rate, both axles' velocities), its weights found by a
    random search per road (800 rides) — the family holds skyhook, groundhook and
-   balance as special cases;
+   balance as special cases; with ``--preview 0,50,…`` the same family searched again
+   with the rear road's rate that far ahead (the front wheel's preview) as more features;
 3. the bob energy of pedalling-90 at every constant current up to the 2 A peak rating.
 """
 import argparse
@@ -89,21 +91,53 @@ FEATURE_SCALE = np.array([30.0, 1.0, 1.0, 1.0, 0.3, 0.3])[:, None]
 SEARCH_BIKES, SEARCH_ROUNDS = 100, 8
 
 
-def linear_law(f, w):
-    d = np.sum(w.T * FEATURE_SCALE * f, axis=0)
+def linear_law(f, w, scale=FEATURE_SCALE):
+    d = np.sum(w.T * scale * f, axis=0)
     return np.where(d * f[1] > 0, np.abs(d), 0.0)
 
 
-def search(name, seconds, fs, seed=0):
+def previewed(name, leads_ms, seconds, law):
+    """The searched law's command with the rear road's rate ``leads_ms`` ahead appended to
+    the features (what the front wheel, a wheelbase ahead, tells of it: causal while a
+    lead is below wheelbase/speed, 0.23 s at 5 m/s)."""
+    sc = scenarios.SCENARIOS[name]
+    leads = np.asarray(leads_ms, dtype=int)
+
+    def with_gains(w):
+        def command(plant):
+            p = plant.P[0]
+            t = np.arange(round((seconds or sc.duration_s) / plant.tick_s) + leads.max() + 1) * plant.tick_s
+            rrd = sc.ride().inputs(t, plant.wheelbase_m)[:, L.RRD]
+            sag = features(plant.S, p)[0]
+
+            def cmd(k, obs):
+                f = features(plant.S, p)
+                f[0] -= sag
+                f = np.vstack([f, np.repeat(rrd[k + leads][:, None], len(w), axis=1)])
+                return np.clip(law(f, w), 0.0, p[L.P_DRV_MAX]) / p[L.P_DRV_GAIN]
+            return cmd
+        return command
+    return with_gains
+
+
+def search(name, seconds, fs, seed=0, leads_ms=(), rounds=SEARCH_ROUNDS):
     """Random search over the searched law's weights: Gaussian steps about the best so
-    far, shrinking each round, 100 bikes a round. Returns (best Wk RMS, its weights)."""
+    far, shrinking each round, 100 bikes a round; with ``leads_ms``, on the features and
+    the rear road's preview (a weight per lead, scaled as a velocity). Returns (best Wk
+    RMS, its weights)."""
     rng = np.random.default_rng(seed)
-    best_w, best = np.zeros(6), np.inf
+    nf = 6 + len(leads_ms)
+    scale = np.vstack([FEATURE_SCALE, np.ones((len(leads_ms), 1))])
+
+    def law(f, w):
+        return linear_law(f, w, scale)
+    command = previewed(name, leads_ms, seconds, law) if leads_ms else (lambda w: oracle(law, w))
+    best_w, best = np.zeros(nf), np.inf
     spread = 0.5
-    for _ in range(SEARCH_ROUNDS):
-        w = best_w + rng.normal(0.0, spread, (SEARCH_BIKES, 6))
+    for _ in range(rounds):
+        w = best_w + rng.normal(0.0, spread, (SEARCH_BIKES, nf))
         w[0] = best_w
-        rms = wk(ride(name, SEARCH_BIKES, oracle(linear_law, w), seconds)[0], fs)[1]
+        rms = wk(ride(name, SEARCH_BIKES, command(w), seconds)[0], fs)[1]
         j = int(np.argmin(rms))
         if rms[j] < best:
             best, best_w = rms[j], w[j].copy()
@@ -148,12 +182,18 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=None, help="ride length (default: the scenario's)")
     ap.add_argument("--instant", action="store_true",
                     help="an actuator without lag: how much of the gap is the W-Box and MR response")
+    ap.add_argument("--preview", metavar="MS,MS,...",
+                    help="also search the law with the rear road's rate this far ahead (the front wheel's preview)")
+    ap.add_argument("--rounds", type=int, default=SEARCH_ROUNDS, help=f"search rounds (default {SEARCH_ROUNDS})")
+    ap.add_argument("--roads", nargs="+", choices=ROUGH, default=list(ROUGH), metavar="NAME")
     a = ap.parse_args(argv)
+    leads = tuple(int(x) for x in a.preview.split(",")) if a.preview else ()
     global INSTANT
     INSTANT = a.instant
     print(f"{'road':<9}{'0 A Wk':>8}{'<6 Hz':>7}"
-          + "".join(f"{name:>22}" for name in LAWS) + f"{'searched law':>14}  its weights")
-    for name in ROUGH:
+          + "".join(f"{name:>22}" for name in LAWS) + f"{'searched law':>14}  its weights"
+          + (f"   + preview {','.join(map(str, leads))} ms, its weights" if leads else ""))
+    for name in a.roads:
         obs, _, fs = ride(name, 1, constant([0.0]), a.seconds)
         aw, (base,) = wk(obs, fs)
         share = body_share(aw[:, 0], fs)
@@ -162,10 +202,13 @@ def main(argv=None):
             w = wk(ride(name, len(gains), law, a.seconds)[0], fs)[1]
             j = int(np.argmin(w))
             cells.append(f"{w[j] / base - 1:+6.1%} at g={gains[j]:<5g}")
-        found, weights = search(name, a.seconds, fs)
-        print(f"{name:<9}{base:8.3f}{share:7.0%}"
-              + "".join(f"{c:>22}" for c in cells) + f"{found / base - 1:+14.1%}  "
-              + " ".join(f"{x:+.2f}" for x in weights), flush=True)
+        found, weights = search(name, a.seconds, fs, rounds=a.rounds)
+        line = (f"{name:<9}{base:8.3f}{share:7.0%}" + "".join(f"{c:>22}" for c in cells)
+                + f"{found / base - 1:+14.1%}  " + " ".join(f"{x:+.2f}" for x in weights))
+        if leads:
+            ahead, w = search(name, a.seconds, fs, leads_ms=leads, rounds=a.rounds)
+            line += f"   {ahead / base - 1:+.1%}  " + " ".join(f"{x:+.2f}" for x in w)
+        print(line, flush=True)
     _, states, _ = ride("pedalling-90", len(CURRENTS), constant(CURRENTS), a.seconds)
     bob = (states[-1] - states[0])[:, L.E_MR]
     print("pedalling-90, bob energy at a constant current (A: J, change from 0 A):")
