@@ -39,9 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import ceiling, clairvoyant  # noqa: E402
 from benchmarks import observer as linear_estimate  # noqa: E402
+from emulator.plant.params import load_bike  # noqa: E402
 from firmware.params import BY_NAME  # noqa: E402
 from tools import estimator_design, recording, scenarios, suite  # noqa: E402
-from emulator.plant.params import load_bike  # noqa: E402
 from tools.bikes import DEFAULT as DEFAULT_BIKE  # noqa: E402
 
 ROUGH = ceiling.ROUGH

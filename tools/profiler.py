@@ -25,8 +25,8 @@ def profile(args):
     the default rate, the panel's menu, TELEMETRY at 100 Hz — and without logging, side
     by side (the median of PROFILE_RIDES rides each, alternated: the machines are
     shared; each timed over its frames, the firmware booted: setting the emulated board
-    up, its files and its plant at rest, is the bench's work, not the board's, and is
-    reported apart), then where its time goes (one more, instrumented ride, logging): the plant
+    up (its files, its plant at rest), booting it and closing it is the bench's work, not
+    the board's, and is reported apart), then where its time goes (one more, instrumented ride, logging): the plant
     and sensors kernel, the board (its frame loop, SPI drivers and chip models) and the
     firmware's own code. The pair: iso-c-5 with skyhook-cont, or the first ``--strategy``
     given, on the ``--board`` revision."""
@@ -100,8 +100,8 @@ def profile(args):
               f"telemetry at {TELEMETRY_MAX_HZ} Hz: "
               f"real-time factor {factor:.1f}x (median of {len(factors)} rides, "
               f"{min(factors):.1f}-{max(factors):.1f}x); without logging {quiet_factor:.1f}x "
-              f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x); setting the board up and "
-              f"booting it {setup_ms:.0f} ms a ride, apart")
+              f"({min(quiet_factors):.1f}-{max(quiet_factors):.1f}x); the board's set-up, boot "
+              f"and close {setup_ms:.0f} ms a ride, apart")
         for k, v in parts.items():
             print(f"  {k:<9}{1e3 * v / seconds:8.1f} ms per simulated s  {v / total:6.1%}")
         print(f"  the instrumented ride: {did['ticks']} ticks, {did['adc_scans']} ADC scans, "
