@@ -17,19 +17,19 @@ strut moves jolts the frame (standing at 70 rpm, anti-bob switching on as the ri
 start died away peaked at 1.13 m/s² on the saddle, passive-soft at 0.75).
 
 Board revision 2 measures the strut's rate (``firmware.estimator``): there, while
-pedalling, the current is g·|v| (g up to ``bob_gain``, mA per mm/s) instead of firm held:
-the gain ramps up over ONSET_MS, and down at twice that rate while the coil's running
-mean square (~0.5 s) is above firm_ma², the budget a held firm would spend (at the
-table's highest gain, 2000, the rides' mean squares stay at 0.95-1.00 A²; ramped down
-at the onset's own rate, standing overshot to 1.06). A Bouc-Wen damper's force follows the current, so the coil's I²
-goes where the strut moves and the damper burns the most. bob_gain 520 is the largest
-gain tried (370-700) that kept the mean square at or below 0.99 A² seated at 60-110 rpm
-on boards 2 and 3. On the bench's board it burns 31.1-31.7 % less bob energy than
-passive-soft at 0.93-0.98 A² seated (firm held: 28.1-29.7 % at 1.00 A²) and 38.1 % at
-0.92 A² standing at 70 rpm (firm held 43.4 %: a standing rider's strut is held still by
-a held current, which a rate law lets go of near v = 0); on board 4, 30.6-31.5 % and
-33.4 %. Rev 1 (whose rate correlates 0.6-0.7 with the strut's) holds firm, and so does
-``bob_gain`` 0.
+pedalling, the current is g·|v| (g up to ``bob_gain``, mA per mm/s) instead of firm
+held: the gain ramps up over ONSET_MS, and down at twice that rate while the coil's
+running mean square (~0.5 s) is above firm_ma², the budget a held firm would spend (at
+the table's highest gain, 2000, the rides' mean squares stay at 0.95-1.00 A²; ramped
+down at the onset's own rate, standing overshot to 1.06). A Bouc-Wen damper's force
+follows the current, so the coil's I² goes where the strut moves and the damper burns
+the most. bob_gain 520 is the largest gain tried (370-700) that kept the mean square at
+or below 0.99 A² seated at 60-110 rpm on boards 2 and 3. On the bench's board it burns
+31.1-31.7 % less bob energy than passive-soft at 0.93-0.98 A² seated (firm held:
+28.1-29.7 % at 1.00 A²) and 38.1 % at 0.92 A² standing at 70 rpm (firm held 43.4 %: a
+standing rider's strut is held still by a held current, which a rate law lets go of near
+v = 0); on board 4, 30.6-31.5 % and 33.4 %. Rev 1 (whose rate correlates 0.6-0.7 with
+the strut's) holds firm, and so does ``bob_gain`` 0.
 
 On the emulated G-Zero (bench seed 1) the bob envelope holds 4.1-10 mg at 60 rpm and
 350 N, 6.1-11.7 at 75, 7.5-12.7 at 90, 10-16 at 110 and 7.1-14 standing at 70 rpm; the
