@@ -23,9 +23,12 @@ SLOW = ["--param", "co_v_saddle=1000,1500,2000", "--scenario", "iso-c-5", "--see
 
 
 def start(*args):
+    # Ctrl-C as a terminal sends it: a runner in the background (``cmd &``) ignores SIGINT,
+    # and a Python started so never raises KeyboardInterrupt
     return subprocess.Popen([sys.executable, "-m", "tools.cli", "sweep", *map(str, args)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL)
+                            stdin=subprocess.DEVNULL,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def journaled(folder, lines, proc, timeout=120):
