@@ -25,8 +25,9 @@ Then the board's estimator (``firmware.estimator``, run by the observer strategy
 the plant's strut on iso-c-5 and iso-d-5 — correlation and RMS error of its extension
 and rate, at the wheel — beside the best linear estimate any causal filter could make of
 the rate from the board's eight channels (``observer.py``, fitted on two other rides);
-and bob on pedalling-90: the bob energy against passive-soft and the coil's mean-square
-current, for anti-bob and the observer.
+and bob while pedalling (seated at 60-110 rpm, standing at 70) on the bench's board and
+on board 4: the bob energy against passive-soft and the coil's mean-square current, for
+anti-bob (on rev 2 also anti-bob holding firm, ``bob_gain`` 0) and the observer.
 """
 import argparse
 import json
@@ -48,6 +49,8 @@ ROUGH = ceiling.ROUGH
 CAUSAL_KNOTS = 25
 ESTIMATOR_ROADS = ("iso-c-5", "iso-d-5")
 SEED = 1                                      # the bench's board
+PEDALLING = ("pedalling-60", "pedalling-75", "pedalling-90", "pedalling-110", "standing-70")
+BOB_SEEDS = (SEED, 4)                         # and a board neither the bench nor bob_gain's tune used
 
 
 def bounds(roads):
@@ -106,11 +109,16 @@ def estimator(revision, name):
     return estimator_design.compare(r, estimator_design.replay(r, milli, BY_NAME["est_blend"].default))
 
 
-def bob(revision):
-    """pedalling-90: {strategy: (bob energy change against passive-soft %, mean-square current A²)}."""
-    sc = scenarios.SCENARIOS["pedalling-90"]
+def bob(revision, name, seed):
+    """{rider: (bob energy change against passive-soft %, mean-square current A²)} on a
+    pedalling scenario: anti-bob, on rev 2 also anti-bob holding firm (``bob_gain`` 0),
+    and the observer."""
+    sc = scenarios.SCENARIOS[name]
+    riders = {"passive-soft": ("passive-soft", {}), "antibob": ("antibob", {}), "observer": ("observer", {})}
+    if revision == 2:
+        riders["antibob, firm held"] = ("antibob", {"bob_gain": 0})
     out = {}
-    for strategy in ("passive-soft", "antibob", "observer"):
+    for label, (strategy, values) in riders.items():
         amps = []
 
         def booted(app):
@@ -122,12 +130,12 @@ def bob(revision):
                 return ma
             app.limiter.limit = logged
 
-        rec = recording.ride(sc, strategy, SEED, sc.duration_s,
-                             recording.user_block(SEED, strategy, revision=revision), booted=booted,
+        rec = recording.ride(sc, strategy, seed, sc.duration_s,
+                             recording.user_block(seed, strategy, revision=revision, **values), booted=booted,
                              revision=revision)
-        out[strategy] = (rec.indices()["bob_energy_j"], float(np.mean(np.square(amps[rec.settle:]))))
-    base = out["passive-soft"][0]
-    return {s: (100 * (e / base - 1), ms) for s, (e, ms) in out.items() if s != "passive-soft"}
+        out[label] = (rec.indices()["bob_energy_j"], float(np.mean(np.square(amps[rec.settle:]))))
+    base = out.pop("passive-soft")[0]
+    return {s: (100 * (e / base - 1), ms) for s, (e, ms) in out.items()}
 
 
 def main(argv=None):
@@ -171,9 +179,12 @@ def main(argv=None):
     lin = linear_estimate.best_linear(revision)
     print("  the best linear estimate from the eight channels (observer.py): "
           + ", ".join(f"ISO {c}: x corr {x:.2f}, v corr {v:.2f}" for c, (x, v) in lin.items()))
-    print("\nbob on pedalling-90 against passive-soft (mean-square coil current):")
-    for s, (pct, ms) in bob(revision).items():
-        print(f"  {s:10} {pct:+.1f} % ({ms:.2f} A²)")
+    for seed in BOB_SEEDS:
+        print(f"\nbob against passive-soft (mean-square coil current), board seed {seed}"
+              f"{' (the bench)' if seed == SEED else ' (held out)'}:")
+        for name in PEDALLING:
+            print(f"  {name:14}" + "  ".join(f"{s} {pct:+.1f} % ({ms:.2f} A²)"
+                                          for s, (pct, ms) in bob(revision, name, seed).items()))
     return 0
 
 
