@@ -1,7 +1,8 @@
 """``mrs logs export``: a decoded ride (``tools.ridefile``) as CSV, Parquet or NumPy's
 npz, in physical units with the raw codes kept: one row per record, columns t_s, tick,
-each channel in g (on a rev-2 board, CH_STROKE as stroke_mm) and as its ADC code, ma,
-dac, strategy, faults. The npz holds each
+each channel in g (on a rev-2 board, CH_STROKE as stroke_mm, its code stroke_code) and
+as its ADC code, ma, dac, strategy, faults; physical units as decimals, codes as
+integers. The npz holds each
 column in the narrowest type that keeps it (an hour at 200 Hz is about 50 MB), written
 uncompressed: a download writes one beside every ride.
 
@@ -24,7 +25,7 @@ def columns(rf):
             cols["stroke_mm"] = rf.stroke_mm
         else:
             cols[f"{name}_g"] = g[:, ch]
-    for ch, name in enumerate(hal.CHANNEL_NAMES):
+    for ch, name in enumerate(hal.channel_names(rf.revision)):
         cols[f"{name}_code"] = rf.codes[:, ch]
     cols.update(ma=rf.ma, dac=rf.dac, strategy=rf.strategy, faults=rf.faults)
     return cols
@@ -64,8 +65,8 @@ def _compact(cols):
 
 def _csv(cols, path):
     names = list(cols)
-    floats = {n for n in names if n == "t_s" or n.endswith("_g")}
-    fmt = ",".join("%.6f" if n in floats else "%d" for n in names)
+    # physical units (t_s, the g, the stroke in mm) as decimals, the codes as integers
+    fmt = ",".join("%.6f" if np.asarray(cols[n]).dtype.kind == "f" else "%d" for n in names)
     table = np.column_stack([np.asarray(cols[n], dtype=float) for n in names])
     np.savetxt(path, table, fmt=fmt, delimiter=",", header=",".join(names), comments="")
 

@@ -129,3 +129,16 @@ def test_the_plot_of_a_rev2_ride_draws_the_stroke_in_mm_not_as_a_g(rev2, monkeyp
     assert axes[3].get_ylabel() == "shock stroke (mm)" and np.array_equal(stroke, rf.stroke_mm)
     assert abs(np.median(stroke) - np.median(rev2[1][::5])) < 0.3       # the plant's, in mm
     assert (tmp_path / "r.png").stat().st_size > 20_000
+
+
+def test_the_csv_export_keeps_the_stroke_to_the_micrometre(rev2, tmp_path):
+    from tools import ridefile
+    ride, stroke, _ = rev2
+    p = mrs("logs", "export", ride, "--format", "csv", "--out", tmp_path / "r.csv")
+    assert p.returncode == 0, p.stderr
+    table = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    rf = ridefile.load(ride)
+    assert np.abs(table["stroke_mm"] - rf.stroke_mm).max() < 1e-6
+    assert len(np.unique(table["stroke_mm"])) > 100                 # not whole mm
+    assert np.array_equal(table["stroke_code"], rf.codes[:, hal.CH_STROKE])
+    assert "front_x_g" not in table.dtype.names and "front_x_code" not in table.dtype.names
