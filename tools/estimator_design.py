@@ -21,6 +21,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+import hal
 from emulator.plant import layout as L
 from emulator.plant.params import bike_damper, load_bike, vector
 from firmware.estimator import Estimator
@@ -140,6 +141,11 @@ def design(bike_name, seconds):
     """The estimator's parameters for a bike (a name or a file): a Design."""
     bike = load_bike(bike_name)
     milli, lever = leverage(bike)
+    span_um = hal.POT_TRAVEL_UM - hal.POT_TOPOUT_UM
+    if bike["rear.shock_stroke_m"] * 1e6 > span_um:
+        raise UserError(f"{bike.path}: a {bike['rear.shock_stroke_m'] * 1000:g} mm shock stroke is past what "
+                        f"rev 2's potentiometer measures ({span_um / 1000:g} mm: its {hal.POT_TRAVEL_UM / 1000:g} "
+                        f"mm track, mounted {hal.POT_TOPOUT_UM / 1000:g} mm in)")
     p = BY_NAME["est_blend"]
     shifts = range(p.min, p.max + 1)
     table = {b: [] for b in shifts}

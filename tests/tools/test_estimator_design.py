@@ -67,6 +67,12 @@ def test_the_crossover_is_the_least_error_in_proportion_to_each_roads_spread():
     assert estimator_design.least(table) == 6
 
 
+def test_a_stroke_longer_than_the_potentiometer_measures_is_refused(tmp_path, mrs_here):
+    code, _, err = mrs_here("design", "estimator", bike_with(tmp_path, 0.070), "--out", tmp_path / "e.toml")
+    assert code == 2 and "70 mm shock stroke is past what rev 2's potentiometer measures (65 mm" in err
+    assert err.count("\n") == 1 and not (tmp_path / "e.toml").exists()
+
+
 def test_mrs_design_estimator_writes_the_least_error_crossover_and_it_imports(tmp_path, mrs_here):
     from emulator.board import UserBlock
     from firmware.params import Params
@@ -101,6 +107,7 @@ def test_mrs_design_estimator_writes_the_least_error_crossover_and_it_imports(tm
     (["nope", "--out", "e.toml"], "unknown bike 'nope'"),
     (["g-zero", "--out", "e.txt"], "a parameter file is a .toml"),
     (["g-zero", "--seconds", "1", "--out", "e.toml"], "--seconds 1: 2 to 60"),
+    (["g-zero", "--out", "nowhere/e.toml"], "no folder nowhere"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, monkeypatch, args, message):
     monkeypatch.chdir(tmp_path)
