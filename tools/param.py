@@ -19,6 +19,7 @@ import tomllib
 from contextlib import contextmanager
 from pathlib import Path
 
+from firmware.params import BY_NAME
 from protocol.transport import Client, LinkError, StatusError
 from tools import parameters, patience
 from tools.errors import UserError
@@ -86,17 +87,26 @@ def list_params(args):
     if args.json:
         print(json.dumps({"where": source.where, "params": [
             {"id": r.id, "name": r.name, "value": r.show(), "raw": r.value, "unit": r.unit,
-             "min": r.show(r.min), "max": r.show(r.max), "default": r.show(r.default)} for r in rows]}))
+             "min": r.show(r.min), "max": r.show(r.max), "default": r.show(r.default), "doc": doc(r)}
+            for r in rows]}))
         return 0
     if _offline(source) and not source.saved:
         print(f"{source.where} holds no saved parameters: the firmware's defaults", file=sys.stderr)
-    print(f"{'id':>3}  {'name':<16}{'value':>16}  {'unit':<9}{'range':<20}default")
+    print(f"{'id':>3}  {'name':<16}{'value':>16}  {'unit':<9}{'range':<20}{'default':<28}what it is")
     for r in rows:
-        changed = "" if r.value == r.default else "  (changed)"
+        changed = " (changed)" if r.value != r.default else ""
         span = f"one of {r.max - r.min + 1}" if r.name in parameters.ENUMS else \
             f"{r.show(r.min)} .. {r.show(r.max)}"
-        print(f"{r.id:>3}  {r.name:<16}{r.show():>16}  {r.unit:<9}{span:<20}{r.show(r.default)}{changed}")
+        print(f"{r.id:>3}  {r.name:<16}{r.show():>16}  {r.unit:<9}{span:<20}{r.show(r.default) + changed:<28}"
+              f"{doc(r)}".rstrip())
     return 0
+
+
+def doc(row):
+    """What a parameter is, from this host's firmware table (PARAM_DESC carries no text);
+    empty for a name a newer firmware has and this host does not."""
+    known = BY_NAME.get(row.name)
+    return known.doc if known is not None else ""
 
 
 def get(args):

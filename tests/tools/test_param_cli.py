@@ -86,6 +86,9 @@ def test_offline_on_a_board_folder(tmp_path):
     assert p.returncode == 0 and "saved in" in p.stdout and saved(tmp_path)["soft_ma"] == 120
     listed = mrs("list", "--board-dir", tmp_path).stdout.splitlines()
     assert any(line.split()[1:3] == ["soft_ma", "120"] and "(changed)" in line for line in listed)
+    # what each is, from the host's table (the wire's PARAM_DESC has no text)
+    assert [line for line in listed if line.split()[1:2] == ["est_blend"]][0].endswith(
+        "estimator: crossover shift, fs/(2pi 2^b)")
 
 
 def test_bad_input_is_one_line(board, tmp_path):
