@@ -3,7 +3,7 @@
 Units (integers): acceleration in mm/s² (int32), velocity in mm/s (int32).
 
 1. code → acceleration: a = (code − offset)·K / 2^12 with K = 9807·2^12 / 4089 (mm/s² per
-   code, Q12: 4089 codes per g, hal.ACCEL_CODES_PER_G); gravity removed from the vertical
+   code, Q12, ``k_q12``: 4089 codes per g, hal.ACCEL_CODES_PER_G); gravity removed from the vertical
    axes by subtracting 9807 mm/s² (calibration made them read exactly 1 g at rest).
 2. thermal-lag compensation on the unsprung sites (front and rear axle; the uncompensated
    values are kept too), where the wheel hop (~30 Hz) is as fast as the sensor: the
@@ -16,7 +16,7 @@ Units (integers): acceleration in mm/s² (int32), velocity in mm/s (int32).
    damper the board drives is the rear one, so no law asks for the fork's velocity).
 4. the rear strut's relative velocity, frame minus wheel (positive = extending).
 
-Board revision 2: the axles' ADXL326 read 1494 codes per g (K16_Q12), and at 500 Hz they
+Board revision 2: the axles' ADXL326 read 1494 codes per g (hal.codes_per_g), and at 500 Hz they
 need no lead-lag (a_front, a_rear are the raw values); CH_STROKE is the shock's stroke,
 in µm from full extension (``stroke_um``; None on rev 1, which cannot measure it).
 """
@@ -26,8 +26,6 @@ from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
 from firmware.fixed import i32, sat16
 
 G_MM = 9807                                   # standard gravity, mm/s²
-K_Q12 = (G_MM * 4096 * 2 + hal.ACCEL_CODES_PER_G) // (2 * hal.ACCEL_CODES_PER_G)
-K16_Q12 = (G_MM * 4096 * 2 + hal.ACCEL16_CODES_PER_G) // (2 * hal.ACCEL16_CODES_PER_G)
 HP_SHIFT = 8
 LEAK_SHIFT = 9
 SENSOR_HZ, LEAD_POLE_HZ = 30, 150
@@ -36,6 +34,12 @@ PI_NUM, PI_DEN = 355, 113                     # π, to 8e-8
 
 LEAD_Q = 12
 LEAD_IN_SHIFT = 2
+
+
+def k_q12(per_g):
+    """mm/s² per code in Q12 for a part of ``per_g`` codes a g, rounded (0 for a channel
+    that is no accelerometer)."""
+    return 0 if per_g is None else (G_MM * 4096 * 2 + per_g) // (2 * per_g)
 
 
 def lead_lag(tick_hz):
@@ -73,8 +77,7 @@ class Pipeline:
     def __init__(self, offsets, period_ns, tick_hz, revision=1):
         self.offsets = list(offsets)
         self.revision = revision
-        self.k = [K16_Q12 if revision == 2 and ch in hal.AXLE16_CHANNELS else K_Q12
-                  for ch in range(hal.ADC_CHANNELS)]
+        self.k = [k_q12(hal.codes_per_g(revision, ch)) for ch in range(hal.ADC_CHANNELS)]
         dt_q = dt_multiplier(period_ns)
         lead = lead_lag(tick_hz)
         self.lead_front, self.lead_rear = Section(*lead, q=LEAD_Q), Section(*lead, q=LEAD_Q)

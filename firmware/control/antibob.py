@@ -48,7 +48,8 @@ MAX_MA = 2000               # the coil's intermittent rating (the limiter holds 
 DUTY_SHIFT = 9             # the budget's running mean: ~0.5 s at 1 kHz
 # the rate in Q8 (bob moves the strut a few mm/s: whole mm/s would step the current by
 # bob_gain), capped where any gain asks for the peak: g·|v| ≤ 2000·2001·2^8 < 2^31
-RATE_CAP_Q8 = (MAX_MA + 1) << 8
+RATE_Q = 8
+RATE_CAP_Q8 = (MAX_MA + 1) << RATE_Q
 
 
 class AntiBob:
@@ -61,7 +62,7 @@ class AntiBob:
         self.road_hp, self.road_env = HighPass(3), LowPass(8)
         self.pedalling = False
         self.rise = max(1, self.firm * period_ns // (ONSET_MS * 1_000_000))
-        self.ma = 0
+        self.ma = 0                             # rev 1's last command: firm ramps up from it
         self.gain = params["bob_gain"]
         self.gain_rise = max(1, self.gain * period_ns // (ONSET_MS * 1_000_000))
         self.g = 0                              # the gain: up to bob_gain, down when over budget
@@ -80,17 +81,17 @@ class AntiBob:
         elif bob > th and road < ROAD_START * th:
             self.pedalling = True
         if s.stroke_um is not None and self.gain:
-            vq = self.estimator.step(s).v_q >> (V_FRAC - 8)          # mm/s in Q8
+            e = self.estimator.step(s)              # every tick: its filters stay settled
             if self.pedalling:
                 g = self.g + self.gain_rise if self.duty < self.budget else self.g - 2 * self.gain_rise
                 self.g = g = 0 if g < 0 else self.gain if g > self.gain else g
+                vq = e.v_q >> (V_FRAC - RATE_Q)
                 a = vq if vq > 0 else -vq
-                ma = min(MAX_MA, i32(g * (a if a < RATE_CAP_Q8 else RATE_CAP_Q8)) >> 8)
+                ma = min(MAX_MA, i32(g * (a if a < RATE_CAP_Q8 else RATE_CAP_Q8)) >> RATE_Q)
             else:
                 self.g = 0
                 ma = self.sky.command(s)
             self.duty += (ma * ma - self.duty) >> DUTY_SHIFT
-            self.ma = ma
             return ma
         if self.pedalling:
             self.ma = min(self.firm, self.ma + self.rise)
