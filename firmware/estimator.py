@@ -31,7 +31,7 @@ product fits an int32 at 100-2000 Hz (tested in checking mode).
 """
 from firmware.dsp.first_order import FRAC
 from firmware.dsp.integrator import VEL_FRAC, dt_multiplier
-from firmware.fixed import i32, sat32, shr_round
+from firmware.fixed import i32, sat32, shr_round, widths
 
 SAG_SHIFT = 12
 V_FRAC = 16
@@ -50,6 +50,7 @@ class Estimator:
         self.v_q = 0
         self.x = self.v = self.v_wheel = 0
 
+    @widths
     def step(self, s):
         """Update from this tick's ``sensing.Signals``; returns self (x, v, v_wheel)."""
         if s.stroke_um is None:

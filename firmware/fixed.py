@@ -9,15 +9,22 @@ Conventions (DESIGN.md §1):
   uses ``//`` only on non-negative operands, where floor and truncation agree
   (``div_pos`` checks it in checking mode);
 - ``sat16``/``sat32`` saturate where a value may overflow by design (filter outputs,
-  commands); ``i16``/``i32`` *declare* that an intermediate fits its width. They cost
-  nothing in normal running; in checking mode (``checking(True)``, used by the tests)
-  they raise ``WidthError`` as soon as any intermediate leaves its declared width, so
-  the tests prove on their traces that no Python int silently grows past what the
-  target's registers hold.
+  commands); ``i16``/``i32`` *declare* that an intermediate fits its width. In checking
+  mode (``checking(True)``, used by the tests) they raise ``WidthError`` as soon as any
+  intermediate leaves its declared width, so the tests prove on their traces that no
+  Python int silently grows past what the target's registers hold. In normal running
+  they return their argument, which still costs a call; a function decorated
+  ``@widths`` (the tick's laws and filters, which run every tick) has them compiled
+  away instead, as a C compiler's types are: the declarations come back in checking
+  mode. Either way the same bits come out.
 """
+import ast
+import inspect
+import textwrap
 
 INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
 INT32_MIN, INT32_MAX = -0x80000000, 0x7FFFFFFF
+DECLARATIONS = ("i16", "i32")
 
 
 class WidthError(OverflowError):
@@ -25,13 +32,44 @@ class WidthError(OverflowError):
 
 
 _checking = False
+_declared = []                  # (function, its code with the declarations, without)
 
 
 def checking(on):
     """Switch checking mode on or off; returns the previous setting."""
     global _checking
     was, _checking = _checking, bool(on)
+    for fn, declared, plain in _declared:
+        fn.__code__ = declared if _checking else plain
     return was
+
+
+class _Undeclare(ast.NodeTransformer):
+    """``i32(x)`` → ``x``, ``i16(x)`` → ``x``."""
+
+    def visit_Call(self, node):
+        self.generic_visit(node)
+        if isinstance(node.func, ast.Name) and node.func.id in DECLARATIONS and \
+                len(node.args) == 1 and not node.keywords:
+            return node.args[0]
+        return node
+
+
+def widths(fn):
+    """Decorator: ``fn`` runs without its width declarations outside checking mode (its
+    source compiled again without the ``i16``/``i32`` calls, at the same lines)."""
+    if fn.__code__.co_freevars:
+        raise TypeError(f"{fn.__qualname__}: @widths takes no closure (nor super())")
+    tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    tree.body[0].decorator_list.clear()
+    ast.increment_lineno(_Undeclare().visit(tree), fn.__code__.co_firstlineno - 1)
+    space = {}
+    exec(compile(tree, fn.__code__.co_filename, "exec"), fn.__globals__, space)
+    plain = space[fn.__name__].__code__
+    _declared.append((fn, fn.__code__, plain))
+    if not _checking:
+        fn.__code__ = plain
+    return fn
 
 
 def i16(x):
@@ -70,6 +108,7 @@ def shr_round(x, n):
     return (x + (1 << (n - 1))) >> n
 
 
+@widths
 def mul_q15(a, b):
     """Q15 × Q15 → Q15, int16 operands, int32 product, rounded and saturated."""
     return sat16(shr_round(i32(i16(a) * i16(b)), 15))

@@ -23,7 +23,7 @@ in µm from full extension (``stroke_um``; None on rev 1, which cannot measure i
 import hal
 from firmware.dsp.first_order import HighPass, Section
 from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
-from firmware.fixed import i32, sat16
+from firmware.fixed import i32, sat16, widths
 
 G_MM = 9807                                   # standard gravity, mm/s²
 HP_SHIFT = 8
@@ -32,6 +32,7 @@ SENSOR_HZ, LEAD_POLE_HZ = 30, 150
 PI_NUM, PI_DEN = 355, 113                     # π, to 8e-8
 
 
+FRONT_Z, BARS_Z, SADDLE_Z, REAR_Z = hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z
 LEAD_Q = 12
 LEAD_IN_SHIFT = 2
 
@@ -86,20 +87,21 @@ class Pipeline:
         self.vel_rear = LeakyIntegrator(LEAK_SHIFT, dt_q)
         self.signals = Signals()
 
-    def accel(self, codes, ch):
-        """Vertical acceleration of a channel, gravity removed, mm/s²."""
-        return ((i32((codes[ch] - self.offsets[ch]) * self.k[ch]) + 2048) >> 12) - G_MM
-
     @staticmethod
     def _lead(section, a):
         # the section works on int16 samples of 4 mm/s² (±131 m/s²)
         return section.step(sat16(a >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
 
+    @widths
     def step(self, codes):
         s = self.signals
-        a_s = self.accel(codes, hal.CH_SADDLE_Z)
-        s.a_front_raw = self.accel(codes, hal.CH_FRONT_Z)
-        s.a_rear_raw = self.accel(codes, hal.CH_REAR_Z)
+        o, k = self.offsets, self.k
+        # step 1 on the four vertical axes, written out: a call (or a comprehension) a
+        # tick costs more in the emulated board than the conversion
+        a_s = ((i32((codes[SADDLE_Z] - o[SADDLE_Z]) * k[SADDLE_Z]) + 2048) >> 12) - G_MM
+        s.a_front_raw = ((i32((codes[FRONT_Z] - o[FRONT_Z]) * k[FRONT_Z]) + 2048) >> 12) - G_MM
+        s.a_rear_raw = ((i32((codes[REAR_Z] - o[REAR_Z]) * k[REAR_Z]) + 2048) >> 12) - G_MM
+        s.a_bars = ((i32((codes[BARS_Z] - o[BARS_Z]) * k[BARS_Z]) + 2048) >> 12) - G_MM
         if self.revision == 2:
             a_f, a_r = s.a_front_raw, s.a_rear_raw
             s.stroke_um = hal.stroke_um(codes[hal.CH_STROKE])
@@ -107,7 +109,6 @@ class Pipeline:
             a_f = self._lead(self.lead_front, s.a_front_raw)
             a_r = self._lead(self.lead_rear, s.a_rear_raw)
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
-        s.a_bars = self.accel(codes, hal.CH_BARS_Z)
         s.v_saddle = v_s = self.vel_saddle.step(self.hp_saddle.step(a_s))
         s.v_rear = v_r = self.vel_rear.step(self.hp_rear.step(a_r))
         s.v_rel = v_s - v_r

@@ -180,7 +180,10 @@ class Encoder:
     with) then describe the page."""
 
     def __init__(self, offsets, k=K_START, revision=1):
-        self.chans = tuple(zip(rest_codes(offsets, revision), *zip(*coeffs(revision))))   # (R, a1, a2)
+        # p = R + (a1·(x1 − R) + a2·(x2 − R)) >> 3 = (a1·x1 + a2·x2 + (8 − a1 − a2)·R) >> 3
+        # exactly (8·R is whole eighths): (a1, a2, (8 − a1 − a2)·R) per channel
+        self.chans = tuple((c1, c2, (8 - c1 - c2) * r)
+                           for r, (c1, c2) in zip(rest_codes(offsets, revision), coeffs(revision)))
         self.k0 = tuple(k)
         self.acc = 0
         self.bits = 0
@@ -199,19 +202,20 @@ class Encoder:
         h1 = self.h1
         acc = 1                             # a leading 1: the record's length is its bit_length − 1
         A = []
-        for x, a, b, (r, c1, c2), av in zip(rec, h1, self.h2, self.chans, self.A):
+        for x, a, b, (c1, c2, c0), av in zip(rec, h1, self.h2, self.chans, self.A):
             if a == b:
                 if x == a:
                     acc <<= 1
                     A.append(av)
                     continue
                 acc = (acc << 1) | 1
-            e = x - r - ((c1 * (a - r) + c2 * (b - r)) >> 3)
+            e = x - ((c1 * a + c2 * b + c0) >> 3)
             u = e << 1 if e >= 0 else ~(e << 1)
             k = (av >> K_SHIFT).bit_length()
             q = u >> k
             if q < QMAX:
-                acc = (acc << (q + 1 + k)) | (1 << k) | (u & ((1 << k) - 1))
+                # q zeros, a one, u's k low bits: the q + 1 + k bits of 2^k + u − q·2^k
+                acc = (acc << (q + 1 + k)) | (u + ((1 - q) << k))
             else:
                 if u >> ESCAPE_BITS:
                     raise ValueError(f"record {rec} out of the coder's range")

@@ -39,7 +39,7 @@ envelope reads 1.4-2.9 mg). An ISO 8608 class B road at 3 m/s gives 57-108 and 3
 from firmware.control.skyhook_cont import SkyhookCont
 from firmware.dsp.first_order import HighPass, LowPass
 from firmware.estimator import V_FRAC, Estimator
-from firmware.fixed import div_pos, i32
+from firmware.fixed import div_pos, i32, widths
 from firmware.sensing import G_MM
 
 ROAD_START, ROAD_STOP = 3, 5
@@ -70,6 +70,7 @@ class AntiBob:
         self.duty = 0                           # its running mean, mA² (2^-DUTY_SHIFT a tick)
         self.estimator = Estimator(period_ns, params["leverage"], params["est_blend"])
 
+    @widths
     def command(self, s):
         b = self.band_lp.step(self.band_hp.step(s.a_saddle))
         bob = self.env.step(b if b > 0 else -b)

@@ -17,7 +17,7 @@ d is summed in 0.1 µA. Widths: the pipeline's ranges (|v_saddle| ≤ 4.1 m/s, |
 8.2 m/s, |a_saddle| ≤ 170 m/s², |a_rear| ≤ 131 m/s²) at the table's gain bounds (±5000,
 ±3000) keep every product and the sum in int32 (at most 1.5·10⁹; tested).
 """
-from firmware.fixed import clamp, div_pos, i32
+from firmware.fixed import clamp, div_pos, i32, widths
 
 
 class ClippedOptimal:
@@ -26,6 +26,7 @@ class ClippedOptimal:
         self.g_vs, self.g_vr = params["co_v_saddle"], params["co_v_rel"]
         self.g_as, self.g_ar = params["co_a_saddle"], params["co_a_rear"]
 
+    @widths
     def command(self, s):
         r = s.v_rel
         d = i32(10 * i32(i32(self.g_vs * s.v_saddle) + i32(self.g_vr * r)))

@@ -22,7 +22,7 @@ is id_lo_hz .. id_hi_hz:
 
 Integers only; the frequencies are in 0.1 Hz as the parameters give them.
 """
-from firmware.fixed import clamp, i32
+from firmware.fixed import clamp, i32, widths
 
 TAPS = {3: (2,), 4: (3,), 5: (3,), 6: (5,), 7: (6,), 8: (6, 5, 4), 9: (5,), 10: (7,),
         11: (9,), 12: (6, 4, 1), 13: (4, 3, 1), 14: (5, 3, 1), 15: (14,), 16: (15, 13, 4)}
@@ -122,6 +122,7 @@ class Identify:
         self.held = self.held + 1 if self.held + 1 < self.hold else 0
         return self.amp if self.bit else -self.amp
 
+    @widths
     def _multisine(self):
         total = 0
         for k in range(TONES):

@@ -20,7 +20,7 @@ potentiometer's 75 mm times the leverage's bound of 4, taken in 8 µm; |v| ≤ 1
 every product stays below 1.2·10⁹ and the sum below 1.5·10⁹ (int32).
 """
 from firmware.estimator import Estimator
-from firmware.fixed import clamp, div_pos, i32
+from firmware.fixed import clamp, div_pos, i32, widths
 
 
 class Observer:
@@ -30,6 +30,7 @@ class Observer:
         self.k_s, self.k_w = params["obs_k_s"], params["obs_k_w"]
         self.estimator = Estimator(period_ns, params["leverage"], params["est_blend"])
 
+    @widths
     def command(self, s):
         e = self.estimator.step(s)
         v = e.v

@@ -12,7 +12,7 @@ I = bias − sh_gain·y·IN_MM / 10 000 (in mA, the division rounded to nearest)
 Negative feedback: a saddle moving up (positive) asks for less current when C₁ > 0.
 """
 from firmware.dsp.biquad import Cascade
-from firmware.fixed import clamp, div_pos, i32, sat16
+from firmware.fixed import clamp, div_pos, i32, sat16, widths
 
 SECTIONS = 3
 IN_SHIFT = 3
@@ -28,6 +28,7 @@ class Shaped:
         self.bias, self.gain = params["sh_bias_ma"], params["sh_gain"]
         self.cascade = Cascade([tuple(params[n] for n in names) for names in NAMES])
 
+    @widths
     def command(self, s):
         y = self.cascade.step(sat16(s.a_saddle >> IN_SHIFT))
         p = i32(self.gain * y)

@@ -13,7 +13,7 @@ saving, first-order error feedback): the rounding error then reaches the output 
 (A(1) ≈ 0.001) would otherwise make the error hundreds of steps. Coefficients as
 ``scipy.signal`` gives a section (b0, b1, b2, 1, a1, a2), each times 2^14, rounded.
 """
-from firmware.fixed import i16, i32, sat16
+from firmware.fixed import i16, i32, sat16, widths
 
 Q = 14
 FRACTION = (1 << Q) - 1
@@ -26,6 +26,7 @@ class Biquad:
         self.b0, self.b1, self.b2, self.a1, self.a2 = b0, b1, b2, a1, a2
         self.x1 = self.x2 = self.y1 = self.y2 = self.frac = 0
 
+    @widths
     def step(self, x):
         acc = i32(self.b0 * i16(x) + self.frac)
         acc = i32(acc + self.b1 * self.x1)

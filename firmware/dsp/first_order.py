@@ -7,10 +7,15 @@ is what a Rabbit does in a 1 kHz loop. High-pass: the complement, y = x − lowp
 
 The state keeps ``FRAC`` extra fraction bits so that small inputs are not lost to
 rounding (a 1 mm/s² step through 2^−8 would otherwise never move the state).
+
+The filters run on every tick, several a tick, so their steps write ``shr_round(s, FRAC)``
+out as ``(s + HALF) >> FRAC``: in the emulated board a Python call costs more than the
+filter's arithmetic.
 """
-from firmware.fixed import i16, i32, sat16, shr_round
+from firmware.fixed import INT16_MAX, INT16_MIN, i16, i32, shr_round, widths
 
 FRAC = 8
+HALF = 1 << (FRAC - 1)
 
 
 class LowPass:
@@ -20,25 +25,26 @@ class LowPass:
         self.m = shift
         self.state = i32(initial << FRAC)
 
+    @widths
     def step(self, x):
         s = self.state
-        s = i32(s + ((i32(x << FRAC) - s) >> self.m))
-        self.state = s
-        return shr_round(s, FRAC)
+        s = self.state = i32(s + ((i32(x << FRAC) - s) >> self.m))
+        return (s + HALF) >> FRAC
 
     @property
     def value(self):
         return shr_round(self.state, FRAC)
 
 
-class HighPass:
-    __slots__ = ("low",)
+class HighPass(LowPass):
+    """x minus its low-pass: the state is the low-pass's."""
+    __slots__ = ()
 
-    def __init__(self, shift, initial=0):
-        self.low = LowPass(shift, initial)
-
+    @widths
     def step(self, x):
-        return x - self.low.step(x)
+        s = self.state
+        s = self.state = i32(s + ((i32(x << FRAC) - s) >> self.m))
+        return x - ((s + HALF) >> FRAC)
 
 
 class Section:
@@ -59,10 +65,12 @@ class Section:
         self.b0, self.b1, self.a1 = i16(b0), i16(b1), i16(a1)
         self.x1 = self.y1 = 0
 
+    @widths
     def step(self, x):
         acc = i32(self.b0 * i16(x))
         acc = i32(acc + self.b1 * self.x1)
         acc = i32(acc - self.a1 * self.y1)
-        y = sat16(shr_round(acc, self.q))
+        y = (acc + (1 << (self.q - 1))) >> self.q            # shr_round, sat16: written out
+        y = INT16_MIN if y < INT16_MIN else INT16_MAX if y > INT16_MAX else y
         self.x1, self.y1 = x, y
         return y
