@@ -75,7 +75,7 @@ class _Adc:
 
     def scan(self):
         b = self._b
-        b.bus_time(self._scan_s)
+        b._bus_s += self._scan_s                # bus_time, once a tick
         return results(b.ads.transaction(SCAN_TX), self._scan_words)
 
     def read(self, channel):
@@ -356,7 +356,7 @@ class EmulatedBoard:
         for _ in range(1 + late):
             self._analog_period()
         self.frames += 1
-        if self.wdt_chip.expired(self.now()):
+        if self.wdt_chip.expired(self.cycles / PERCLK_HZ):     # now(): no bus time yet
             self.watchdog_resets += 1
             self.last_reset = "watchdog"
             self._reset_cpu()

@@ -55,6 +55,11 @@ class _ZipFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     def create_module(self, spec):
         return None
 
+    def get_source(self, fullname):
+        """A module's source (what ``inspect`` and tracebacks read: the loader protocol)."""
+        path, _ = self._path(fullname)
+        return None if path is None else importlib.util.decode_source(self.files[path])
+
     def exec_module(self, module):
         path, _ = self._path(module.__name__)
         code = compile(self.files[path], f"{self.label}/{path}", "exec")

@@ -210,18 +210,20 @@ class Port:
         self.responder.handlers.update(handlers)
 
     def poll(self, now_ms):
-        responder = self.responder
-        data = self.uart.read() if len(self.out) < self.QUEUE_LIMIT else b""
+        responder, out = self.responder, self.out
+        data = self.uart.read() if len(out) < self.QUEUE_LIMIT else b""
         if data:
-            self.out += responder.receive(data, now_ms)
-        if responder.busy and len(self.out) < self.QUEUE_LIMIT:
-            self.out += responder.work(now_ms)
-        if self.out:
-            n = self.uart.write(bytes(self.out[:255]))
-            del self.out[:n]
-        if responder.away:
+            out += responder.receive(data, now_ms)
+        # ``busy`` and ``away`` written out: a main-loop pass runs this every tick, and a
+        # property costs a call
+        if responder.running is not None and len(out) < self.QUEUE_LIMIT:
+            out += responder.work(now_ms)
+        if out:
+            n = self.uart.write(bytes(out[:255]))
+            del out[:n]
+        if responder.baud != responder.home_baud:
             responder.poll(now_ms)
-        if not self.out and responder.baud != self.baud:
+        if not out and responder.baud != self.baud:
             self.baud = responder.baud
             self.uart.set_baud(self.baud)
 

@@ -5,6 +5,7 @@ every refusal leaves the old image running, and 1000 power cuts and resets at ra
 instants of deploys never leave a board that does not boot a signed image."""
 import functools
 import hashlib
+import inspect
 import itertools
 import random
 import zlib
@@ -434,6 +435,11 @@ def test_the_image_runs_its_own_modules_and_the_hosts_stay_as_they_were(tmp_path
     assert type(app) is not firmware.app.App and "<image " in type(app).__init__.__code__.co_filename
     after = {n: m for n, m in sys.modules.items() if n.split(".")[0] in ("firmware", "hal", "protocol")}
     assert after.keys() == mine.keys() and all(after[n] is mine[n] for n in mine)
+    # its loader serves its sources: the tick's width declarations compile away (fixed.widths
+    # reads them), and a traceback shows the image's own lines
+    step = type(app.pipeline).step
+    assert "<image " in step.__code__.co_filename and "i32" not in step.__code__.co_names
+    assert "i32(" in inspect.getsource(step)
 
 
 @pytest.mark.parametrize("name", ["broken", "crashing"])

@@ -24,20 +24,19 @@ class Display:
         self.want = [BLANK] * hal.LCD_ROWS
         self.cursor = (0, 0)
         self.quiet_until = 0
+        self.settled = True             # want == shown, kept here: the panel asks every pass
 
     def start(self, now_ms):
         self.lcd.init()
         self.shown = [BLANK] * hal.LCD_ROWS
+        self.settled = self.want == self.shown
         self.cursor = (0, 0)
         self.quiet_until = now_ms + CLEAR_MS
 
     def show(self, lines):
         """Ask for two lines (padded or cut to the width)."""
         self.want = [(line + BLANK)[:hal.LCD_COLS] for line in lines]
-
-    @property
-    def settled(self):
-        return self.want == self.shown
+        self.settled = self.want == self.shown
 
     def poll(self, now_ms):
         """Write one run of changed characters; False when there was nothing to write."""
@@ -53,6 +52,7 @@ class Display:
                 end += 1
             self.lcd.write(row, col, want[col:end])
             self.shown[row] = shown[:col] + want[col:end] + shown[end:]
+            self.settled = self.want == self.shown
             self.cursor = (row, end)
             return True
         return False
