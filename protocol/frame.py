@@ -9,7 +9,7 @@ counts whatever is not a valid frame — a COBS error, a body shorter than 6 or 
 holds more than one maximal encoded frame: a run of bytes without a delimiter longer than
 that is dropped as oversized and skipped up to the next 0x00.
 """
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from cobs import cobs
 
@@ -25,8 +25,9 @@ MAX_ENCODED = MAX_BODY + MAX_BODY // 254 + 1
 KINDS = (0, 1, 2)                       # request, response, event
 
 
-@dataclass(frozen=True)
-class Frame:
+class Frame(NamedTuple):
+    """One frame (immutable; a tuple: a board makes one per TELEMETRY event, 100 a second,
+    and a frozen dataclass costs twice the encoding)."""
     seq: int
     cmd: int
     kind: int

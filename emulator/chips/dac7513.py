@@ -27,6 +27,7 @@ class DAC7513:
         self.vref, self.load_ohm = vref, load_ohm
         self.code = 0
         self.power_down = PD_NORMAL
+        self.vout = 0.0                 # volts at the W-Box input (the board reads it every period)
         self.writes = 0
         self.aborted = 0
 
@@ -38,12 +39,6 @@ class DAC7513:
             w = (tx[0] << 8) | tx[1]
             self.power_down = (w >> 12) & 0b11
             self.code = w & 0xFFF
+            self.vout = self.vref * self.code / 4096.0 if self.power_down == PD_NORMAL else 0.0
             self.writes += 1
         return bytes(len(tx))
-
-    @property
-    def vout(self):
-        """Volts at the W-Box input."""
-        if self.power_down == PD_NORMAL:
-            return self.vref * self.code / 4096.0
-        return 0.0
