@@ -110,7 +110,7 @@ def ride(scenario, strategy, seed, duration, block, instrument=None, booted=None
             booted(board.main_loop.__self__)
         rec = Recording(board, scenario, duration)
         t0 = time.perf_counter()
-        while not rec.complete:
+        for _ in range(rec.ticks):
             board.frame()
             rec.after_frame()
         rec.riding_s = time.perf_counter() - t0

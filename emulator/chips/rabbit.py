@@ -122,11 +122,12 @@ class Uart:
         self._credit += seconds * self.baud / 10.0
         n = int(self._credit)
         self._credit -= n
-        incoming = self._in_flight[:n]
-        del self._in_flight[:n]
-        room = self.rx_size - len(self.rx)
-        self.rx += incoming[:room]
-        self.overruns += max(0, len(incoming) - room)
+        if self._in_flight:             # most periods only send (TELEMETRY events going out)
+            incoming = self._in_flight[:n]
+            del self._in_flight[:n]
+            room = self.rx_size - len(self.rx)
+            self.rx += incoming[:room]
+            self.overruns += max(0, len(incoming) - room)
         self.wire_out += self.tx[:n]
         del self.tx[:n]
         if not self.tx and self._next_baud != self.baud:

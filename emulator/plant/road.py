@@ -72,6 +72,9 @@ class Iso8608:
         self.phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, harmonics)
         # the road starts at height 0 so that a ride starts from static equilibrium
         self.offset = float(np.sum(self.amp * np.cos(self.phase)))
+        # the harmonics' complex amplitudes of the height and of the slope
+        self._coef = np.stack([self.amp * np.exp(1j * self.phase),
+                               1j * self.k * self.amp * np.exp(1j * self.phase)])
         self._grid_key = self._grid = None
 
     def height(self, x):
@@ -91,11 +94,11 @@ class Iso8608:
         """
         x = np.asarray(x, dtype=float)
         flat = x.reshape(-1)
-        coef = np.stack([self.amp * np.exp(1j * self.phase),
-                         1j * self.k * self.amp * np.exp(1j * self.phase)])
+        coef = self._coef
         dx = flat[1] - flat[0] if flat.size > GRID_BLOCK else 0.0
-        uniform = dx != 0 and np.allclose(flat, flat[0] + dx * np.arange(flat.size), rtol=0,
-                                          atol=1e-9 * max(1.0, abs(flat[-1])))
+        # np.allclose(..., rtol=0) without its generality: a board samples a chunk a second
+        uniform = dx != 0 and np.abs(flat - (flat[0] + dx * np.arange(flat.size))).max() <= \
+            1e-9 * max(1.0, abs(flat[-1]))
         if uniform:
             key = round(dx, 12)   # front and rear grids differ in the last bits
             if self._grid_key != key:
