@@ -68,7 +68,8 @@ class Link(threading.Thread):
                     self._do(*request)
             self.client.call(Cmd.TELEMETRY, C.TELEMETRY.pack(rate_hz=0))
         except (LinkError, StatusError, UserError) as e:
-            self.post("lost", str(e))
+            if not self.stop.is_set():          # quitting: the screen may be gone already
+                self.post("lost", str(e))
 
     def _lcd(self):
         lcd = C.LCD_STATE.unpack(self.client.call(Cmd.LCD_READ))
