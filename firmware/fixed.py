@@ -20,7 +20,6 @@ Conventions (DESIGN.md §1):
 """
 import ast
 import inspect
-import textwrap
 
 INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
 INT32_MIN, INT32_MAX = -0x80000000, 0x7FFFFFFF
@@ -45,28 +44,49 @@ def checking(on):
 
 
 class _Undeclare(ast.NodeTransformer):
-    """``i32(x)`` → ``x``, ``i16(x)`` → ``x``."""
+    """``i32(x)`` → ``x``, ``i16(x)`` → ``x``, for the names in ``names``."""
+
+    def __init__(self, names):
+        self.names = names
 
     def visit_Call(self, node):
         self.generic_visit(node)
-        if isinstance(node.func, ast.Name) and node.func.id in DECLARATIONS and \
-                len(node.args) == 1 and not node.keywords:
+        if isinstance(node.func, ast.Name) and node.func.id in self.names and \
+                len(node.args) == 1 and not node.keywords and not isinstance(node.args[0], ast.Starred):
             return node.args[0]
         return node
 
 
 def widths(fn):
     """Decorator: ``fn`` runs without its width declarations outside checking mode (its
-    source compiled again without the ``i16``/``i32`` calls, at the same lines)."""
-    if fn.__code__.co_freevars:
+    source compiled again without the ``i16``/``i32`` calls, at the same lines and
+    columns). It must be the only decorator, on a function without a closure; one whose
+    source cannot be read keeps its declarations."""
+    code = fn.__code__
+    if code.co_freevars:
         raise TypeError(f"{fn.__qualname__}: @widths takes no closure (nor super())")
-    tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
-    tree.body[0].decorator_list.clear()
-    ast.increment_lineno(_Undeclare().visit(tree), fn.__code__.co_firstlineno - 1)
+    try:
+        lines, first = inspect.getsourcelines(fn)
+    except OSError:
+        return fn
+    source = "".join(lines)
+    indent = len(source) - len(source.lstrip())
+    # parsed inside an ``if`` when indented (a method), so that columns stay the source's
+    tree = ast.parse(f"if 1:\n{source}" if indent else source)
+    fdef = tree.body[0].body[0] if indent else tree.body[0]
+    if len(fdef.decorator_list) > 1:
+        raise TypeError(f"{fn.__qualname__}: @widths must be its only decorator")
+    fdef.decorator_list.clear()
+    # only the names bound to this module's declarations
+    names = {n for n in DECLARATIONS if fn.__globals__.get(n) is globals()[n]}
+    ast.increment_lineno(_Undeclare(names).visit(tree), first - (2 if indent else 1))
     space = {}
-    exec(compile(tree, fn.__code__.co_filename, "exec"), fn.__globals__, space)
+    exec(compile(tree, code.co_filename, "exec"), fn.__globals__, space)
     plain = space[fn.__name__].__code__
-    _declared.append((fn, fn.__code__, plain))
+    if set(plain.co_names) != set(code.co_names) - names:
+        # e.g. a class's private name, mangled only where the class compiled it
+        raise TypeError(f"{fn.__qualname__}: @widths would change names it uses")
+    _declared.append((fn, code, plain))
     if not _checking:
         fn.__code__ = plain
     return fn

@@ -30,9 +30,9 @@ HP_SHIFT = 8
 LEAK_SHIFT = 9
 SENSOR_HZ, LEAD_POLE_HZ = 30, 150
 PI_NUM, PI_DEN = 355, 113                     # π, to 8e-8
-
-
 FRONT_Z, BARS_Z, SADDLE_Z, REAR_Z = hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z
+
+
 LEAD_Q = 12
 LEAD_IN_SHIFT = 2
 

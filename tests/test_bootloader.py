@@ -7,6 +7,7 @@ import functools
 import hashlib
 import inspect
 import itertools
+import linecache
 import random
 import zlib
 
@@ -440,6 +441,8 @@ def test_the_image_runs_its_own_modules_and_the_hosts_stay_as_they_were(tmp_path
     step = type(app.pipeline).step
     assert "<image " in step.__code__.co_filename and "i32" not in step.__code__.co_names
     assert "i32(" in inspect.getsource(step)
+    assert linecache.getline(step.__code__.co_filename, step.__code__.co_firstlineno) == \
+        "    def step(self, codes):\n"                  # what a traceback prints
 
 
 @pytest.mark.parametrize("name", ["broken", "crashing"])

@@ -18,12 +18,17 @@ FRAC = 8
 HALF = 1 << (FRAC - 1)
 
 
-class LowPass:
+class _Smoothing:
+    """The state both filters keep: the low-pass of the input, Q``FRAC``."""
     __slots__ = ("m", "state")
 
     def __init__(self, shift, initial=0):
         self.m = shift
         self.state = i32(initial << FRAC)
+
+
+class LowPass(_Smoothing):
+    __slots__ = ()
 
     @widths
     def step(self, x):
@@ -36,8 +41,8 @@ class LowPass:
         return shr_round(self.state, FRAC)
 
 
-class HighPass(LowPass):
-    """x minus its low-pass: the state is the low-pass's."""
+class HighPass(_Smoothing):
+    """x minus its low-pass."""
     __slots__ = ()
 
     @widths

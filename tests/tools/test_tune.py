@@ -64,28 +64,30 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
         e.stop()
 
 
+def test_a_link_lost_while_quitting_is_nobodys_news(tmp_path):
+    # q stops the link thread and waits 2 s for it; on a loaded machine its last call (the
+    # stream off) could meet the port closed after the screen's loop was: it posted there
+    e = Emulator(tmp_path, "--mode", "app")
+    try:
+        client = Client(e.url)
+        posted = []
+        link = tune.Link(parameters.BoardParams(client), post=lambda *what: posted.append(what))
+        client.close()
+        link.run()
+        assert posted and posted[0][0] == "lost"        # the port was closed: said
+        posted.clear()
+        link.stop.set()
+        link.run()
+        assert posted == []                             # quitting: not said, nothing raised
+    finally:
+        e.stop()
+
+
 def tmux(*args):
     return subprocess.run(["tmux", *args], capture_output=True, text=True, timeout=10)
 
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux to drive a terminal")
-def test_a_link_lost_while_quitting_is_nobodys_news(tmp_path):
-    # q stops the link thread and waits 2 s for it; on a loaded machine its last call (the
-    # stream off) could meet the port closed after the screen's loop was: it posted there
-    e = Emulator(tmp_path, "--mode", "app")
-    client = Client(e.url)
-    posted = []
-    link = tune.Link(parameters.BoardParams(client), post=lambda *what: posted.append(what))
-    client.close()
-    link.run()
-    assert posted and posted[0][0] == "lost"            # the port was closed: said
-    posted.clear()
-    link.stop.set()
-    link.run()
-    assert posted == []                                 # quitting: not said, nothing raised
-    e.stop()
-
-
 def test_in_tmux_a_rider_session_and_a_saved_gain_survive_a_power_cycle(tmp_path):
     session = f"mrs-tune-{time.monotonic_ns()}"
     e = Emulator(tmp_path, "--mode", "app", "--scenario", "iso-c-5", "--loop")    # a bike that moves
