@@ -31,7 +31,7 @@ product fits an int32 at 100-2000 Hz (tested in checking mode).
 """
 from firmware.dsp.first_order import FRAC
 from firmware.dsp.integrator import VEL_FRAC, dt_multiplier
-from firmware.fixed import INT32_MAX, INT32_MIN, i32, widths
+from firmware.fixed import i32, sat32, shr_round, widths
 
 SAG_SHIFT = 12
 V_FRAC = 16
@@ -62,16 +62,13 @@ class Estimator:
                 sq = i32(stroke << FRAC)
             # the sag's low-pass (``first_order.LowPass``, inline: once a tick, every tick)
             self.sag = sq = i32(sq + ((i32(stroke << FRAC) - sq) >> SAG_SHIFT))
-            x = i32((((sq + (1 << (FRAC - 1))) >> FRAC) - stroke) * self.lever_q10) >> 10
+            x = i32((shr_round(sq, FRAC) - stroke) * self.lever_q10) >> 10
             dx = x - self.x                         # the last tick's x (0 before the first)
             dx = -DX_MAX_UM if dx < -DX_MAX_UM else DX_MAX_UM if dx > DX_MAX_UM else dx
             self.x = x
             v_meas = i32(dx * self.rate_q) >> 16
-            # sat32 and shr_round written out, as in the filters (first_order's note)
-            vq = self.v_q + (i32((s.a_saddle - s.a_rear) * self.dt_q) >> (VEL_FRAC - V_FRAC))
-            vq = INT32_MIN if vq < INT32_MIN else INT32_MAX if vq > INT32_MAX else vq
-            vq += (i32(v_meas << V_FRAC) - vq) >> self.blend
-            self.v_q = vq = INT32_MIN if vq < INT32_MIN else INT32_MAX if vq > INT32_MAX else vq
-            self.v = (vq + (1 << (V_FRAC - 1))) >> V_FRAC
+            vq = sat32(self.v_q + (i32((s.a_saddle - s.a_rear) * self.dt_q) >> (VEL_FRAC - V_FRAC)))
+            self.v_q = vq = sat32(vq + ((i32(v_meas << V_FRAC) - vq) >> self.blend))
+            self.v = shr_round(vq, V_FRAC)
         self.v_wheel = s.v_saddle - self.v
         return self

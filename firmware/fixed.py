@@ -15,15 +15,19 @@ Conventions (DESIGN.md §1):
   Python int silently grows past what the target's registers hold. In normal running
   they return their argument, which still costs a call; a function decorated
   ``@widths`` (the tick's laws and filters, which run every tick) has them compiled
-  away instead, as a C compiler's types are: the declarations come back in checking
-  mode. Either way the same bits come out.
+  away instead, as a C compiler's types are, and its ``sat16``, ``sat32`` and
+  ``shr_round`` inline, as a C compiler would inline them: in the emulated board a
+  Python call costs more than the arithmetic. The calls come back in checking mode.
+  Either way the same bits come out.
 """
 import ast
+import copy
 import inspect
 
 INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
 INT32_MIN, INT32_MAX = -0x80000000, 0x7FFFFFFF
 DECLARATIONS = ("i16", "i32")
+_BOUNDS = {"sat16": (INT16_MIN, INT16_MAX), "sat32": (INT32_MIN, INT32_MAX)}
 
 
 class WidthError(OverflowError):
@@ -43,25 +47,54 @@ def checking(on):
     return was
 
 
-class _Undeclare(ast.NodeTransformer):
-    """``i32(x)`` → ``x``, ``i16(x)`` → ``x``, for the names in ``names``."""
+class _Plain(ast.NodeTransformer):
+    """The plain code of a ``@widths`` function: ``i16(x)``/``i32(x)`` → ``x``, and the
+    helpers a C compiler would inline written out — ``sat16(x)``/``sat32(x)`` as a
+    conditional on x (held in ``_sat``), ``shr_round(x, n)`` as ``(x + 2^(n−1)) >> n``
+    for an n without side effects (a constant, a name, an attribute). Only the names the
+    function's module binds to this module's functions; a call in any other form stays."""
 
     def __init__(self, names):
         self.names = names
+        self.removed = set()
 
     def visit_Call(self, node):
         self.generic_visit(node)
-        if isinstance(node.func, ast.Name) and node.func.id in self.names and \
-                len(node.args) == 1 and not node.keywords and not isinstance(node.args[0], ast.Starred):
-            return node.args[0]
-        return node
+        name = node.func.id if isinstance(node.func, ast.Name) else None
+        args = node.args
+        if name not in self.names or node.keywords or any(isinstance(a, ast.Starred) for a in args):
+            return node
+        if name in DECLARATIONS and len(args) == 1:
+            plain = args[0]
+        elif name in _BOUNDS and len(args) == 1:
+            lo, hi = _BOUNDS[name]
+            held = ast.Name("_sat", ast.Store())
+            plain = ast.IfExp(ast.Compare(ast.NamedExpr(held, args[0]), [ast.Lt()], [ast.Constant(lo)]),
+                              ast.Constant(lo),
+                              ast.IfExp(ast.Compare(ast.Name("_sat", ast.Load()), [ast.Gt()],
+                                                    [ast.Constant(hi)]),
+                                        ast.Constant(hi), ast.Name("_sat", ast.Load())))
+        elif name == "shr_round" and len(args) == 2 and _pure(args[1]):
+            x, n = args
+            half = ast.BinOp(ast.Constant(1), ast.LShift(),
+                             ast.BinOp(copy.deepcopy(n), ast.Sub(), ast.Constant(1)))
+            plain = ast.BinOp(ast.BinOp(x, ast.Add(), half), ast.RShift(), n)
+        else:
+            return node
+        self.removed.add(name)
+        return ast.copy_location(plain, node)
+
+
+def _pure(node):
+    return isinstance(node, (ast.Constant, ast.Name)) or \
+        (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name))
 
 
 def widths(fn):
-    """Decorator: ``fn`` runs without its width declarations outside checking mode (its
-    source compiled again without the ``i16``/``i32`` calls, at the same lines and
-    columns). It must be the only decorator, on a function without a closure; one whose
-    source cannot be read keeps its declarations."""
+    """Decorator: ``fn`` runs without its width declarations outside checking mode, its
+    saturations and roundings inline (its source compiled again by ``_Plain``, at the same
+    lines and columns). It must be the only decorator, on a function without a closure;
+    one whose source cannot be read keeps its calls."""
     code = fn.__code__
     if code.co_freevars:
         raise TypeError(f"{fn.__qualname__}: @widths takes no closure (nor super())")
@@ -77,13 +110,15 @@ def widths(fn):
     if len(fdef.decorator_list) > 1:
         raise TypeError(f"{fn.__qualname__}: @widths must be its only decorator")
     fdef.decorator_list.clear()
-    # only the names bound to this module's declarations
-    names = {n for n in DECLARATIONS if fn.__globals__.get(n) is globals()[n]}
-    ast.increment_lineno(_Undeclare(names).visit(tree), first - (2 if indent else 1))
+    plain_of = _Plain({n for n in (*DECLARATIONS, *_BOUNDS, "shr_round")
+                       if fn.__globals__.get(n) is globals()[n]})
+    tree = ast.fix_missing_locations(plain_of.visit(tree))
+    ast.increment_lineno(tree, first - (2 if indent else 1))
     space = {}
     exec(compile(tree, code.co_filename, "exec"), fn.__globals__, space)
     plain = space[fn.__name__].__code__
-    if set(plain.co_names) != set(code.co_names) - names:
+    if set(plain.co_names) - set(code.co_names) or \
+            set(code.co_names) - set(plain.co_names) - plain_of.removed:
         # e.g. a class's private name, mangled only where the class compiled it
         raise TypeError(f"{fn.__qualname__}: @widths would change names it uses")
     _declared.append((fn, code, plain))

@@ -23,7 +23,7 @@ in µm from full extension (``stroke_um``; None on rev 1, which cannot measure i
 import hal
 from firmware.dsp.first_order import HighPass, Section
 from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
-from firmware.fixed import INT16_MAX, INT16_MIN, i32, widths
+from firmware.fixed import i32, sat16, widths
 
 G_MM = 9807                                   # standard gravity, mm/s²
 HP_SHIFT = 8
@@ -101,12 +101,9 @@ class Pipeline:
             a_f, a_r = s.a_front_raw, s.a_rear_raw
             s.stroke_um = hal.stroke_um(codes[hal.CH_STROKE])
         else:
-            # the sections work on int16 samples of 4 mm/s² (±131 m/s²): sat16 written out
-            a_f, a_r = s.a_front_raw >> LEAD_IN_SHIFT, s.a_rear_raw >> LEAD_IN_SHIFT
-            a_f = INT16_MIN if a_f < INT16_MIN else INT16_MAX if a_f > INT16_MAX else a_f
-            a_r = INT16_MIN if a_r < INT16_MIN else INT16_MAX if a_r > INT16_MAX else a_r
-            a_f = self.lead_front.step(a_f) << LEAD_IN_SHIFT
-            a_r = self.lead_rear.step(a_r) << LEAD_IN_SHIFT
+            # the sections work on int16 samples of 4 mm/s² (±131 m/s²)
+            a_f = self.lead_front.step(sat16(s.a_front_raw >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
+            a_r = self.lead_rear.step(sat16(s.a_rear_raw >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
         s.v_saddle = v_s = self.vel_saddle.step(self.hp_saddle.step(a_s))
         s.v_rear = v_r = self.vel_rear.step(self.hp_rear.step(a_r))

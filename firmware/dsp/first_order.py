@@ -7,15 +7,10 @@ is what a Rabbit does in a 1 kHz loop. High-pass: the complement, y = x − lowp
 
 The state keeps ``FRAC`` extra fraction bits so that small inputs are not lost to
 rounding (a 1 mm/s² step through 2^−8 would otherwise never move the state).
-
-The filters run on every tick, several a tick, so their steps write ``shr_round(s, FRAC)``
-out as ``(s + HALF) >> FRAC``: in the emulated board a Python call costs more than the
-filter's arithmetic.
 """
-from firmware.fixed import INT16_MAX, INT16_MIN, i16, i32, shr_round, widths
+from firmware.fixed import i16, i32, sat16, shr_round, widths
 
 FRAC = 8
-HALF = 1 << (FRAC - 1)
 
 
 class _Smoothing:
@@ -34,7 +29,7 @@ class LowPass(_Smoothing):
     def step(self, x):
         s = self.state
         s = self.state = i32(s + ((i32(x << FRAC) - s) >> self.m))
-        return (s + HALF) >> FRAC
+        return shr_round(s, FRAC)
 
     @property
     def value(self):
@@ -49,7 +44,7 @@ class HighPass(_Smoothing):
     def step(self, x):
         s = self.state
         s = self.state = i32(s + ((i32(x << FRAC) - s) >> self.m))
-        return x - ((s + HALF) >> FRAC)
+        return x - shr_round(s, FRAC)
 
 
 class Section:
@@ -75,7 +70,6 @@ class Section:
         acc = i32(self.b0 * i16(x))
         acc = i32(acc + self.b1 * self.x1)
         acc = i32(acc - self.a1 * self.y1)
-        y = (acc + (1 << (self.q - 1))) >> self.q            # shr_round, sat16: written out
-        y = INT16_MIN if y < INT16_MIN else INT16_MAX if y > INT16_MAX else y
+        y = sat16(shr_round(acc, self.q))
         self.x1, self.y1 = x, y
         return y

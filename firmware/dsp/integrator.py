@@ -10,7 +10,7 @@ spans ±4 m/s (2^31 / 2^19 mm/s) and saturates there: no frame or wheel moves th
 but a broken sensor swinging rail to rail (±8 g for tens of ms) would drive it past.
 The output is mm/s.
 """
-from firmware.fixed import INT32_MAX, INT32_MIN, i32, widths
+from firmware.fixed import i32, sat32, shr_round, widths
 
 VEL_FRAC = 19
 
@@ -29,10 +29,8 @@ class LeakyIntegrator:
     @widths
     def step(self, a_mm_s2):
         s = self.state
-        s = s - (s >> self.k) + i32(a_mm_s2 * self.dt_q)
-        # sat32 and shr_round(s, VEL_FRAC) written out: twice a tick (first_order's note)
-        s = self.state = INT32_MIN if s < INT32_MIN else INT32_MAX if s > INT32_MAX else s
-        return (s + (1 << (VEL_FRAC - 1))) >> VEL_FRAC          # mm/s
+        s = self.state = sat32(s - (s >> self.k) + i32(a_mm_s2 * self.dt_q))
+        return shr_round(s, VEL_FRAC)          # mm/s
 
     def reset(self):
         self.state = 0

@@ -34,6 +34,7 @@ def test_declarations_compile_away_and_come_back():
     was = fixed.checking(False)
     try:
         assert _calls(LowPass.step) == set() and _calls(Section.step) == set()
+        assert not {"sat16", "shr_round"} & set(Section.step.__code__.co_names)   # inline
         assert _overflowing(1 << 20) == 1 << 40            # no WidthError: nothing checks
         fixed.checking(True)
         assert _calls(LowPass.step) == {"i32"} and _calls(Section.step) == {"i16", "i32"}
@@ -95,8 +96,8 @@ def test_what_it_cannot_compile_away_is_refused():
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.integers(-2**20, 2**20), min_size=1, max_size=80), st.integers(1, 12),
        st.integers(1, 14), st.integers(-2**15, 2**15 - 1), st.integers(-2**15, 2**15 - 1))
-def test_the_written_out_rounding_and_saturation_against_the_helpers(xs, m, q, b0, a1):
-    """The filters' inline shr_round/sat16/sat32 against the helpers they write out, on
+def test_the_inlined_rounding_and_saturation_against_the_helpers(xs, m, q, b0, a1):
+    """The filters' shr_round/sat16/sat32, inlined by widths, against the helpers, on
     inputs that reach the saturations (int16 sections of Q1-Q14, an integrator driven past
     its ±4 m/s state)."""
     low, high, sec, leak = LowPass(m), HighPass(m), Section(b0, 0, a1, q=q), LeakyIntegrator(2, 2000)
