@@ -46,8 +46,8 @@ from protocol import commands as C  # noqa: E402
 from protocol.commands import Cmd, Kind  # noqa: E402
 from protocol.frame import Frame, encode  # noqa: E402
 from protocol.transport import Client  # noqa: E402
-from tools import scenarios  # noqa: E402
-from tools.run import serial_ride  # noqa: E402
+from tools.bench import scenarios  # noqa: E402
+from tools.bench.run import serial_ride  # noqa: E402
 
 PERCLK_HZ = 29_491_200
 TICK_CYCLES = PERCLK_HZ // 1000

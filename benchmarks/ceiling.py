@@ -37,8 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emulator.plant import layout as L  # noqa: E402
 from emulator.plant.simulation import Plant, simulate  # noqa: E402
-from tools import metrics, scenarios  # noqa: E402
-from tools.recording import SETTLE_S  # noqa: E402
+from tools.bench import metrics, scenarios  # noqa: E402
+from tools.bench.recording import SETTLE_S  # noqa: E402
 
 ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 BODY_HZ = 6.0

@@ -29,7 +29,7 @@ dissipates (the bob energy). Three controllers:
   held still is certainty equivalence, and the road does not hold still.
 
 The chosen currents are replayed from rest by ``ceiling.ride`` (``simulate``: an independent
-run) and scored with ``tools.metrics.indices``, beside the best constant current of a sweep (the
+run) and scored with ``tools.bench.metrics.indices``, beside the best constant current of a sweep (the
 best passive setting, on the same plant). What this is not: a proof (an optimiser can miss
 a better plan) but the strongest controller we can build, and more than any causal one can
 know. Measured on iso-c-5: the finer the knot, the better (20, 10, 5, 2 ms: −16.0, −20.3,
@@ -52,8 +52,8 @@ from emulator.plant import integrator, layout as L  # noqa: E402
 from emulator.plant.jit import parallel_kernel  # noqa: E402
 from benchmarks.ceiling import ride  # noqa: E402
 from emulator.plant.simulation import TICK_S, Plant, ride_inputs  # noqa: E402
-from tools import metrics, scenarios  # noqa: E402
-from tools.recording import SETTLE_S  # noqa: E402
+from tools.bench import metrics, scenarios  # noqa: E402
+from tools.bench.recording import SETTLE_S  # noqa: E402
 
 ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 KNOT_TICKS = 5                  # one current level per 5 ms

@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tools import recording, scenarios, suite  # noqa: E402
+from tools.bench import recording, scenarios, suite  # noqa: E402
 
 
 def index(name, strategy, seed, **params):

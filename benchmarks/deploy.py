@@ -4,7 +4,7 @@ a pseudo-terminal:
     .venv/bin/python benchmarks/deploy.py [--rounds N] [--json]
 
 1. the image: its size, the zlib stream's size and the compression ratio;
-2. seconds for a deploy at 921600 baud (``tools.deploy`` from connecting to the
+2. seconds for a deploy at 921600 baud (``tools.deploy.deploy`` from connecting to the
    confirmed image: reset into the bootloader, erase, transfer, verify, activate, boot,
    INFO, CONFIRM), the median of N alternating between two images, against the wire
    time of the compressed image (its bytes at 10 bits each) and against the program
@@ -36,7 +36,8 @@ from emulator.board import EmulatedBoard  # noqa: E402
 from emulator.chips import sst39sf040 as flash  # noqa: E402
 from protocol import mcuboot  # noqa: E402
 from protocol.transport import Client  # noqa: E402
-from tools import deploy, image, serve  # noqa: E402
+from tools.board import emulator as serve  # noqa: E402
+from tools.deploy import deploy, image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BAUD = 921600

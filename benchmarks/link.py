@@ -26,8 +26,8 @@ from firmware.app import main as firmware  # noqa: E402
 from protocol import commands as C  # noqa: E402
 from protocol.commands import Cmd  # noqa: E402
 from protocol.transport import Client  # noqa: E402
-from tools import recording, scenarios  # noqa: E402
-from tools.serial_board import SerialBoard  # noqa: E402
+from tools.bench import recording, scenarios  # noqa: E402
+from emulator.backends.serial_link import SerialBoard  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BAUD, LATENCY_MS = 921600, 4.0

@@ -36,7 +36,7 @@ from firmware import logger as logger_module  # noqa: E402
 from firmware.app import main as firmware  # noqa: E402
 from firmware.params import Params  # noqa: E402
 from protocol import ridelog  # noqa: E402
-from tools import recording, scenarios  # noqa: E402
+from tools.bench import recording, scenarios  # noqa: E402
 
 PAGE = hal.DF_PAGE_SIZE
 BOOT_SNIPPET = """

@@ -10,7 +10,7 @@ Wk RMS of the saddle against the best passive setting on the bench's seeded roug
 (0 A on each; bottom-outs counted, and none more than passive is allowed to count):
 
 1. firmware: every strategy of the bench ridden on the ``--board`` revision (firmware in
-   the loop, ``tools.suite``): the best of them, and the ``observer`` strategy;
+   the loop, ``tools.bench.suite``): the best of them, and the ``observer`` strategy;
 2. classical laws on the plant's true state, their best gain (``ceiling.LAWS``);
 3. the clipped linear law of six true states, its weights searched (``ceiling.search``);
 4. a causal controller with perfect sensors and the front wheel's preview of the rear
@@ -42,7 +42,8 @@ from benchmarks import ceiling, clairvoyant  # noqa: E402
 from benchmarks import observer as linear_estimate  # noqa: E402
 from emulator.plant.params import load_bike  # noqa: E402
 from firmware.params import BY_NAME  # noqa: E402
-from tools import estimator_design, recording, scenarios, suite  # noqa: E402
+from tools.bench import recording, scenarios, suite  # noqa: E402
+from tools.design import estimator_design  # noqa: E402
 from tools.bikes import DEFAULT as DEFAULT_BIKE  # noqa: E402
 
 ROUGH = ceiling.ROUGH
@@ -101,7 +102,7 @@ def firmware_columns(revision, roads):
 def estimator(revision, name):
     """(corr x, RMS x mm, corr v, RMS v mm/s, sd of v) of the observer's estimator on a
     bench ride, at the wheel, after the bench's settling time: the firmware's estimator
-    replayed on what the board's pipeline fed it (``tools.estimator_design``: the same
+    replayed on what the board's pipeline fed it (``tools.design.estimator_design``: the same
     numbers as the board's, tested)."""
     sc = scenarios.SCENARIOS[name]
     milli, lever = estimator_design.leverage(load_bike(DEFAULT_BIKE))

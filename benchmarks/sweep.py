@@ -5,7 +5,7 @@
 The same plan of bench rides (clipped-optimal on iso-c-5, ``--duration`` s each, a
 different co_v_saddle per ride) is ridden in this process, one after another (the
 rides' own cost), then on local processes with 1 and 2 workers and on a Dask
-LocalCluster with 1 and 2 workers (``tools.sweep_backends``, as ``mrs sweep`` rides).
+LocalCluster with 1 and 2 workers (``tools.sweep.sweep_backends``, as ``mrs sweep`` rides).
 Each backend is timed from its first ride submitted to its last row back (its start —
 forking the pool, starting the cluster — and one warm-up ride per worker, so that the
 numba kernels' load is not counted, are printed apart), in ``--rounds`` interleaved
@@ -23,9 +23,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tools import sweep_backends  # noqa: E402
+from tools.sweep import sweep_backends  # noqa: E402
 from tools.bikes import DEFAULT  # noqa: E402
-from tools.sweep_plan import Ride  # noqa: E402
+from tools.sweep.sweep_plan import Ride  # noqa: E402
 
 
 def rides(n, offset=0):

@@ -29,8 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tools import cli, sweep_plan  # noqa: E402
-from tools.sweep_journal import read_table  # noqa: E402
+from tools import cli  # noqa: E402
+
+from tools.sweep import sweep_plan  # noqa: E402
+from tools.sweep.sweep_journal import read_table  # noqa: E402
 
 ROADS = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 RANGES = {"clipped-optimal": {"co_v_saddle": "0:3000:1", "co_v_rel": "-2000:1000:1",

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import hal  # noqa: E402
 from firmware.app import main as firmware  # noqa: E402
 from firmware.ui.menu import ITEMS  # noqa: E402
-from tools import profiler, recording, scenarios  # noqa: E402
+from tools.bench import profiler, recording, scenarios  # noqa: E402
 
 SCENARIO, STRATEGY, SECONDS = "iso-c-5", "skyhook-cont", 10.0
 

@@ -20,7 +20,7 @@ reports it (``bsp_fault``): the request's answer is INTERNAL, as the Python agen
 import functools
 
 import hal
-from emulator.board import DF_SPI_BYTE_S
+from emulator.backends.emulated import DF_SPI_BYTE_S
 from emulator.chips.hd44780 import Bus
 from emulator.chips.rabbit import TickPeriod
 from emulator.sim import Sim

@@ -15,7 +15,7 @@ potentiometer's difference and the relative acceleration, saddle minus rear axle
 — below the crossover fs/(2π·2^b) (``est_blend``) the difference, whose noise is the
 potentiometer's (4.5 µm rms, about 4 of its 1.14 µm codes) over a millisecond; above it
 the accelerometers, whose bias and lag the difference removes. The crossover and the
-leverage are designed on the host (``mrs design estimator``, ``tools.estimator_design``):
+leverage are designed on the host (``mrs design estimator``, ``tools.design.estimator_design``):
 for the G-Zero b = 4, 10 Hz, where the rate's error on its design rides is least
 (7.9 and 16.3 mm/s on ISO C and D at 5 m/s; 8.2 and 18.1 at 20 Hz, 9.1 and 17.9 at 5 Hz).
 

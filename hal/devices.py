@@ -7,6 +7,12 @@ SPI, the serial backend maps the same calls onto agent commands.
 from typing import Callable, Protocol, Sequence
 
 
+class HalError(Exception):
+    """A backend cannot give the firmware the board it asks for: the board is in another
+    mode, of a revision the firmware does not know, or the firmware never started its
+    timer. One line for the user, never a traceback."""
+
+
 class Timer(Protocol):
     """Rabbit Timer B as a periodic interrupt."""
 

@@ -11,7 +11,7 @@ An image is laid out as MCUboot's ``imgtool sign`` writes it (bootutil/image.h):
 
 ``parse`` checks the layout and the hash and says what is wrong in one line
 (``ImageError``); ``signed_by`` checks the signature against public keys. Building and
-signing is imgtool's (``tools/image.py``): this module is the independent reader.
+signing is imgtool's (``tools/deploy/image.py``): this module is the independent reader.
 """
 import hashlib
 import struct

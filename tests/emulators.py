@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from firmware.app import main as firmware
-from tools import recording, scenarios
+from tools.bench import recording, scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 

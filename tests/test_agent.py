@@ -11,8 +11,8 @@ from emulator.board import EmulatedBoard
 from protocol import commands as C
 from protocol.commands import Cmd, Kind, Status
 from protocol.frame import Decoder, Frame, encode
-from tools import serve
-from tools.serve import agent_info
+from tools.board import emulator as serve
+from tools.board.emulator import agent_info
 
 SEQ = itertools.count(1)
 

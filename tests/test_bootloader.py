@@ -28,7 +28,7 @@ from protocol.link import LinkTimeout
 from tests.firmware.test_log_service import Host
 from tests.firmware.test_logger import drain
 from tests.tools.test_image import dev_key, variant
-from tools import image
+from tools.deploy import image
 
 DEV_PUBLIC = mcuboot.load_public_key(image.public_path(image.DEV_KEY).read_bytes())
 

@@ -17,10 +17,10 @@ from protocol.commands import Cmd, Kind, Mode, Status
 from protocol.device import MEMORY
 from protocol.frame import Decoder, Frame, encode
 from protocol.transport import Client, LinkError, StatusError
-from tools import scenarios
+from tools.bench import scenarios
 from tools.cli import main as mrs
-from tools.run import serial_ride
-from tools.serial_board import SerialBoard
+from tools.bench.run import serial_ride
+from emulator.backends.serial_link import SerialBoard
 
 
 @pytest.mark.parametrize("strategy", STRATEGIES)

@@ -1,10 +1,12 @@
 """``mrs``: the MTB MRS command line.
 
-Every sub-command lives in its own module under ``tools/`` and registers itself here.
+Every sub-command lives in a module named after it, in the room of its workflow
+(``tools/bench/``, ``tools/board/``, ``tools/logs/``, ``tools/field/``, ``tools/deploy/``,
+``tools/identify/``, ``tools/design/``, ``tools/sweep/``), and registers itself here.
 Only the module of the command given is imported (``mrs deploy`` needs neither the
 plant nor scipy: it starts in a fraction of the second ``mrs --help`` takes).
 A user's mistake (unknown name, bad file, out-of-range value) is a ``UserError``, a
-``ParamError`` or a ``BoardFileError``: one line on stderr and exit code 2, never a
+``ParamError``, a ``BoardFileError`` or a backend's ``HalError``: one line on stderr and exit code 2, never a
 traceback.
 """
 import argparse
@@ -13,13 +15,16 @@ import os
 import sys
 
 from emulator.board_files import BoardFileError
+from hal import HalError
 from emulator.plant.params import ParamError
 from tools.errors import UserError
 
-# command → the module that registers it, in the order --help lists them
-COMMANDS = {"bench": "bench", "dyno": "dyno", "emulator": "serve", "run": "run", "logs": "logs",
-            "param": "param", "tune": "tune", "keygen": "image", "image": "image", "deploy": "deploy",
-            "identify": "identify", "design": "design", "sweep": "sweep", "bringup": "bringup", "reset": "reset"}
+# command → the module that registers it (tools/<room>/<command>.py), in the order --help lists them
+COMMANDS = {"bench": "bench.bench", "dyno": "bench.dyno", "run": "bench.run",
+            "emulator": "board.emulator", "bringup": "board.bringup", "reset": "board.reset",
+            "logs": "logs.logs", "param": "field.param", "tune": "field.tune",
+            "keygen": "deploy.keygen", "image": "deploy.image", "deploy": "deploy.deploy",
+            "identify": "identify.identify", "design": "design.design", "sweep": "sweep.sweep"}
 
 
 class Parser(argparse.ArgumentParser):
@@ -45,7 +50,7 @@ def main(argv=None):
     args = parser(argv[0] if argv else None).parse_args(argv)
     try:
         return args.run(args) or 0
-    except (UserError, ParamError, BoardFileError) as e:
+    except (UserError, ParamError, BoardFileError, HalError) as e:
         print(f"mrs {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

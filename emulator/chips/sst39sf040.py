@@ -2,7 +2,7 @@
 SST39SF040 (DS25022: 128 uniform 4 KB sectors; Sector-Erase 18 ms typical; Byte-Program
 14 µs typical; reads at bus speed). The bootloader and the slots it boots from live
 here (``emulator.slots``); the calibration's user block is kept in its own file
-(``emulator.board.UserBlock``).
+(``emulator.backends.emulated.UserBlock``).
 
 Flash rules: an erase sets a whole sector to 0xFF; a program can only clear bits (the
 chip programs ``old & new``; the bootloader programs erased bytes only). Each call is

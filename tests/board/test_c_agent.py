@@ -16,7 +16,7 @@ from emulator.chips.rabbit import TimerB
 from protocol import commands as C
 from protocol.commands import Cmd, Kind, Status
 from protocol.frame import MAX_ENCODED, Decoder, Frame, encode
-from tools.serve import agent_info
+from tools.board.emulator import agent_info
 
 SEQ = itertools.count(1)
 

@@ -17,8 +17,8 @@ from protocol import commands as C
 from protocol.commands import Cmd, Kind
 from protocol.frame import Frame, encode
 from protocol.transport import Client
-from tools import scenarios
-from tools.run import serial_ride
+from tools.bench import scenarios
+from tools.bench.run import serial_ride
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "board" / "fuzz"))
 import build  # noqa: E402 — board/fuzz is no package

@@ -14,11 +14,12 @@ from protocol.commands import Cmd, Status
 from protocol.ridelog import decode_page, intact
 from protocol.transport import Client, StatusError
 from tests.emulators import in_process, logged_ride
-from tools import scenarios, serve
+from tools.bench import scenarios
+from tools.board import emulator as serve
 from tools.cli import main as mrs
 from tools.errors import UserError
-from tools.run import serial_ride
-from tools.serial_board import SerialBoard
+from tools.bench.run import serial_ride
+from emulator.backends.serial_link import SerialBoard
 
 RIDES = [("iso-d-5", 2, 0.5), ("bump-50", 5, 0.5)]      # the indices need half a second
 

@@ -5,7 +5,7 @@ import os
 
 from firmware.logger import Logger
 from tests.firmware.test_logger import records_of, ride_bytes, until_ready
-from tools import recording, scenarios
+from tools.bench import recording, scenarios
 
 BLOCK = recording.user_block(1, "skyhook-cont", log_hz=1000)
 

@@ -22,7 +22,7 @@ from tests.faults.ledger import PLAN
 from tests.firmware.test_logger import records_of
 from tests.test_bootloader import DEV_PUBLIC, running
 from tests.tools.test_image import dev_key
-from tools import image
+from tools.deploy import image
 
 RECORDS = [(at, RECORD.size) for at in COPY_OFFSETS] + \
           [(at, calibration.RECORD.size) for at in calibration.NVM_OFFSETS]

@@ -21,7 +21,7 @@ from tests.faults.ledger import PLAN
 from tests.firmware.test_logger import ride_bytes
 from tests.emulators import ROOT, Emulator
 from tests.tools.test_logs_cli import mrs
-from tools.parameters import BoardParams
+from tools.field.parameters import BoardParams
 
 TUNABLE = [p for p in TABLE if p.name not in ("strategy", "tick_hz", "watchdog", "log_auto")]
 

@@ -12,7 +12,7 @@ import pytest
 from emulator.plant import layout as L
 from firmware.safety import IN_RANGE, MAX_MA
 from tests.faults.ledger import PLAN
-from tools import recording, scenarios
+from tools.bench import recording, scenarios
 
 PROMISED_TICKS = {"stuck": 12, "disconnected": 3, "railed": 3}      # the README's promise
 RIDES = ("iso-c-5", "iso-d-5", "pedalling-90", "root-garden", "braking-descent")

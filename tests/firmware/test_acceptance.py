@@ -16,7 +16,7 @@ from firmware import calibration
 from firmware.app import main
 from firmware.params import STRATEGIES
 from firmware.safety import CONFIRM_TICKS, STUCK_TICKS
-from tools import recording, scenarios
+from tools.bench import recording, scenarios
 
 RIDES = {
     "bump": Ride(road=HalfSineBump(0.05, 0.3, 2.0), speed_ms=5.0),

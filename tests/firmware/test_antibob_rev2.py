@@ -6,7 +6,7 @@ standing-70 (the rider's two ways of pedalling)."""
 import numpy as np
 import pytest
 
-from tools import recording, scenarios
+from tools.bench import recording, scenarios
 
 SEED = 1
 

@@ -12,7 +12,7 @@ from firmware import calibration, fixed
 from firmware.app import main as firmware
 from emulator.sensors.memsic import OFFSET
 from firmware.sensing import Pipeline
-from tools import scenarios
+from tools.bench import scenarios
 
 
 @pytest.fixture(scope="module")

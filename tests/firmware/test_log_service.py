@@ -12,7 +12,7 @@ from protocol import commands as C
 from protocol.commands import Cmd, Status
 from protocol.link import Link
 from tests.firmware.test_logger import board_on, drain, ride_bytes, until_ready
-from tools import ridefile
+from tools.logs import ridefile
 
 
 class Host:

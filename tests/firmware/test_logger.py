@@ -15,7 +15,8 @@ from firmware.logger import Logger
 from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol import ridelog
-from tools import recording, ridefile, scenarios
+from tools.bench import recording, scenarios
+from tools.logs import ridefile
 
 
 def board_on(folder, scenario="iso-c-5", seed=1, strategy="skyhook", **params):

@@ -4,7 +4,8 @@ import random
 
 import pytest
 
-from emulator.board import EmulatedBoard, UserBlock
+from emulator.backends.emulated import UserBlock
+from emulator.board import EmulatedBoard
 from firmware.app import main as firmware
 from firmware.params import BY_NAME, STRATEGIES, TABLE, Params
 from protocol import commands as C

@@ -1,6 +1,6 @@
 """The firmware's source obeys DESIGN.md §1: integers only, and only hal, protocol's pure
 codec and the standard library underneath it — checked on every file the firmware
-reaches through its imports (the image's payload, ``tools.image.sources``), not only on
+reaches through its imports (the image's payload, ``tools.deploy.image.sources``), not only on
 ``firmware/``. The pure codec's two third-party codecs (``cobs``, ``crcmod``: COBS and the
 CRC-16 of PROTOCOL.md §2, pure functions) are what the firmware may depend on beyond
 the standard library; a board in C carries its own."""
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tools import image
+from tools.deploy import image
 
 ROOT = Path(__file__).resolve().parents[2]
 FIRMWARE = ROOT / "firmware"

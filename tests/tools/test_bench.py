@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from tools import report, scenarios
-from tools.recording import Result
+from tools.bench import report, scenarios
+from tools.bench.recording import Result
 from tools.cli import main
 
 SHORT = ["--scenario", "bump-50", "--strategy", "passive-soft", "skyhook", "--duration", "1.2"]
@@ -123,7 +123,7 @@ def test_a_rides_wall_time_is_its_frames_alone(monkeypatch):
     booting it (a clock that steps a second a reading: the loop is one step)."""
     from types import SimpleNamespace
 
-    from tools import recording, scenarios
+    from tools.bench import recording, scenarios
     clock = iter(range(1000))
     monkeypatch.setattr(recording, "time", SimpleNamespace(perf_counter=lambda: float(next(clock))))
     block = recording.user_block(1, "passive-soft")

@@ -15,7 +15,8 @@ from protocol.transport import Client
 from tests.emulators import Emulator
 from tests.tools.test_image import dev_key, variant
 from tests.tools.test_logs_cli import mrs
-from tools import deploy, image, patience
+from tools import patience
+from tools.deploy import deploy, image
 from tools.errors import UserError
 
 

@@ -47,7 +47,7 @@ def test_the_written_controller_meets_its_bound_in_q14(designed):
 
 
 def test_the_parameters_import_into_a_board(designed, mrs_here):
-    from tools import recording
+    from tools.bench import recording
     board = designed / "board"
     board.mkdir()
     (board / "userblock.bin").write_bytes(recording.user_block(1, "passive-soft"))
@@ -55,7 +55,7 @@ def test_the_parameters_import_into_a_board(designed, mrs_here):
     assert code == 0, err
     values = tomllib.loads((designed / "shaped.toml").read_text())
     from firmware.params import Params
-    from emulator.board import UserBlock
+    from emulator.backends.emulated import UserBlock
     saved = Params()
     assert saved.load(UserBlock(board / "userblock.bin"))
     assert saved["strategy"] == 12 and saved["sh_gain"] == round(values["sh_gain"] * 10)
@@ -87,7 +87,7 @@ def test_the_linear_model_is_the_hand_linearisation():
     from emulator.plant import layout as L
     from emulator.plant.equilibrium import equilibrium
     from emulator.plant.params import load_bike
-    from tools import lqr
+    from tools.design import lqr
     lin = lqr.linearise(load_bike("g-zero"))
     from emulator.plant.params import bike_damper, vector
     bike = load_bike("g-zero")
@@ -102,7 +102,7 @@ def test_the_lqr_is_optimal_and_stabilising():
     trace(P_K) grows for any perturbation of K (a Riccati solution's property)."""
     from scipy import linalg
     from emulator.plant.params import load_bike
-    from tools import lqr
+    from tools.design import lqr
     lin = lqr.linearise(load_bike("g-zero"))
     A, B, C, D = lqr.weighted(lin)
     rho = 1e-4

@@ -8,7 +8,8 @@ import pytest
 
 from emulator.plant.params import load_bike
 from firmware.params import BY_NAME
-from tools import cli, estimator_design
+from tools import cli
+from tools.design import estimator_design
 from tools.errors import UserError
 
 GZERO = load_bike("g-zero").path
@@ -74,9 +75,9 @@ def test_a_stroke_longer_than_the_potentiometer_measures_is_refused(tmp_path, mr
 
 
 def test_mrs_design_estimator_writes_the_least_error_crossover_and_it_imports(tmp_path, mrs_here):
-    from emulator.board import UserBlock
+    from emulator.backends.emulated import UserBlock
     from firmware.params import Params
-    from tools import recording
+    from tools.bench import recording
     bike, out = bike_with(tmp_path, 0.044), tmp_path / "est.toml"
     code, printed, err = mrs_here("design", "estimator", bike, "--seconds", "2", "--out", out)
     assert code == 0, err

@@ -3,7 +3,7 @@ plant simulated by scipy (exact ZOH discretisation) on a PRBS with output noise.
 import numpy as np
 from scipy import signal
 
-from tools import frf
+from tools.identify import frf
 
 FS = 1000.0
 W = 2 * np.pi * 3.0

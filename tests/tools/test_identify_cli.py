@@ -7,7 +7,9 @@ import pytest
 
 from emulator.plant.params import bike_damper, load_bike
 from emulator.plant.ride import Ride
-from tools import cli, param_files, recording
+from tools import cli
+from tools.bench import recording
+from tools.field import param_files
 
 RNG = np.random.default_rng(16)
 SCALE = {"mass.sprung_kg": RNG.uniform(0.8, 0.9), "rear.wheel_rate_n_per_m": RNG.uniform(1.1, 1.25),

@@ -21,7 +21,7 @@ from imgtool.image import VerifyResult
 from firmware import version
 from protocol import mcuboot
 from tests.tools.test_logs_cli import mrs
-from tools import image
+from tools.deploy import image
 
 ROOT = Path(__file__).resolve().parents[2]
 IMGTOOL = Path(sys.executable).with_name("imgtool")

@@ -18,7 +18,8 @@ from emulator.board import EmulatedBoard
 from firmware.app import main as firmware
 from protocol import ridelog
 from tests.emulators import Emulator
-from tools import recording, ridefile, rides, scenarios
+from tools.bench import recording, scenarios
+from tools.logs import ridefile, rides
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from emulator.board import UserBlock
+from emulator.backends.emulated import UserBlock
 from firmware.params import Params, STRATEGIES
 from tests.emulators import Emulator
 

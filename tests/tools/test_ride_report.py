@@ -6,8 +6,9 @@ import pytest
 
 import hal
 from firmware.app import main as firmware
-from tools import recording, ride_report, ridefile, scenarios
-from tools.ridefile import RideFile
+from tools.bench import recording, scenarios
+from tools.logs import ride_report, ridefile
+from tools.logs.ridefile import RideFile
 
 
 def tone_ride(rate_hz, f_hz, amp_ms2, seconds=20.0):

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from tools import sweep_journal
-from tools.sweep_journal import read_table
+from tools.sweep import sweep_journal
+from tools.sweep.sweep_journal import read_table
 
 ROOT = Path(__file__).resolve().parents[2]
 GRID = ["--param", "co_v_saddle=1000,2000", "--scenario", "iso-c-5", "iso-d-5", "--seeds", "1-2",

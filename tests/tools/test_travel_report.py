@@ -13,8 +13,9 @@ from emulator.plant import layout as L
 from emulator.plant.params import load_bike
 from firmware.app import main as firmware
 import hal
-from tools import recording, ride_travel, scenarios
-from tools.ridefile import RideFile
+from tools.bench import recording, scenarios
+from tools.logs import ride_travel
+from tools.logs.ridefile import RideFile
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -115,7 +116,8 @@ def test_a_rev1_log_has_no_travel_to_plot(tmp_path):
 
 
 def test_the_plot_of_a_rev2_ride_draws_the_stroke_in_mm_not_as_a_g(rev2, monkeypatch, tmp_path):
-    from tools import figures, ride_plot, ridefile
+    from tools import figures
+    from tools.logs import ride_plot, ridefile
     drawn = []
     save = figures.save
     monkeypatch.setattr(figures, "save", lambda fig, path, *a, **k: (drawn.append(fig.axes), save(fig, path, *a, **k))[1])
@@ -132,7 +134,7 @@ def test_the_plot_of_a_rev2_ride_draws_the_stroke_in_mm_not_as_a_g(rev2, monkeyp
 
 
 def test_the_csv_export_keeps_the_stroke_to_the_micrometre(rev2, tmp_path):
-    from tools import ridefile
+    from tools.logs import ridefile
     ride, stroke, _ = rev2
     p = mrs("logs", "export", ride, "--format", "csv", "--out", tmp_path / "r.csv")
     assert p.returncode == 0, p.stderr

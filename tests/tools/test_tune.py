@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from emulator.board import UserBlock
+from emulator.backends.emulated import UserBlock
 from firmware.params import TABLE, Params
 from protocol.transport import Client
 from tests.emulators import Emulator
-from tools import parameters, tune
+from tools.field import parameters, tune
 
 ROOT = Path(__file__).resolve().parents[2]
 

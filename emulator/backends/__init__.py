@@ -1,0 +1,1 @@
+"""The HAL's backends: the emulated board's devices and the serial link to a board in agent mode."""

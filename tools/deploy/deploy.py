@@ -1,0 +1,279 @@
+"""``mrs deploy``: a signed firmware image onto a board over its serial link, as esptool
+writes an ESP32's flash (PROTOCOL.md §7, docs/image.md).
+
+    mrs deploy --port URL FW.img [--test | --permanent] [--baud B] [--allow-downgrade]
+               [--timeout S] [--retries N]
+    mrs deploy --port URL --status
+
+The flow: connect; a board in app mode is reset into its bootloader (RESET target 1);
+BL_STATUS picks the slot the board does not boot from; the link switches to ``--baud``
+(default 921600); BL_BEGIN erases the slot; BL_DATA carries the image zlib-compressed,
+8 requests in flight, with a progress bar; BL_END's SHA-256 of what the board stored
+must be the file's ("Hash of data verified"); BL_ACTIVATE; the link comes back to
+115200 and RESET boots the new image; the tool waits for the application, checks that
+INFO reports the image's version, and confirms it with CONFIRM — unless ``--test``
+(the firmware's own health check decides: it confirms itself after 5 s of healthy
+ticks, else the next reset reverts to the old image) or ``--permanent`` (activated for
+good, no test boot). A refused image (AUTH_FAILED: not signed by a key the board
+trusts, or a lower security counter than the confirmed image's without
+``--allow-downgrade``; VERIFY_FAILED: corrupt or cut) leaves the old image running.
+
+``--status`` shows both slots as the running application reports them (BL_STATUS in app
+mode: no reset, so an image on test stays on test); a firmware that does not answer it
+is taken into its bootloader and back.
+"""
+import hashlib
+import sys
+import time
+import zlib
+
+from tqdm import tqdm
+
+from protocol import commands as C
+from protocol.commands import Cmd, Mode, Status
+from protocol.device import SUPPORTED_BAUDS
+from protocol.transport import Client, LinkError, StatusError
+from tools import chunks, patience
+from tools.deploy import image as images
+from tools.errors import UserError
+
+DEPLOY_BAUD = 921600
+BOOT_WAIT_S = 10.0              # a board's reset and boot, at most
+MIN_CHUNK = 32                  # the smallest BL_DATA a bad line is tried with
+POLL_S = 0.02                   # INFO's patience while the board resets
+RESET_SETTLE_S = 0.6            # a RESET whose answer was lost: the app resets within 0.25 s
+STATES = ("empty", "valid", "test", "confirmed", "bad")
+
+
+def register(sub):
+    p = sub.add_parser("deploy", help="write a signed firmware image to a board over serial",
+                       description="Deploy a signed firmware image (mrs image build) to a board: "
+                                   "bootloader, transfer, verify, activate, boot, confirm.")
+    p.add_argument("image", nargs="?", metavar="FW.img")
+    p.add_argument("--port", required=True, metavar="URL", help="any pyserial URL")
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--test", action="store_true",
+                     help="boot it on test: the firmware's health check confirms it or the "
+                          "next reset reverts it")
+    how.add_argument("--permanent", action="store_true", help="activate it for good, no test boot")
+    p.add_argument("--baud", type=int, default=DEPLOY_BAUD, metavar="B",
+                   help=f"rate for the transfer (default {DEPLOY_BAUD})")
+    p.add_argument("--allow-downgrade", action="store_true",
+                   help="accept a lower security counter than the confirmed image's")
+    p.add_argument("--status", action="store_true", help="show both slots, write nothing")
+    patience.add_arguments(p)
+    p.set_defaults(run=run)
+
+
+def run(args):
+    if args.status == (args.image is not None):
+        raise UserError("give FW.img to deploy, or --status")
+    if args.baud not in SUPPORTED_BAUDS:
+        raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
+    data, image = (None, None) if args.status else images.read_image(args.image)
+    timeout_s, retries = patience.of(args, args.baud)
+    try:
+        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
+            if args.status:
+                return status(client)
+            return deploy(client, data, image, args)
+    except (LinkError, StatusError) as e:
+        raise UserError(str(e)) from None
+
+
+def wait_for(client, mode, what):
+    """INFO once the board answers in ``mode`` (None: in any) after a reset: asked every POLL_S (the
+    board forgot every seq in its reset, so this session's go on without a new sync)."""
+    deadline = time.monotonic() + BOOT_WAIT_S
+    link = client.link
+    saved = link.timeout_s, link.retries
+    link.timeout_s, link.retries = POLL_S, 0
+    try:
+        while True:
+            try:
+                info = C.INFO.unpack(client.call(Cmd.INFO))
+                if mode is None or info["mode"] == mode:
+                    return info
+            except LinkError:
+                pass
+            if time.monotonic() > deadline:
+                raise UserError(f"{client.url}: no {what} within {BOOT_WAIT_S:.0f} s of the reset")
+            time.sleep(POLL_S)
+    finally:
+        link.timeout_s, link.retries = saved
+
+
+def into_bootloader(client):
+    """The board in its bootloader (reset into it from the application); True when it
+    was in the application."""
+    info = C.INFO.unpack(client.call(Cmd.INFO))
+    if info["mode"] == Mode.BOOT:
+        return False
+    if info["mode"] != Mode.APP:
+        raise UserError(f"{client.url}: the board is in agent mode: restart it in app mode "
+                        "to deploy (mrs emulator --mode app)")
+    try:
+        reset(client, C.RESET_BOOTLOADER, Mode.BOOT, "bootloader")
+    except StatusError as e:
+        if e.status == Status.NOT_ALLOWED:
+            raise UserError(f"{client.url}: this board has no bootloader to deploy with") from None
+        raise
+    return True
+
+
+def reset(client, target, mode, what):
+    """RESET ``target``, then INFO until the board answers in ``mode``. The RESET is never
+    sent again on a timeout as other requests are: the board answers, then resets, and a
+    repeat that reached the new boot would reset that one too — a test image not yet
+    confirmed is then reverted (seen on a noisy line). When its answer is lost the board
+    is given RESET_SETTLE_S to reset, and the RESET is sent again — up to ``--retries``
+    times, as any request — only if it still answers in its old mode: it never got there."""
+    link = client.link
+    sends = link.retries + 1                        # --retries, as for any request
+    for _ in range(sends):
+        retries, link.retries = link.retries, 0
+        try:
+            client.call(Cmd.RESET, C.RESET.pack(target=target))
+            return wait_for(client, mode, what)
+        except LinkError:
+            time.sleep(RESET_SETTLE_S)
+        finally:
+            link.retries = retries
+        info = wait_for(client, None, what)
+        if info["mode"] == mode:
+            return info
+    raise UserError(f"{client.url}: the board did not reset into its {what} ({sends} RESETs sent)")
+
+
+def slots(client):
+    """(active, the slots' BL_SLOT fields): in the bootloader the slot the next reset boots,
+    in the application the slot running now."""
+    return C.unpack_bl_status(client.call(Cmd.BL_STATUS))
+
+
+def boot_application(client):
+    return reset(client, C.RESET_BOOT, Mode.APP, "application")
+
+
+def running_slots(client):
+    """The slots as the running application reports them, or None when its firmware does
+    not (an older one: UNKNOWN_COMMAND)."""
+    try:
+        return slots(client)
+    except StatusError as e:
+        if e.status == Status.UNKNOWN_COMMAND:
+            return None
+        if e.status == Status.NOT_ALLOWED:
+            raise UserError(f"{client.url}: this board has no bootloader (no slots)") from None
+        raise
+
+
+def status(client):
+    info = C.INFO.unpack(client.call(Cmd.INFO))
+    reported = running_slots(client) if info["mode"] == Mode.APP else None
+    if reported is None:                # the bootloader's own view (and back)
+        was_app = into_bootloader(client)
+        active, entries = slots(client)
+        where = "boots next"
+    else:
+        was_app = False
+        active, entries = reported
+        where = "runs"
+    print(f"{'slot':<5} {'state':<10} {'version':<9} {'size':>8}  sha256        (* {where})")
+    for i, e in enumerate(entries):
+        mark = "*" if i == active else " "
+        version = f"{e['major']}.{e['minor']}.{e['patch']}" if e["state"] != C.SLOT_EMPTY else "-"
+        print(f"{mark}{'AB'[i]:<4} {STATES[e['state']]:<10} {version:<9} {e['size']:>8}  "
+              f"{e['sha256'].hex()[:16] if e['size'] else '-'}")
+    if active == 0xFF:
+        print("no bootable image: the board stays in its bootloader")
+    elif was_app:
+        info = boot_application(client)
+        print(f"back in the application: {info['fw_major']}.{info['fw_minor']}.{info['fw_patch']}")
+    return 0
+
+
+REFUSED = {Status.AUTH_FAILED: "not signed by a key the board trusts, or a lower security "
+                               "counter than the confirmed image's (--allow-downgrade)",
+           Status.VERIFY_FAILED: "the image arrived corrupt or cut short",
+           Status.NOT_ALLOWED: "the slot may not be written now",
+           Status.OUT_OF_RANGE: "larger than the board's slot"}
+
+
+def deploy(client, data, image, args):
+    started = time.monotonic()
+    stream = zlib.compress(data, 9)
+    into_bootloader(client)
+    try:
+        active, _ = slots(client)
+        slot = 0 if active == 0xFF else 1 - active
+        erased, sent = write(client, slot, data, stream, args)
+    except BaseException as e:
+        try:
+            boot_application(client)        # whatever went wrong, the old image runs again
+            still = "; the old image still runs"
+        except (LinkError, StatusError, UserError):
+            still = "; the board stays in its bootloader (mrs deploy again)"
+        if isinstance(e, StatusError) and e.status in REFUSED:
+            raise UserError(f"the board refused {args.image}: {Status(e.status).name} "
+                            f"({REFUSED[e.status]}){still}") from None
+        if isinstance(e, (UserError, LinkError)):
+            raise UserError(f"{e}{still}") from None
+        raise
+    info = boot_application(client)
+    running = (info["fw_major"], info["fw_minor"], info["fw_patch"])
+    reported = running_slots(client)
+    if reported is not None:
+        now, entries = reported
+        if now != slot or entries[slot]["sha256"] != image.sha256:
+            raise UserError(f"the board did not boot the new image (it runs slot {'AB'[now]}, "
+                            f"{'.'.join(map(str, running))}: reverted)")
+    elif running != image.version[:3]:
+        raise UserError(f"the board runs {'.'.join(map(str, running))}, not {image.version_text}: "
+                        "it did not boot the new image (reverted)")
+    if not (args.test or args.permanent):
+        client.call(Cmd.CONFIRM)
+    how = "permanent" if args.permanent else ("on test: the firmware confirms itself" if args.test
+                                              else "confirmed")
+    total = time.monotonic() - started
+    print(f"{args.image}: {image.version_text} in slot {'AB'[slot]}, {how}. "
+          f"{len(data)} bytes ({len(stream)} compressed, {len(data) / len(stream):.2f}:1) "
+          f"erased in {erased:.2f} s, written and verified in {sent:.2f} s "
+          f"({len(stream) / (sent - erased) / 1024:.1f} KB/s effective at {args.baud} baud); "
+          f"deploy {total:.2f} s")
+    return 0
+
+
+def write(client, slot, data, stream, args):
+    """BL_BEGIN, BL_DATA, BL_END (its SHA-256 checked) and BL_ACTIVATE at ``--baud``;
+    (seconds erasing, seconds from BL_BEGIN to BL_END's answer)."""
+    flags = bytes((C.BEGIN_ALLOW_DOWNGRADE,)) if args.allow_downgrade else b""
+    with client.faster(args.baud):
+        sent_at = time.monotonic()
+        client.call(Cmd.BL_BEGIN, C.BL_BEGIN.pack(slot=slot, size=len(data),
+                                                  compression=C.COMPRESSION_ZLIB, flags=flags))
+        erased = time.monotonic() - sent_at
+        transfer(client, stream, sys.stderr.isatty())
+        stored = C.BL_ENDED.unpack(client.call(Cmd.BL_END))["sha256"]
+        sent = time.monotonic() - sent_at
+        if stored != hashlib.sha256(data).digest():
+            raise UserError(f"the board stored an image with SHA-256 {stored.hex()[:16]}, "
+                            "not the file's: not activated")
+        print("Hash of data verified.")
+        mode = C.ACTIVATE_PERMANENT if args.permanent else C.ACTIVATE_TEST
+        client.call(Cmd.BL_ACTIVATE, C.BL_ACTIVATE.pack(slot=slot, mode=mode))
+    return erased, sent
+
+
+def transfer(client, stream, progress):
+    """BL_DATA over the whole stream, 8 in flight, request sizes adapting to the line
+    (``tools.chunks``; the board takes repeats, and chunks that overtake a lost one)."""
+    with tqdm(total=len(stream), unit="B", unit_scale=True, unit_divisor=1024, desc="writing",
+              disable=not progress, leave=False) as bar:
+        def request(offset, n):
+            return Cmd.BL_DATA, C.BL_DATA.pack(offset=offset, data=stream[offset:offset + n])
+
+        def answered(offset, n, payload):
+            bar.update(n)
+            return n
+        chunks.transfer(client, 0, len(stream), request, answered, C.BL_DATA_MAX, MIN_CHUNK)

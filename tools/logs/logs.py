@@ -1,0 +1,275 @@
+"""``mrs logs``: the board's ride logs — list, download, export, plot, erase, report.
+
+    mrs logs list     (--port URL | --board-dir DIR) [--json]
+    mrs logs download (--port URL | --board-dir DIR) (RIDE ... | --all) --out DIR [--baud B]
+    mrs logs export   RIDE.bin --format csv|parquet|npz [--out FILE]
+    mrs logs plot     RIDE.bin --out FILE.png
+    mrs logs report   RIDE.bin [--json] [--bike FILE.toml] [--plot FILE.png]
+    mrs logs erase    --port URL (RIDE ... | --all) [--yes]
+    mrs logs start    --port URL        (LOG_CONTROL: a new ride; "stop" ends the one recorded)
+
+``--port`` is any pyserial URL of a board in app mode; ``--board-dir`` reads a board
+folder's ``dataflash.bin`` (an emulator's, or a dump read out by a programmer) with no
+board attached. A download writes ``ride-NNNN.bin`` (exactly the bytes LOG_READ gives:
+its CRC-32 is LOG_CHECK's) and ``ride-NNNN.npz`` (decoded, as ``export`` makes it); over
+the link it switches to ``--baud`` (default 921600) and back, shows bytes/s and the time
+left, verifies the CRC-32 and resumes from ``ride-NNNN.bin.part`` after an interruption.
+A corrupt page is a warning line naming it; the rest of the ride is still read.
+"""
+import json
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+from protocol import commands as C
+from protocol.commands import Cmd
+from protocol.device import SUPPORTED_BAUDS
+from protocol.transport import Client, LinkError, StatusError
+from tools import bikes, patience
+from tools.logs import download, ride_export, ride_report, ride_travel, ridefile, rides
+from tools.errors import UserError, folder
+
+DOWNLOAD_BAUD = 921600
+
+
+def register(sub):
+    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, erase, report",
+                       description="The board's ride logs (its AT45DB642D DataFlash).")
+    cmds = p.add_subparsers(dest="action", required=True,
+                            metavar="{list,download,export,plot,report,erase,start,stop}")
+
+    def board_args(q):
+        where = q.add_mutually_exclusive_group(required=True)
+        where.add_argument("--port", metavar="URL", help="pyserial URL of a board in app mode")
+        where.add_argument("--board-dir", metavar="DIR",
+                           help="a board folder: read its dataflash.bin, no board attached")
+        patience.add_arguments(q)
+
+    def port_args(q):
+        q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
+        patience.add_arguments(q)
+
+    q = cmds.add_parser("list", help="the rides on the board, a line each")
+    board_args(q)
+    q.add_argument("--json", action="store_true", help="print the list as JSON")
+    q.set_defaults(run=list_rides)
+
+    q = cmds.add_parser("download", help="rides into DIR/ride-NNNN.bin (+ .npz), verified")
+    board_args(q)
+    q.add_argument("ride", nargs="*", type=int, metavar="RIDE", help="ride numbers")
+    q.add_argument("--all", action="store_true", help="every ride on the board")
+    q.add_argument("--out", required=True, metavar="DIR", help="where the files go (made if missing)")
+    q.add_argument("--baud", type=int, default=DOWNLOAD_BAUD, metavar="B",
+                   help=f"line rate for the transfer (default {DOWNLOAD_BAUD}; back to 115200 after)")
+    q.set_defaults(run=download_rides)
+
+    q = cmds.add_parser("export", help="a ride file as CSV, Parquet or npz (g, mA, s, codes kept)")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--format", required=True, choices=ride_export.FORMATS)
+    q.add_argument("--out", metavar="FILE", help="default: RIDE beside the .bin, with the format's suffix")
+    q.set_defaults(run=export)
+
+    q = cmds.add_parser("plot", help="a ride file as a PNG: accelerations, current, strategy, PSDs")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--out", required=True, metavar="FILE.png")
+    q.set_defaults(run=plot)
+
+    q = cmds.add_parser("report", help="a ride file's ISO 2631-1 indices, as the bench scores rides; "
+                                           "on a rev-2 board its travel: sag, histograms, bottom-outs")
+    q.add_argument("file", metavar="RIDE.bin")
+    q.add_argument("--json", action="store_true")
+    q.add_argument("--bike", default=bikes.DEFAULT, metavar="FILE.toml",
+                   help="rev 2: the bike whose shock stroke and bump stop the travel is read against "
+                        f"(default {bikes.DEFAULT})")
+    q.add_argument("--plot", metavar="FILE.png", help="rev 2: the travel and shaft-velocity histograms")
+    q.set_defaults(run=report)
+
+    q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
+    port_args(q)
+    q.add_argument("ride", nargs="*", type=int, metavar="RIDE")
+    q.add_argument("--all", action="store_true", help="every ride but the one being recorded")
+    q.add_argument("--yes", action="store_true", help="do not ask")
+    q.set_defaults(run=erase)
+
+    for action, text in (("start", "start recording a new ride"), ("stop", "stop the ride being recorded")):
+        q = cmds.add_parser(action, help=text)
+        port_args(q)
+        q.set_defaults(run=control)
+
+
+@contextmanager
+def board(args, baud=C.DEFAULT_BAUD):
+    """The rides of --port or --board-dir; link failures become one line."""
+    if getattr(args, "board_dir", None):
+        yield rides.DumpRides(args.board_dir)
+        return
+    timeout_s, retries = patience.of(args, baud)
+    try:
+        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
+            yield rides.BoardRides(client)
+    except (LinkError, StatusError) as e:
+        raise UserError(str(e)) from None
+
+
+def list_rides(args):
+    with board(args) as source:
+        entries = source.entries()
+        warnings = source.warnings()
+    for w in warnings:
+        print(f"mrs logs: warning: {w}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"where": str(source.where), "rides": [
+            {"ride": e.ride, "start_s": round(e.start_s, 3), "duration_s": round(e.duration_s, 3),
+             "rate_hz": e.rate_hz, "bytes": e.length, "flags": e.flags, "state": e.flag_text}
+            for e in entries]}))
+        return 0
+    if not entries:
+        print(f"no rides on {source.where}")
+        return 0
+    print(f"{'ride':>5}  {'start':>12}  {'duration':>9}  {'rate':>7}  {'size':>9}  flags")
+    for e in entries:
+        print(f"{e.ride:>5}  {'boot+' + format(e.start_s, '.1f') + 's':>12}  {e.duration_s:>8.1f}s  "
+              f"{e.rate_hz:>5}Hz  {e.length / 1024:>7.1f}KB  {e.flag_text}")
+    return 0
+
+
+def download_rides(args):
+    out = folder(args.out, "--out")
+    if args.baud not in SUPPORTED_BAUDS:
+        raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
+    progress = sys.stderr.isatty()
+    with board(args, args.baud) as source:
+        chosen = rides.pick(source.entries(), args.ride, args.all, source.where)
+        if isinstance(source, rides.DumpRides):
+            for w in source.warnings():
+                print(f"mrs logs: warning: {w}", file=sys.stderr)
+            got = [download.from_dump(source, e, out) for e in chosen]
+        else:
+            with source.client.faster(args.baud):
+                got = []
+                for e in chosen:
+                    try:
+                        got.append(download.from_board(source, e, out, progress))
+                    except KeyboardInterrupt:
+                        part = download.path_for(out, e.ride).with_name(f"ride-{e.ride:04d}.bin.part")
+                        kept = part.stat().st_size if part.exists() else 0
+                        print(f"mrs logs: interrupted: {kept} bytes of ride {e.ride} kept in {part}; "
+                              "run again to resume", file=sys.stderr)
+                        return 130
+    recording = {e.ride for e in chosen if e.flag_text.startswith("recording")}
+    for f in got:
+        rf = ridefile.decode(f.path.read_bytes(), str(f.path))
+        for w in rf.warnings:
+            print(f"mrs logs: warning: ride {rf.ride}: {w}", file=sys.stderr)
+        npz = f.path.with_suffix(".npz")
+        ride_export.write(rf, npz, "npz")
+        still = " (still recording: what was logged so far)" if rf.ride in recording else ""
+        if isinstance(source, rides.BoardRides):
+            how = f"CRC-32 verified ({f.crc32:08x}); {f.fetched} bytes fetched in {f.seconds:.1f} s"
+            how += f" ({f.fetched / f.seconds / 1024:.1f} KB/s)" if f.seconds and f.fetched else ""
+            how += f", {f.resent} requests sent again" if f.resent else ""
+            how += f", resumed at {f.resumed_at}" if f.resumed_at else ""
+        else:
+            how = f"from the chip dump (CRC-32 {f.crc32:08x})"
+        print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s{still}; "
+              f"{how}; decoded into {npz.name}")
+    return 0
+
+
+def export(args):
+    rf = _load(args.file)
+    out = Path(args.out) if args.out else Path(args.file).with_suffix("." + args.format)
+    ride_export.write(rf, out, args.format)
+    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}")
+    return 0
+
+
+def plot(args):
+    from tools.logs import ride_plot                 # matplotlib: only when plotting
+    rf = _load(args.file)
+    ride_plot.write(rf, args.out)
+    print(f"plot written to {args.out}")
+    return 0
+
+
+def report(args):
+    rf = _load(args.file)
+    m = ride_report.indices(rf)
+    if rf.revision == 2:
+        m["travel"] = ride_travel.travel(rf, args.bike)
+        if args.plot:
+            ride_travel.plot(m["travel"], args.plot)
+    elif args.plot:
+        raise UserError(f"--plot: ride {rf.ride} was logged on a rev-1 board, which has no stroke sensor")
+    if args.json:
+        print(json.dumps(m))
+        return 0
+    print(f"ride {m['ride']}: {m['duration_s']:.1f} s, {m['records']} records at {m['rate_hz']:.1f} Hz")
+    print(f"  Wk RMS   {m['wk_rms_saddle_ms2']:.3f} m/s²")
+    print(f"  VDV      {m['vdv_saddle']:.2f} m/s^1.75")
+    print(f"  peak     {m['peak_saddle_ms2']:.1f} m/s²   crest factor {m['crest_factor']:.1f}")
+    print(f"  coil     {m['mean_coil_ma']:.0f} mA mean; records with a sensor fault: {m['fault_records']}")
+    railed = [f"{name} {share:.0%}" for name, share in m["at_rail"].items() if share >= 0.01]
+    if railed:
+        print(f"  at the sensor's rail (saturated, not a fault): {', '.join(railed)} of the time")
+    if "travel" in m:
+        print("\n".join(ride_travel.lines(m["travel"])))
+        if args.plot:
+            print(f"histograms written to {args.plot}")
+    return 0
+
+
+def erase(args):
+    with board(args) as source:
+        entries = source.entries()
+        chosen = rides.pick(entries, args.ride, args.all, source.where)
+        live = [e.ride for e in entries if e.flag_text.startswith("recording")]
+        if args.all:
+            chosen = [e for e in chosen if e.ride not in live]
+        elif any(e.ride in live for e in chosen):
+            raise UserError(f"ride {live[0]} is being recorded: stop it first (mrs logs stop)")
+        if not chosen:
+            print(f"no ride to erase on {source.where}")
+            return 0
+        names = "ride " + ", ".join(str(e.ride) for e in chosen)
+        if args.all:
+            names = "every ride" + (f" but ride {live[0]} (being recorded)" if live else "")
+        if not args.yes:
+            if not sys.stdin.isatty():
+                raise UserError("erase asks first: answer on a terminal, or give --yes")
+            if input(f"erase {names} on {source.where}? [y/N] ").strip().lower() not in ("y", "yes"):
+                print("nothing erased")
+                return 1
+        try:
+            for ride in ([C.LOG_ALL] if args.all else [e.ride for e in chosen]):
+                source.erase(ride)
+        except StatusError as e:
+            if e.status == C.Status.NOT_ALLOWED:
+                raise UserError("a ride being recorded cannot be erased: stop it first (mrs logs stop)") from None
+            raise
+        print(f"erased {names}")
+    return 0
+
+
+def control(args):
+    """LOG_CONTROL: start a ride, or stop the one being recorded."""
+    action = C.LOG_START if args.action == "start" else C.LOG_STOP
+    with board(args) as source:
+        try:
+            ride = C.LOG_RIDE.unpack(source.call(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=action)))["ride"]
+        except StatusError as e:
+            if e.status == C.Status.NOT_ALLOWED:
+                raise UserError("logging is off on this board (its log_hz parameter is 0)") from None
+            raise
+    if action == C.LOG_START:
+        print(f"recording ride {ride}")
+    else:
+        print(f"ride {ride} stopped" if ride else "no ride was recorded")
+    return 0
+
+
+def _load(path):
+    rf = ridefile.load(path)
+    for w in rf.warnings:
+        print(f"mrs logs: warning: {w}", file=sys.stderr)
+    return rf

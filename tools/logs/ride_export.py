@@ -1,0 +1,80 @@
+"""``mrs logs export``: a decoded ride (``tools.logs.ridefile``) as CSV, Parquet or NumPy's
+npz, in physical units with the raw codes kept: one row per record, columns t_s, tick,
+each channel in g (on a rev-2 board, CH_STROKE as stroke_mm, its code stroke_code) and
+as its ADC code, ma, dac, strategy, faults; physical units as decimals, codes as
+integers. The npz holds each
+column in the narrowest type that keeps it (an hour at 200 Hz is about 50 MB), written
+uncompressed: a download writes one beside every ride.
+
+Parquet goes through pyarrow, an optional extra (``pip install '.[parquet]'``).
+"""
+import numpy as np
+
+import hal
+from tools.errors import UserError
+
+FORMATS = ("csv", "parquet", "npz")
+
+
+def columns(rf):
+    """The export's columns, in order: name → array."""
+    cols = {"t_s": rf.t, "tick": rf.ticks}
+    g = rf.g
+    for ch, name in enumerate(hal.CHANNEL_NAMES):
+        if rf.revision == 2 and ch == hal.CH_STROKE:
+            cols["stroke_mm"] = rf.stroke_mm
+        else:
+            cols[f"{name}_g"] = g[:, ch]
+    for ch, name in enumerate(hal.channel_names(rf.revision)):
+        cols[f"{name}_code"] = rf.codes[:, ch]
+    cols.update(ma=rf.ma, dac=rf.dac, strategy=rf.strategy, faults=rf.faults)
+    return cols
+
+
+def write(rf, path, fmt):
+    cols = columns(rf)
+    try:
+        if fmt == "csv":
+            _csv(cols, path)
+        elif fmt == "npz":
+            np.savez(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
+                     start_tick=rf.start_tick, **_compact(cols))
+        elif fmt == "parquet":
+            _parquet(cols, path)
+        else:
+            raise UserError(f"--format {fmt}: valid formats are {', '.join(FORMATS)}")
+    except OSError as e:
+        raise UserError(f"{path}: cannot write ({e.strerror})") from None
+
+
+def _compact(cols):
+    """The columns in the narrowest types that hold them (g as float32: a code is
+    1/4089 g, far coarser than float32's resolution)."""
+    kinds = {"tick": np.int32, "ma": np.int16, "dac": np.int16, "strategy": np.uint8,
+             "faults": np.uint16}
+    out = {}
+    for name, v in cols.items():
+        if name.endswith("_g"):
+            out[name] = v.astype(np.float32)
+        elif name.endswith("_code"):
+            out[name] = v.astype(np.int16)
+        else:
+            out[name] = v.astype(kinds.get(name, v.dtype))
+    return out
+
+
+def _csv(cols, path):
+    names = list(cols)
+    # physical units (t_s, the g, the stroke in mm) as decimals, the codes as integers
+    fmt = ",".join("%.6f" if np.asarray(cols[n]).dtype.kind == "f" else "%d" for n in names)
+    table = np.column_stack([np.asarray(cols[n], dtype=float) for n in names])
+    np.savetxt(path, table, fmt=fmt, delimiter=",", header=",".join(names), comments="")
+
+
+def _parquet(cols, path):
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise UserError("--format parquet needs pyarrow: pip install '.[parquet]'") from None
+    pq.write_table(pa.table({n: np.asarray(v) for n, v in cols.items()}), path)
