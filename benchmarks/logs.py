@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 import hal  # noqa: E402
 from emulator.board import EmulatedBoard  # noqa: E402
-from firmware import logger as logger_module  # noqa: E402
+from firmware import ride_ring  # noqa: E402
 from firmware.app import main as firmware  # noqa: E402
 from firmware.params import Params  # noqa: E402
 from protocol import ridelog  # noqa: E402
@@ -94,8 +94,8 @@ def fill_chip(folder):
     board.boot(firmware)
     log = board.main_loop.__self__.logger
     t = time.perf_counter()
-    while sum(len(r.pages) for r in log.rides.values()) < logger_module.RING or \
-            not any(r.overwritten for r in log.rides.values()):
+    while sum(len(r.pages) for r in log.ring.rides.values()) < ride_ring.RING or \
+            not any(r.overwritten for r in log.ring.rides.values()):
         board.run(10.0)
     log.stop()
     board.run(0.1)
@@ -115,12 +115,12 @@ def rebuild(folder):
     app = board.main_loop.__self__
     spi0 = board.dataflash_spi_s
     t = time.perf_counter()
-    while not app.logger.ready:
+    while not app.logger.ring.ready:
         board.frame()
     host = time.perf_counter() - t
     spi = board.dataflash_spi_s - spi0
     board.close()
-    return spi, host, len(app.logger.rides)
+    return spi, host, len(app.logger.ring.rides)
 
 
 def empty_boot(trees, rounds=9, boots=20):

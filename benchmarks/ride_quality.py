@@ -42,6 +42,7 @@ from benchmarks import ceiling, clairvoyant  # noqa: E402
 from benchmarks import observer as linear_estimate  # noqa: E402
 from emulator.plant.params import load_bike  # noqa: E402
 from firmware.params import BY_NAME  # noqa: E402
+import hal  # noqa: E402
 from tools.bench import recording, scenarios, suite  # noqa: E402
 from tools.design import estimator_design  # noqa: E402
 from tools.bikes import DEFAULT as DEFAULT_BIKE  # noqa: E402
@@ -116,7 +117,7 @@ def bob(revision, name, seed):
     and the observer."""
     sc = scenarios.SCENARIOS[name]
     riders = {"passive-soft": ("passive-soft", {}), "antibob": ("antibob", {}), "observer": ("observer", {})}
-    if revision == 2:
+    if hal.BOARDS[revision].stroke_channel is not None:     # anti-bob reads the stroke
         riders["antibob, firm held"] = ("antibob", {"bob_gain": 0})
     out = {}
     for label, (strategy, values) in riders.items():

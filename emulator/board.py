@@ -92,11 +92,11 @@ class EmulatedBoard:
         self.plant = Plant(bike, tick_s=self.period.seconds)
         self.sensors = Accelerometers(self.period.seconds, seed=seed, spec=adxl326.specs(revision))
         self._pot = np.zeros(0)
-        if revision == 2:
+        if (stroke := hal.BOARDS[revision].stroke_channel) is not None:
             # the potentiometer's noise (volts) is drawn in its channel's column of the stream
             pot = PotSpec()
             self._pot = pot.consts()
-            self.sensors.noise_sigma[hal.CH_STROKE] = pot.noise_v
+            self.sensors.noise_sigma[stroke] = pot.noise_v
         self._g = self.plant.P[0, L.P_G]
         obs = self.plant.observe(np.zeros((1, L.NINPUT)), [0.0])
         at_rest = memsic.sites(obs[0])

@@ -22,17 +22,18 @@ to Nvm if the samples are those of live sensors at rest (``calibration``), else 
 ones stay and ``calibration_message`` says which channel failed and how.
 """
 import hal
-from firmware import calibration, control, param_service
+from firmware import calibration, control
 from firmware.calibration import Calibration
 from firmware.health import Health
 from firmware.link import Link
+from firmware.log_service import LogService
 from firmware.logger import Logger
+from firmware.param_service import ParamService
 from firmware.params import STRATEGIES, Params
 from firmware.safety import FAULT_OVERRUN, CoilLimiter, SensorMonitor
 from firmware.sensing import Pipeline
 from firmware.telemetry import Telemetry
 from firmware.ui.panel import Panel
-from protocol.commands import Cmd
 
 OVERRUN_BURST = 3           # ticks missed in a row that stop the watchdog kicks
 
@@ -64,15 +65,15 @@ class App:
         self.serial = 0                 # unprogrammed (INFO reports the same)
         self.link = Link(board.uart, board.image, board.watchdog, self.revision)
         self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets, self.revision)
-        self.link.serve(self.logger.handlers(lambda: self.ticks))
-        self.link.serve(param_service.handlers(self.params, board.nvm))
+        self.log_service = LogService(self.logger, lambda: self.ticks)
         self.params_version = self.params.version
         self.panel = Panel(self)
-        self.link.serve(self.panel.handlers(self.now_ms))
         self.telemetry = Telemetry(self.link, self.params["tick_hz"])
-        self.link.serve({Cmd.TELEMETRY: self.telemetry.handler})
         self.health = Health(board.image)
-        self.link.serve(self.health.handlers())
+        # every service has one shape: its handlers, for the link to serve
+        for service in (self.log_service, ParamService(self.params, board.nvm), self.panel,
+                        self.telemetry, self.health):
+            self.link.serve(service.handlers())
         board.watchdog.start(self.params["watchdog"])
 
     @property
@@ -140,6 +141,7 @@ class App:
         now_ms = self.now_ms()
         self.link.poll(now_ms)
         self.logger.poll(self.ticks)
+        self.log_service.poll()
         self.panel.poll(now_ms)
         self.telemetry.poll(self)
         if not self.health.confirmed:

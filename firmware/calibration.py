@@ -38,7 +38,6 @@ import hal
 SAMPLES_SHIFT = 9               # 512 ticks, half a second at 1 kHz
 SAMPLES = 1 << SAMPLES_SHIFT
 NVM_OFFSETS = (1024, 1536)
-MAGICS = {1: 0x4D524331, 2: 0x4D524332}     # "MRC1", "MRC2": one a revision
 RECORD = struct.Struct("<I8hI")
 ABSOLUTE = None                 # a channel that needs no offset (rev 2's potentiometer)
 
@@ -70,7 +69,7 @@ def load(nvm, revision=1):
 
 def save(nvm, offsets, revision=1):
     """Both copies, a damaged one first (a power cut then always leaves a whole one)."""
-    record = RECORD.pack(MAGICS[revision], *offsets, binascii.crc32(struct.pack("<8h", *offsets)))
+    record = RECORD.pack(hal.BOARDS[revision].calibration_magic, *offsets, binascii.crc32(struct.pack("<8h", *offsets)))
     damaged = [at for at in NVM_OFFSETS if _copy(nvm, at, revision) is None]
     for at in damaged + [at for at in NVM_OFFSETS if at not in damaged]:
         nvm.write(at, record)
@@ -78,7 +77,7 @@ def save(nvm, offsets, revision=1):
 
 def _copy(nvm, at, revision):
     magic, *offsets, crc = RECORD.unpack(nvm.read(at, RECORD.size))
-    if magic != MAGICS[revision] or crc != binascii.crc32(struct.pack("<8h", *offsets)):
+    if magic != hal.BOARDS[revision].calibration_magic or crc != binascii.crc32(struct.pack("<8h", *offsets)):
         return None
     if any(not -MAX_OFFSET <= o <= MAX_OFFSET for o in offsets):
         return None

@@ -11,9 +11,10 @@ Sensor faults, per channel, each reached within 20 ms at 1 kHz:
   makes an unchanged code for 12 ms a fault.
 A fault latches until the next boot: the firmware commands ``failsafe_ma``.
 
-On board revision 2 the axles' ±16 g parts are implausible only beyond their saturation
-(|code| ≥ 31000, ≈ 20.7 g) and in range for stuck within ±16 g of zero; the shock's
-potentiometer is only ever railed (its wiper off the track, or its lead cut): it spans
+Each revision's parts carry their windows (``hal.BOARDS``): on board revision 2 the
+axles' ±16 g parts are implausible only beyond their saturation (|code| ≥ 31000,
+≈ 20.7 g) and in range for stuck within ±16 g of zero; the shock's potentiometer is only
+ever railed (its wiper off the track, or its lead cut): it spans
 most of the ADC's scale, and it may hold its code while the bike stands.
 
 Coil limits (LORD RD-1005-3): 1 A continuous, 2 A intermittent. Commands are clipped to
@@ -25,11 +26,7 @@ from operator import eq, lt
 
 import hal
 
-RAIL = 32000
-IMPLAUSIBLE = 12000
-IN_RANGE = 9400             # ≈ 2.3 g: below saturation, where a live sensor always moves
-IMPLAUSIBLE_16G = 31000     # rev 2's axles: past the ADXL326's saturation (19 g, 28400)
-IN_RANGE_16G = 23900        # ±16 g
+RAIL = hal.RAIL
 STUCK_TICKS = 12
 CONFIRM_TICKS = 2
 
@@ -43,13 +40,10 @@ CHANNELS = range(8)
 
 
 def limits(revision):
-    """(implausible, in range for stuck) codes per channel of a board revision."""
-    implausible, in_range = [IMPLAUSIBLE] * 8, [IN_RANGE] * 8
-    if revision == 2:
-        for ch in hal.AXLE16_CHANNELS:
-            implausible[ch], in_range[ch] = IMPLAUSIBLE_16G, IN_RANGE_16G
-        implausible[hal.CH_STROKE], in_range[hal.CH_STROKE] = RAIL, 0
-    return implausible, in_range
+    """(implausible, in range for stuck) codes per channel of a board revision: its
+    parts' windows (hal.BOARDS)."""
+    parts = hal.BOARDS[revision].parts
+    return [part.implausible for part in parts], [part.in_range for part in parts]
 
 
 class SensorMonitor:

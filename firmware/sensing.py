@@ -78,6 +78,8 @@ class Pipeline:
     def __init__(self, offsets, period_ns, tick_hz, revision=1):
         self.offsets = list(offsets)
         self.revision = revision
+        board = hal.BOARDS[revision]
+        self.lead_lag, self.stroke_channel = board.lead_lag, board.stroke_channel
         self.k = [k_q12(hal.codes_per_g(revision, ch)) for ch in range(hal.ADC_CHANNELS)]
         dt_q = dt_multiplier(period_ns)
         lead = lead_lag(tick_hz)
@@ -97,13 +99,14 @@ class Pipeline:
         s.a_front_raw = ((i32((codes[FRONT_Z] - o[FRONT_Z]) * k[FRONT_Z]) + 2048) >> 12) - G_MM
         s.a_rear_raw = ((i32((codes[REAR_Z] - o[REAR_Z]) * k[REAR_Z]) + 2048) >> 12) - G_MM
         s.a_bars = ((i32((codes[BARS_Z] - o[BARS_Z]) * k[BARS_Z]) + 2048) >> 12) - G_MM
-        if self.revision == 2:
-            a_f, a_r = s.a_front_raw, s.a_rear_raw
-            s.stroke_um = hal.stroke_um(codes[hal.CH_STROKE])
-        else:
+        if self.lead_lag:
             # the sections work on int16 samples of 4 mm/s² (±131 m/s²)
             a_f = self.lead_front.step(sat16(s.a_front_raw >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
             a_r = self.lead_rear.step(sat16(s.a_rear_raw >> LEAD_IN_SHIFT)) << LEAD_IN_SHIFT
+        else:
+            a_f, a_r = s.a_front_raw, s.a_rear_raw
+        if self.stroke_channel is not None:
+            s.stroke_um = hal.stroke_um(codes[self.stroke_channel])
         s.a_saddle, s.a_front, s.a_rear = a_s, a_f, a_r
         s.v_saddle = v_s = self.vel_saddle.step(self.hp_saddle.step(a_s))
         s.v_rear = v_r = self.vel_rear.step(self.hp_rear.step(a_r))

@@ -21,7 +21,11 @@ class Telemetry:
         self.next = 0
         self.dropped = 0
 
-    def handler(self, payload):
+    def handlers(self):
+        """TELEMETRY for ``Link.serve``: a rate, 0 for off."""
+        return {Cmd.TELEMETRY: self._rate}
+
+    def _rate(self, payload):
         rate = C.TELEMETRY.unpack(payload)["rate_hz"]
         if rate > MAX_HZ:
             return Status.OUT_OF_RANGE, b""

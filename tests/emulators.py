@@ -55,6 +55,6 @@ def logged_ride(folder, name, strategy, seed, duration):
     while not rec.complete:
         board.frame()
         rec.after_frame()
-    pages = list(board.main_loop.__self__.logger.rides[1].pages)
+    pages = list(board.main_loop.__self__.logger.ring.rides[1].pages)
     board.close()
     return board, pages

@@ -29,8 +29,6 @@ ADXL326 = SensorSpec(
 
 def specs(revision):
     """The eight ADC channels' parts (memsic.Accelerometers' ``spec``) of a board
-    revision. Rev 2's CH_STROKE carries the potentiometer, whose volts the board writes
-    over that channel's (``emulator.sensors.potentiometer``)."""
-    if revision == 1:
-        return MXA2312A
-    return tuple(ADXL326 if ch in hal.AXLE16_CHANNELS else MXA2312A for ch in range(hal.ADC_CHANNELS))
+    revision (hal.BOARDS). A stroke channel carries the potentiometer, whose volts the
+    board writes over that channel's (``emulator.sensors.potentiometer``)."""
+    return tuple(ADXL326 if part is hal.ADXL326_16G else MXA2312A for part in hal.BOARDS[revision].parts)

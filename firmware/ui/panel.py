@@ -25,6 +25,7 @@ class Panel:
         self.keys = Keys()
         self.menu = Menu(app)
         self.display = Display(app.board.lcd)
+        self._now_ms = app.now_ms           # the firmware's time, for BUTTON's hold
         self.display.start(app.now_ms())
         self._sample_at = self._redraw_at = 0
 
@@ -42,8 +43,9 @@ class Panel:
         if not self.display.settled:
             self.display.poll(now_ms)
 
-    def handlers(self, now_ms):
-        """LCD_READ and BUTTON for ``Link.serve``; ``now_ms()`` is the firmware's time."""
+    def handlers(self):
+        """LCD_READ and BUTTON for ``Link.serve``."""
+        now_ms = self._now_ms
         def lcd_read(payload):
             C.EMPTY.unpack(payload)
             row, col = self.display.cursor

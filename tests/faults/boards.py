@@ -43,7 +43,7 @@ def listed(board, number):
     """Ride ``number`` as the app now running lists it, or None — also when the number is
     the ride this boot records (a ride that left no page leaves its number to it)."""
     now = board.main_loop.__self__.logger
-    ride = now.rides.get(number)
+    ride = now.ring.rides.get(number)
     return None if ride is now.recording else ride
 
 

@@ -1,10 +1,10 @@
-"""The fault campaign's ledger (README, "Fault campaign"): each test under ``tests/faults``
+"""The fault campaign's ledger (docs/faults.md): each test under ``tests/faults``
 writes a line for every fault it injects — its kind, whether the board survived it (came
 to or kept a defined state: controlling, fail-safe, or rebooted into the application or
 its bootloader, with nothing that was already safe gone), how long that took in board
 time, and what was lost: bytes that were safe (on the chip, in a file) and records that
 were not yet (in RAM when the fault came). The session's summary adds them up; the plan
-says how many of each kind the campaign injects, and the README states it."""
+says how many of each kind the campaign injects, and docs/faults.md states it."""
 from collections import defaultdict
 from dataclasses import dataclass, field
 

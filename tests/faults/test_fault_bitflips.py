@@ -40,7 +40,7 @@ def logged(tmp_path_factory):
     board.run(3.0)
     app.logger.stop()
     board.run(0.2)
-    ride = app.logger.rides[1]
+    ride = app.logger.ring.rides[1]
     pages, records = list(ride.pages), records_of(board, ride)
     board.close()
     return folder, dict(app.params.values), list(app.offsets), pages, records
@@ -88,7 +88,7 @@ def test_a_flipped_bit_in_the_dataflash(logged, tmp_path, ledger):
         at = flip(here / "dataflash.bin", rng, where)
         hit = at // size
         board, app = logging_board(here, k, block=None)
-        ride = app.logger.rides[1]
+        ride = app.logger.ring.rides[1]
         got = records_of(board, ride, skipped=1)      # a bad page is skipped, with a warning
         assert set(got) <= set(records) and set(ride.pages) <= set(pages), k
         lost = len(records) - len(got)
@@ -97,7 +97,7 @@ def test_a_flipped_bit_in_the_dataflash(logged, tmp_path, ledger):
         else:
             assert lost == 0, k
         board.run(0.3)                                 # and it logs on
-        assert app.logger.recording is not None and app.logger.failed is None, k
+        assert app.logger.recording is not None and app.logger.ring.failed is None, k
         ledger.write("bit flip dataflash.bin", True, safe_bytes_lost=size if lost else 0,
                      unsaved_records_lost=0,
                      outcome="that page's records lost" if lost else "nothing hit")
@@ -119,7 +119,7 @@ def test_a_flipped_bit_in_the_dataflash_wear_file(logged, tmp_path, ledger):
             ledger.write("bit flip dataflash.wear", True, outcome="refused, one line, file kept")
             continue
         board, app = logging_board(here, k, block=None)
-        assert records_of(board, app.logger.rides[1]) == records, k
+        assert records_of(board, app.logger.ring.rides[1]) == records, k
         ledger.write("bit flip dataflash.wear", True, outcome="a wear counter off, the log as it was")
         board.close()
 

@@ -33,7 +33,7 @@ def served(folder, seconds, *line):
     board.run(seconds)
     app.logger.stop()
     board.run(0.2)
-    data = ride_bytes(board, app.logger.rides[1])
+    data = ride_bytes(board, app.logger.ring.rides[1])
     board.close()
     return Emulator(folder, "--mode", "app", *line), data
 

@@ -8,6 +8,7 @@ it lost
 only records that were not yet on the chip."""
 import random
 
+from firmware import ride_ring
 from firmware.params import BY_NAME, COPY_OFFSETS
 from tests.faults.boards import BLOCK, count_samples, logging_board, lost_records, on_chip, safe_bytes_lost
 from tests.faults.ledger import PLAN
@@ -48,7 +49,7 @@ def test_power_cuts_at_random_instants_and_inside_saves(tmp_path, ledger, monkey
         board, app = logging_board(folder, k, block=BLOCK if k == 0 else None)
         if k:
             for number, data in kept.items():
-                assert ride_bytes(board, app.logger.rides[number]) == data, (k, number)
+                assert ride_bytes(board, app.logger.ring.rides[number]) == data, (k, number)
             assert app.offsets == offsets and app.calibrated, k
             # a copy holds the new record whole (the other one torn, or this one torn past
             # its last changed byte): the new values; else the old ones, from the other
@@ -57,9 +58,9 @@ def test_power_cuts_at_random_instants_and_inside_saves(tmp_path, ledger, monkey
             assert lost <= UNSAVED_MAX, (k, lost)
             after = on_chip(board, cut_ride)
             assert safe_bytes_lost(before, after) == 0, k
-            cut = app.logger.rides.get(cut_ride)
+            cut = app.logger.ring.rides.get(cut_ride)
             if after:
-                assert app.logger.flags(cut) & C.LOG_CUT
+                assert ride_ring.flags(cut, app.logger.recording) & C.LOG_CUT
                 kept[cut_ride] = after
             # the time: from power on to logging again (control runs from the first tick)
             ledger.write("power cut", True, board.now(), unsaved_records_lost=lost,

@@ -4,6 +4,7 @@ the chip kept byte for byte and the ride flagged) and bursts of overrunning tick
 and counted, one longer than the watchdog's timeout reboots the board the same way)."""
 import random
 
+from firmware import ride_ring
 from firmware.params import STRATEGIES
 from tests.faults.boards import count_samples, logging_board, lost_records, on_chip, safe_bytes_lost
 from tests.firmware.test_logger import ride_bytes
@@ -57,7 +58,7 @@ def after_reboot(board, old, number, before):
     new = board.main_loop.__self__
     assert new is not old and new.calibrated and new.offsets == old.offsets
     assert new.params.values == old.params.values and new.faults == 0
-    assert new.logger.flags(new.logger.rides[number]) & C.LOG_CUT
+    assert ride_ring.flags(new.logger.ring.rides[number], new.logger.recording) & C.LOG_CUT
     assert new.strategy_name == STRATEGIES[old.params["strategy"]]
     lost = safe_bytes_lost(before, on_chip(board, number))
     assert lost == 0

@@ -1,6 +1,6 @@
 """Sensor faults at random instants: stuck, disconnected, railed and noisy, on each of
 the eight channels, twice, on rides drawn from the bench's scenarios. A stuck,
-disconnected or railed sensor must reach ``failsafe_ma`` within the ticks the README
+disconnected or railed sensor must reach ``failsafe_ma`` within the ticks docs/faults.md
 promises (a sensor stuck at its saturated output is one the firmware cannot tell from a
 hard hit: it must go on controlling, and the ledger says so); a noisy one must leave the
 board running within the coil's limits. Either way the board keeps running: no watchdog
@@ -10,11 +10,12 @@ import random
 import pytest
 
 from emulator.plant import layout as L
-from firmware.safety import IN_RANGE, MAX_MA
+import hal
+from firmware.safety import MAX_MA
 from tests.faults.ledger import PLAN
 from tools.bench import recording, scenarios
 
-PROMISED_TICKS = {"stuck": 12, "disconnected": 3, "railed": 3}      # the README's promise
+PROMISED_TICKS = {"stuck": 12, "disconnected": 3, "railed": 3}      # docs/faults.md's promise
 RIDES = ("iso-c-5", "iso-d-5", "pedalling-90", "root-garden", "braking-descent")
 BLOCK = recording.user_block(1, "skyhook-cont")
 
@@ -49,7 +50,7 @@ def test_a_sensor_fault_at_a_random_instant(tmp_path, ledger, kind):
                 assert seconds <= PROMISED_TICKS[kind] * board.period.seconds + 1e-9, (k, ride, seconds)
             outcome = "fail-safe"
         else:
-            saturated = abs(held_code - app.offsets[channel]) >= IN_RANGE
+            saturated = abs(held_code - app.offsets[channel]) >= hal.MEMSIC_2G.in_range
             assert kind == "noisy" or (kind == "stuck" and saturated), (k, ride, kind)
             outcome = "held at saturation, controlling" if kind == "stuck" else "controlling"
         board.run(0.2)

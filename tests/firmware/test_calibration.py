@@ -77,7 +77,7 @@ def test_a_stored_offset_out_of_range_does_not_load(tmp_path):
     body = struct.pack("<8h", *offsets)
     block = bytearray(b"\xff" * hal.NVM_SIZE)
     block[calibration.NVM_OFFSETS[0]:calibration.NVM_OFFSETS[0] + calibration.RECORD.size] = \
-        struct.pack("<I", calibration.MAGICS[1]) + body + struct.pack("<I", binascii.crc32(body))
+        struct.pack("<I", 0x4D524331) + body + struct.pack("<I", binascii.crc32(body))
     (tmp_path / "userblock.bin").write_bytes(bytes(block))
     board = EmulatedBoard(tmp_path)
     board.boot(firmware)
@@ -88,7 +88,7 @@ def test_a_stored_offset_out_of_range_does_not_load(tmp_path):
     good = [10, -20, 1000, 0, 5, 5, 5, 5]                # the same record, in range: it loads
     body = struct.pack("<8h", *good)
     block[calibration.NVM_OFFSETS[0]:calibration.NVM_OFFSETS[0] + calibration.RECORD.size] = \
-        struct.pack("<I", calibration.MAGICS[1]) + body + struct.pack("<I", binascii.crc32(body))
+        struct.pack("<I", 0x4D524331) + body + struct.pack("<I", binascii.crc32(body))
     (tmp_path / "userblock.bin").write_bytes(bytes(block))
     assert calibration.load(EmulatedBoard(tmp_path).nvm) == good
 

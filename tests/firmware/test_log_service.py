@@ -6,7 +6,7 @@ import binascii
 
 import pytest
 
-from firmware import logger as logger_module
+from firmware import ride_ring
 from firmware.app import main as firmware
 from protocol import commands as C
 from protocol.commands import Cmd, Status
@@ -85,9 +85,9 @@ def test_read_while_logging_and_check_what_was_read(logging_board):
     board.run(1.0)
     total, (entry,) = listing(host)
     assert total == 1 and entry["ride"] == 1 and entry["flags"] == 0 and entry["rate_hz"] == 1000
-    assert entry["length"] == app.logger.rides[1].length > 8 * 1056
+    assert entry["length"] == app.logger.ring.rides[1].length > 8 * 1056
     data = read_all(host, 1, entry["length"])           # the ride goes on meanwhile
-    assert data == ride_bytes(board, app.logger.rides[1])[:len(data)]
+    assert data == ride_bytes(board, app.logger.ring.rides[1])[:len(data)]
     assert app.overruns == 0 and board.timer_ticks == board.frames
     assert host.worst_bus_s < 0.6 * board.period.seconds
     status, _ = host.call(Cmd.LOG_CHECK, C.LOG_RIDE.pack(ride=1))
@@ -103,7 +103,7 @@ def test_read_while_logging_and_check_what_was_read(logging_board):
     _, (entry,) = listing(host)
     assert entry["flags"] == C.LOG_COMPLETE and checked["length"] == entry["length"]
     whole = read_all(host, 1, entry["length"])
-    assert whole[:len(data)] == data and whole == ride_bytes(board, app.logger.rides[1])
+    assert whole[:len(data)] == data and whole == ride_bytes(board, app.logger.ring.rides[1])
     assert checked["crc32"] == binascii.crc32(whole)
     rf = ridefile.decode(whole)
     assert rf.last and not rf.warnings
@@ -154,13 +154,13 @@ def test_a_downloads_check_is_done_when_its_last_read_is(logging_board):
     board.run(1.0)
     ride = app.logger.stop()
     board.run(0.05)
-    assert app.logger.check(ride.number) is None        # started, not done
+    assert app.log_service.check(ride.number) is None        # started, not done
     whole = b""
     while len(whole) < ride.length:
-        status, payload = drain(app.logger.read(ride.number, len(whole), C.LOG_READ_MAX))
+        status, payload = drain(app.log_service.read(ride.number, len(whole), C.LOG_READ_MAX))
         assert status == Status.OK
         whole += C.LOG_DATA.unpack(payload)["data"]
-    assert app.logger.check(ride.number) == (len(whole), binascii.crc32(whole))
+    assert app.log_service.check(ride.number) == (len(whole), binascii.crc32(whole))
     assert whole == ride_bytes(board, ride)
 
 
@@ -173,35 +173,36 @@ def test_a_read_ahead_of_the_check_is_not_folded_into_it(logging_board):
     board.run(1.0)
     ride = app.logger.stop()
     board.run(0.05)
-    assert app.logger.check(ride.number) is None
-    drain(app.logger.read(ride.number, 100, 200))       # ahead of the check in its page: not its bytes
+    assert app.log_service.check(ride.number) is None
+    drain(app.log_service.read(ride.number, 100, 200))       # ahead of the check in its page: not its bytes
     whole = b""
     while len(whole) < ride.length:
-        status, payload = drain(app.logger.read(ride.number, len(whole), C.LOG_READ_MAX))
+        status, payload = drain(app.log_service.read(ride.number, len(whole), C.LOG_READ_MAX))
         whole += C.LOG_DATA.unpack(payload)["data"]
-    assert app.logger.check(ride.number) == (len(whole), binascii.crc32(whole))
+    assert app.log_service.check(ride.number) == (len(whole), binascii.crc32(whole))
 
 
 def test_a_read_the_ring_overtakes_answers_io_error_not_another_rides_bytes(tmp_path, monkeypatch):
     """LOG_READ runs over several passes; a page of the ride that the ring erases for a
     newer ride meanwhile would hand the host that ride's bytes under the old ride's
     number: IO_ERROR instead, and the host reads again what is still there."""
-    monkeypatch.setattr(logger_module, "RING", 16)
+    monkeypatch.setattr(ride_ring, "RING", 16)
     board = board_on(tmp_path, "iso-d-5", log_hz=1000)
     board.boot(firmware)
-    log = until_ready(board).logger
+    app = until_ready(board)
+    log = app.logger
     board.run(0.5)
     log.stop()                                          # ride 1: the ring's oldest pages
     board.run(0.05)
-    log.start(board.main_loop.__self__.ticks)
-    first = log.rides[1].pages[0]
-    read = log.read(1, 0, C.LOG_READ_MAX)
+    log.start(app.ticks)
+    first = log.ring.rides[1].pages[0]
+    read = app.log_service.read(1, 0, C.LOG_READ_MAX)
     next(read)                                          # a slice is read, the rest waits
     for _ in range(20_000):                             # ride 2 comes round the ring to it
-        if log.owner[first] != 1:
+        if log.ring.owner[first] != 1:
             break
         board.frame()
     else:
         raise AssertionError("the ring never came round to ride 1's first page")
     assert drain(read) == (Status.IO_ERROR, b"")
-    assert 1 not in log.rides or first not in log.rides[1].pages
+    assert 1 not in log.ring.rides or first not in log.ring.rides[1].pages

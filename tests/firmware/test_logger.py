@@ -7,6 +7,7 @@ import random
 import pytest
 
 import hal
+from firmware import ride_ring
 from emulator.board import EmulatedBoard
 from emulator.chips import at45db642d as chip_model
 from firmware import logger as logger_module
@@ -31,7 +32,7 @@ def ride_bytes(board, ride):
 def until_ready(board, limit_s=3.0):
     app = board.main_loop.__self__
     for _ in range(int(limit_s * 1000)):
-        if app.logger.ready:
+        if app.logger.ring.ready:
             return app
         board.frame()
     raise AssertionError("the directory was never built")
@@ -75,7 +76,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
     what was not yet on the chip: at most a page of records, those logged while the page
     before was being written, and those waiting for the encoder."""
     block = recording.user_block(1, "skyhook", log_hz=1000)
-    monkeypatch.setattr(logger_module, "RING", 2048)
+    monkeypatch.setattr(ride_ring, "RING", 2048)
     sampled = {}
     sample = Logger.sample
 
@@ -97,10 +98,10 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
         board = EmulatedBoard(tmp_path, ride=scenarios.SCENARIOS["iso-c-5"].ride(), seed=cut)
         board.boot(firmware)
         app = until_ready(board)
-        rides = app.logger.rides
+        rides = app.logger.ring.rides
         for number, data in kept.items():
             assert ride_bytes(board, rides[number]) == data, (cut, number)
-            assert app.logger.flags(rides[number]) == C.LOG_CUT
+            assert ride_ring.flags(rides[number], app.logger.recording) == C.LOG_CUT
         for ride in rides.values():                     # no torn page is listed in any ride
             assert all(ridelog.intact(board.dataflash_chip.page(p)) for p in ride.pages), cut
         if cut_ride is not None and cut_ride in sampled:
@@ -111,7 +112,7 @@ def test_power_cuts_at_random_ticks_and_inside_programs(tmp_path, monkeypatch):
             logged = [] if ride is None else records_of(board, ride)
             assert logged == got[:len(logged)], cut
             if ride is not None:
-                assert app.logger.flags(ride) == C.LOG_CUT
+                assert ride_ring.flags(ride, app.logger.recording) == C.LOG_CUT
                 kept[cut_ride] = ride_bytes(board, ride)
             if ride is not None:
                 per_page = max(per_page, max(_page_records(board, ride)))
@@ -145,7 +146,7 @@ def records_of(board, ride, skipped=0):
 
 
 def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, monkeypatch):
-    monkeypatch.setattr(logger_module, "RING", 16)
+    monkeypatch.setattr(ride_ring, "RING", 16)
     board = board_on(tmp_path, log_hz=1000)
     board.boot(firmware)
     app = until_ready(board)
@@ -159,19 +160,19 @@ def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, mo
     log.stop()
     board.run(0.05)
     assert numbers == [1, 2, 3, 4]
-    assert 1 not in log.rides                           # all its pages were taken
-    assert log.flags(log.rides[2]) & C.LOG_OVERWRITTEN
-    assert log.flags(log.rides[4]) == C.LOG_COMPLETE
-    assert sum(len(r.pages) for r in log.rides.values()) == 16
-    listing = {n: (list(r.pages), log.flags(r)) for n, r in log.rides.items()}
-    bytes_of = {n: ride_bytes(board, r) for n, r in log.rides.items()}
+    assert 1 not in log.ring.rides                           # all its pages were taken
+    assert ride_ring.flags(log.ring.rides[2], log.recording) & C.LOG_OVERWRITTEN
+    assert ride_ring.flags(log.ring.rides[4], log.recording) == C.LOG_COMPLETE
+    assert sum(len(r.pages) for r in log.ring.rides.values()) == 16
+    listing = {n: (list(r.pages), ride_ring.flags(r, log.recording)) for n, r in log.ring.rides.items()}
+    bytes_of = {n: ride_bytes(board, r) for n, r in log.ring.rides.items()}
     board.close()
     again = EmulatedBoard(tmp_path)                     # rebuilt from the pages alone
     again.boot(firmware)
     log2 = until_ready(again).logger
     log2.stop()                                         # log_auto started ride 6
-    assert {n: (list(r.pages), log2.flags(r)) for n, r in log2.rides.items() if n < 6} == listing
-    assert all(ride_bytes(again, log2.rides[n]) == b for n, b in bytes_of.items())
+    assert {n: (list(r.pages), ride_ring.flags(r, log2.recording)) for n, r in log2.ring.rides.items() if n < 6} == listing
+    assert all(ride_bytes(again, log2.ring.rides[n]) == b for n, b in bytes_of.items())
     chip = again.dataflash_chip
     # the sibling-rewrite rule: between two rewrites of a page its sector saw at most one
     # pass of the ring (16 pages here, against the datasheet's 10 000)
@@ -183,13 +184,13 @@ def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, mo
 def test_a_reboot_with_the_newest_page_the_rings_last_logs_on_from_its_first(tmp_path, monkeypatch):
     """The boot scan puts the ring's head after the newest page: after the ring's last
     page that is its first (a head one past the end would fail the logger's next write)."""
-    monkeypatch.setattr(logger_module, "RING", 16)
+    monkeypatch.setattr(ride_ring, "RING", 16)
     board = board_on(tmp_path, log_hz=1000)
     board.boot(firmware)
     log = until_ready(board).logger
     for _ in range(20_000):
         board.frame()
-        ride = log.rides[max(log.rides)]
+        ride = log.ring.rides[max(log.ring.rides)]
         if ride.pages and ride.pages[-1] == 15 and log._programming is None:
             break
     else:
@@ -200,7 +201,7 @@ def test_a_reboot_with_the_newest_page_the_rings_last_logs_on_from_its_first(tmp
     log2 = until_ready(again).logger
     assert log2._head == 0
     again.run(0.5)                                      # log_auto's ride, on from page 0
-    newest = log2.rides[max(log2.rides)]
+    newest = log2.ring.rides[max(log2.ring.rides)]
     assert newest.pages[0] == 0 and len(newest.pages) >= 2
     again.close()
 
@@ -225,20 +226,20 @@ def test_erase_notes_survive_reboots_and_numbering_goes_on(tmp_path):
     log.start(board.main_loop.__self__.ticks)
     board.run(0.5)
     log.stop()
-    assert list(log.rides) == [1, 2] and log.erase(1) and list(log.rides) == [2]
+    assert list(log.ring.rides) == [1, 2] and log.erase(1) and list(log.ring.rides) == [2]
     assert not log.erase(7)
     board, log = reboot(board)
-    assert list(log.rides) == [2, 3]                    # 3: log_auto at this boot
+    assert list(log.ring.rides) == [2, 3]                    # 3: log_auto at this boot
     assert not log.erase(3)                             # being recorded
     board.run(0.3)
-    assert log.erase(ridelog.ALL) and list(log.rides) == [3]
+    assert log.erase(ridelog.ALL) and list(log.ring.rides) == [3]
     board.run(0.2)
     board, log = reboot(board)                          # 3 is cut here
-    assert list(log.rides) == [3, 4] and log.flags(log.rides[3]) == C.LOG_CUT
+    assert list(log.ring.rides) == [3, 4] and ride_ring.flags(log.ring.rides[3], log.recording) == C.LOG_CUT
     log.stop()
-    assert log.erase(ridelog.ALL) and log.rides == {}
+    assert log.erase(ridelog.ALL) and log.ring.rides == {}
     board, log = reboot(board)
-    assert list(log.rides) == [5]
+    assert list(log.ring.rides) == [5]
 
 
 def test_a_reset_while_the_chip_programs_loses_no_page(tmp_path):
@@ -253,17 +254,17 @@ def test_a_reset_while_the_chip_programs_loses_no_page(tmp_path):
     programming = app.logger._programming[0]
     board.reset()
     log = until_ready(board).logger
-    assert log.failed is None and programming in log.rides[1].pages
-    assert log.flags(log.rides[1]) == C.LOG_CUT
+    assert log.ring.failed is None and programming in log.ring.rides[1].pages
+    assert ride_ring.flags(log.ring.rides[1], log.recording) == C.LOG_CUT
 
 
 def test_a_board_without_its_dataflash_answers_io_error(tmp_path, monkeypatch):
     board = board_on(tmp_path)
     monkeypatch.setattr(board.dataflash, "ident", lambda: b"\xff\xff\xff")
     board.boot(firmware)
-    log = until_ready(board).logger
-    assert log.failed == "no AT45DB642D answers" and log.recording is None
-    status, _ = drain(log.handlers(lambda: 0)[C.Cmd.LOG_LIST](C.LOG_LIST.pack(first=0)))
+    app = until_ready(board)
+    assert app.logger.ring.failed == "no AT45DB642D answers" and app.logger.recording is None
+    status, _ = drain(app.log_service.handlers()[C.Cmd.LOG_LIST](C.LOG_LIST.pack(first=0)))
     assert status == C.Status.IO_ERROR
 
 

@@ -262,7 +262,7 @@ def test_an_edit_steps_over_the_gap_below_a_least_value(board):
 def test_telemetry_waits_for_no_one(board):
     """An event that finds the link's queue full is dropped, not queued or waited for."""
     app = board.main_loop.__self__
-    app.telemetry.handler(C.TELEMETRY.pack(rate_hz=100))
+    app.telemetry.handlers()[C.Cmd.TELEMETRY](C.TELEMETRY.pack(rate_hz=100))
     app.link.out += b"x" * 5000                        # a host that does not read
     board.uart.tx_size = 0                              # … and a line that does not move
     board.run(0.1)

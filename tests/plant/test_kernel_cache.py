@@ -28,8 +28,8 @@ def test_old_cache_folders_are_pruned_and_the_current_and_a_busy_one_kept(tmp_pa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["not-numba", "numba-busy", "numba-current"]
 
 
-def test_the_readme_states_the_plants_step_as_the_code_sets_it():
-    text = (ROOT / "README.md").read_text()
+def test_the_plant_page_states_the_plants_step_as_the_code_sets_it():
+    text = (ROOT / "docs" / "plant.md").read_text()
     step_ms, per_tick = re.search(r"step \(([\d.]+) ms, (\d+) per 1 ms control tick\)", text).groups()
     assert int(per_tick) == simulation.SUBSTEPS and simulation.TICK_S == 1e-3
     assert float(step_ms) == 1e3 * simulation.TICK_S / simulation.SUBSTEPS

@@ -146,7 +146,7 @@ def test_a_noisy_line_still_gives_the_exact_bytes(logged, tmp_path):
 def test_a_corrupt_page_is_a_warning_and_the_rest_is_read(logged, tmp_path):
     folder = tmp_path / "flipped"
     shutil.copytree(logged, folder)
-    r = rides.DumpRides(folder).logger.rides[2]
+    r = rides.DumpRides(folder).ring.rides[2]
     chip_page = r.pages[3]
     dump = folder / "dataflash.bin"
     with open(dump, "r+b") as fh:                       # bits flipped in the payload
@@ -261,10 +261,10 @@ def test_a_board_folder_dump_is_the_same_board(logged, tmp_path):
     board = EmulatedBoard(tmp_path)
     board.boot(firmware)
     app = board.main_loop.__self__
-    while not app.logger.ready:
+    while not app.logger.ring.ready:
         board.frame()
-    offline = rides.DumpRides(logged).logger.rides
-    booted = {n: r.pages for n, r in app.logger.rides.items() if r is not app.logger.recording}
+    offline = rides.DumpRides(logged).ring.rides
+    booted = {n: r.pages for n, r in app.logger.ring.rides.items() if r is not app.logger.recording}
     assert {n: r.pages for n, r in offline.items()} == booted and len(booted) == 2
 
 

@@ -18,7 +18,7 @@ PROFILE_RIDES = 5
 def field(app):
     """What a board does in the field besides its strategy: TELEMETRY streaming at its
     highest rate to a laptop (the panel runs its menu anyway, logging is on by default)."""
-    app.telemetry.handler(C.TELEMETRY.pack(rate_hz=TELEMETRY_MAX_HZ))
+    app.telemetry.handlers()[C.Cmd.TELEMETRY](C.TELEMETRY.pack(rate_hz=TELEMETRY_MAX_HZ))
 
 
 def profile(args):

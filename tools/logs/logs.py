@@ -195,7 +195,7 @@ def plot(args):
 def report(args):
     rf = _load(args.file)
     m = ride_report.indices(rf)
-    if rf.revision == 2:
+    if rf.stroke_mm is not None:
         m["travel"] = ride_travel.travel(rf, args.bike)
         if args.plot:
             ride_travel.plot(m["travel"], args.plot)

@@ -21,7 +21,7 @@ def columns(rf):
     cols = {"t_s": rf.t, "tick": rf.ticks}
     g = rf.g
     for ch, name in enumerate(hal.CHANNEL_NAMES):
-        if rf.revision == 2 and ch == hal.CH_STROKE:
+        if hal.codes_per_g(rf.revision, ch) is None:
             cols["stroke_mm"] = rf.stroke_mm
         else:
             cols[f"{name}_g"] = g[:, ch]

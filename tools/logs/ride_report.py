@@ -36,8 +36,8 @@ def indices(rf):
     # a sensor at its output's end of range holds the same code: the share of records
     # at the extreme codes each channel reached (a hard hit saturates a ±2 g sensor)
     rails = (rf.codes == rf.codes.max(axis=0)) | (rf.codes == rf.codes.min(axis=0))
-    if rf.revision == 2:
-        rails[:, hal.CH_STROKE] = False          # the potentiometer: an end of travel, not a rail
+    if (stroke := hal.BOARDS[rf.revision].stroke_channel) is not None:
+        rails[:, stroke] = False                 # the potentiometer: an end of travel, not a rail
     out.update(ride=rf.ride, duration_s=rf.duration_s, rate_hz=fs, records=len(rf.ticks),
                fault_records=int(np.count_nonzero(rf.faults)),
                mean_coil_ma=float(rf.ma.mean()), board=f"rev{rf.revision}",

@@ -57,10 +57,12 @@ class RideFile:
 
     @property
     def stroke_mm(self):
-        """The shock's stroke (mm from full extension) per record; None on rev 1."""
-        if self.revision != 2:
+        """The shock's stroke (mm from full extension) per record; None on a board without
+        a stroke sensor (rev 1)."""
+        ch = hal.BOARDS[self.revision].stroke_channel
+        if ch is None:
             return None
-        return hal.stroke_um(self.codes[:, hal.CH_STROKE].astype(np.int64)) / 1000.0
+        return hal.stroke_um(self.codes[:, ch].astype(np.int64)) / 1000.0
 
     @property
     def record_hz(self):

@@ -1,7 +1,7 @@
 """The rides on a board, for ``mrs logs``: over the serial link (LOG_LIST, LOG_READ,
 LOG_CHECK, LOG_ERASE on a board in app mode) or offline from a board folder's
 ``dataflash.bin`` — the raw chip dump a programmer also reads out, whose directory is
-rebuilt by the firmware's own boot scan (``firmware.logger``) on a read-only view.
+rebuilt by the firmware's own boot scan (``firmware.ride_ring``) on a read-only view.
 
 Both give the same entries (ride, length, rate, flags, start tick, duration) and the
 same bytes: a ride's pages in order, exactly what LOG_READ returns.
@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 import hal
-from firmware.logger import Logger
+from firmware import ride_ring
+from firmware.ride_ring import Ring
 from protocol import commands as C
 from protocol import ridelog
 from protocol.commands import Cmd, Mode, Status
@@ -100,15 +101,15 @@ class DumpRides:
     def __init__(self, folder):
         self.where = Path(folder) / "dataflash.bin"
         flash = DumpFlash(self.where)
-        self.logger = Logger(flash, {"tick_hz": 1000, "log_hz": 0, "log_auto": 0}, 0, (0,) * 8)
-        while not self.logger.ready:
-            self.logger.poll(0)
+        self.ring = Ring(flash)
+        while not self.ring.poll():
+            pass
         self.flash = flash
 
     def entries(self):
         out = []
-        for ride in self.logger.rides.values():
-            e = Entry(ride.number, ride.length, ride.rate_hz, self.logger.flags(ride), ride.start_tick)
+        for ride in self.ring.rides.values():
+            e = Entry(ride.number, ride.length, ride.rate_hz, ride_ring.flags(ride), ride.start_tick)
             if ride.pages:
                 _timing(e, self.flash.read_page(ride.pages[-1], 0, ridelog.HEADER))
             out.append(e)
@@ -117,15 +118,15 @@ class DumpRides:
     def warnings(self):
         """One line per corrupt page: headers the scan could not read, pages of a ride
         whose CRC-32 fails."""
-        lines = [f"chip page {p}: corrupt header, in no ride" for p in self.logger.corrupt_pages]
-        for ride in self.logger.rides.values():
+        lines = [f"chip page {p}: corrupt header, in no ride" for p in self.ring.corrupt_pages]
+        for ride in self.ring.rides.values():
             for i, p in enumerate(ride.pages):
                 if not ridelog.intact(self.flash.read_page(p, 0, PAGE)):
                     lines.append(f"ride {ride.number}: page {i} of {len(ride.pages)} (chip page {p}) corrupt")
         return lines
 
     def data(self, number):
-        return b"".join(self.flash.read_page(p, 0, PAGE) for p in self.logger.rides[number].pages)
+        return b"".join(self.flash.read_page(p, 0, PAGE) for p in self.ring.rides[number].pages)
 
 
 class BoardRides:
