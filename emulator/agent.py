@@ -1,4 +1,4 @@
-"""The HIL agent (PROTOCOL.md §6): the emulated board serving its peripherals and its
+"""The HIL agent (docs/protocol.md §6): the emulated board serving its peripherals and its
 plant over the link while the firmware runs on the host. Sans-IO: ``receive`` takes
 request bytes and returns response bytes.
 
@@ -14,7 +14,7 @@ The first AG_STEP after AG_START (tick 0) only begins a frame and scans: nothing
 yet. A watchdog timeout while ending a frame sets ``flags`` bit 1 and stops the timer:
 the host reboots its firmware, which sends AG_START again. Time only moves on AG_STEP, so
 the run is deterministic whatever the link does (this is the emulated board's choice;
-real hardware keeps its own timer, PROTOCOL.md §6).
+real hardware keeps its own timer, docs/protocol.md §6).
 
 The SIM_* commands of an emulated board are ``emulator.sim``'s (shared with the board's
 C agent, ``emulator.c_agent``); without ``make_board`` and ``score`` they answer

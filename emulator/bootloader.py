@@ -1,4 +1,4 @@
-"""The emulated board's bootloader (mode 0, PROTOCOL.md §7): MCUboot's A/B scheme with
+"""The emulated board's bootloader (mode 0, docs/protocol.md §7): MCUboot's A/B scheme with
 test boot and revert, on the RCM3000's program flash (``emulator.slots``).
 
 At every reset (``rom(keys)`` is the board's entry point) it either stays — RESET

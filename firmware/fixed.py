@@ -1,6 +1,6 @@
 """Fixed-point arithmetic as the Rabbit 3000 firmware does it: int16/int32, no floats.
 
-Conventions (DESIGN.md §1):
+Conventions (docs/architecture.md):
 - a Qn value v stands for v / 2^n; products of Qa and Qb are Q(a+b) in an int32;
 - rounding is explicit: ``shr_round(x, n)`` = floor((x + 2^(n-1)) / 2^n), round half up.
   Python's ``>>`` floors toward −∞ for negative numbers, exactly like the arithmetic

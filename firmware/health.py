@@ -1,4 +1,4 @@
-"""The running image's health check, CONFIRM and BL_STATUS (PROTOCOL.md §5, §7).
+"""The running image's health check, CONFIRM and BL_STATUS (docs/protocol.md §5, §7).
 
 A test image (``hal.Image.testing``) boots once: unless it is confirmed before the next
 reset, the bootloader reverts to the image before it. CONFIRM marks it good at the

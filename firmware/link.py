@@ -1,4 +1,4 @@
-"""The board's end of the serial link in the application (PROTOCOL.md §3-§4).
+"""The board's end of the serial link in the application (docs/protocol.md §3-§4).
 
 Bytes from ``hal.Uart`` go into the protocol's sans-IO responder through a
 ``protocol.device.Port`` (responses queued for the UART's FIFO, SET_BAUD applied once

@@ -1,4 +1,4 @@
-"""The parameter service (PROTOCOL.md §5: PARAM_COUNT … PARAM_DEFAULTS) on the firmware's
+"""The parameter service (docs/protocol.md §5: PARAM_COUNT … PARAM_DEFAULTS) on the firmware's
 table (``firmware.params``): what ``mrs param`` and ``mrs tune`` talk to.
 
 A value set here is in RAM at once and the main loop takes it at its next pass, between

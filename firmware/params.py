@@ -1,4 +1,4 @@
-"""The firmware's parameter table (PROTOCOL.md §5): one row per tunable, with its type,
+"""The firmware's parameter table (docs/protocol.md §5): one row per tunable, with its type,
 bounds, default, unit and scaling (physical = raw · 10^scale_exp unit), and the record
 that keeps them in the user block power-fail safe: two copies, each with a CRC-32 and a
 save count, so that the newer of two whole copies wins.

@@ -1,4 +1,4 @@
-"""TELEMETRY (PROTOCOL.md §5): events of the control loop's state at ``rate_hz`` for a
+"""TELEMETRY (docs/protocol.md §5): events of the control loop's state at ``rate_hz`` for a
 host to chart — tick, strategy, fault word, DAC code, coil current and the 8 ADC codes.
 
 The tick leaves its codes where the main loop finds them; the main loop packs an event

@@ -1,3 +1,3 @@
-"""The firmware's version, as INFO reports it (PROTOCOL.md §4)."""
+"""The firmware's version, as INFO reports it (docs/protocol.md §4)."""
 MAJOR, MINOR, PATCH = 0, 7, 0
 NAME = "MTB MRS"

@@ -5,7 +5,7 @@ interfaces (``hal.devices``), constants of the board (``hal.board``), and a ``Bo
 holding one of each. Two backends implement them: the emulated board
 (``emulator.board``) and, later, the serial agent link to real hardware.
 
-One control tick is one exchange with the board (PROTOCOL.md §6, AG_STEP): inputs are
+One control tick is one exchange with the board (docs/protocol.md §6, AG_STEP): inputs are
 sampled when the tick starts (``Adc.scan``, ``Buttons.read``), outputs are latched when
 it ends (``Dac.write``, ``Watchdog.kick``); everything else (LCD, DataFlash, Nvm, Uart)
 is a transaction of its own.

@@ -53,7 +53,7 @@ class Dac(Protocol):
 
 
 class DataFlash(Protocol):
-    """AT45DB642D: two SRAM buffers in front of 8192 pages (opcodes of DESIGN.md §3)."""
+    """AT45DB642D: two SRAM buffers in front of 8192 pages (opcodes of docs/board.md)."""
 
     def status(self) -> int:
         """The status register: bit7 ready, bit6 compare, bits5-2 density, bit0 page size."""

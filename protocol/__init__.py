@@ -1,4 +1,4 @@
-"""The MTB MRS serial protocol, version 1 (PROTOCOL.md), as a sans-IO core.
+"""The MTB MRS serial protocol, version 1 (docs/protocol.md), as a sans-IO core.
 
 - ``frame``: COBS framing with CRC-16/CCITT-FALSE, and a decoder that drops and counts
   garbage (§2);

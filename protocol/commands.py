@@ -5,7 +5,7 @@ of free bytes (PING's data, LCD text, flash data). ``pack`` builds a payload fro
 values, ``unpack`` checks the length and returns a dict; a wrong length raises
 ``LayoutError``, which a board answers with BAD_LENGTH.
 
-Commands 0x58-0x5F are this project's extension for emulated boards (PROTOCOL.md leaves
+Commands 0x58-0x5F are this project's extension for emulated boards (docs/protocol.md leaves
 the choice to the project, docs/protocol.md records it): ``SIM_RIDE`` chooses what the
 emulated bike rides and ``SIM_RESULT`` reads the ride's indices back, so a host-side
 firmware run over the agent link can be scored like an in-process one; ``SIM_PRESS``

@@ -1,4 +1,4 @@
-"""The board's side of the link (PROTOCOL.md §3-§4), sans-IO: bytes in, bytes out.
+"""The board's side of the link (docs/protocol.md §3-§4), sans-IO: bytes in, bytes out.
 
 ``Responder`` decodes requests, answers each with exactly one response of the same
 ``seq`` and ``cmd``, and keeps the common commands to itself: PING, LINK_STATS and
@@ -23,7 +23,7 @@ rate again as its answer goes out (the host switches on that answer).
 
 SET_BAUD: the response goes out at the old rate, then ``baud`` changes (the owner's I/O
 shell applies it after writing the response). Away from its home rate ``poll`` reverts
-to it when no valid frame arrived within BAUD_FALLBACK_MS of the switch (PROTOCOL.md),
+to it when no valid frame arrived within BAUD_FALLBACK_MS of the switch (docs/protocol.md),
 and also — once the host had talked at the new rate — after HOST_GONE_MS without one: a
 host that vanished in the middle of a transfer leaves a board the next one finds at the
 home rate (at once, if it searches the rates as ``Client.sync`` does). A line noisy

@@ -1,4 +1,4 @@
-"""Frames on the wire (PROTOCOL.md §2): ``COBS(body) 0x00``, body = header + payload + CRC.
+"""Frames on the wire (docs/protocol.md §2): ``COBS(body) 0x00``, body = header + payload + CRC.
 
 header: ``seq u8, cmd u8, kind u8, status u8``; CRC-16/CCITT-FALSE over header + payload,
 little-endian. COBS is the ``cobs`` package (Cheshire & Baker's byte stuffing).

@@ -1,4 +1,4 @@
-"""The host's side of the link (PROTOCOL.md §3), sans-IO: requests in, bytes out;
+"""The host's side of the link (docs/protocol.md §3), sans-IO: requests in, bytes out;
 bytes in, completed requests out. Time (seconds, any monotonic origin) is passed in.
 
 - every new request takes the next ``seq`` (mod 256); up to ``window`` (≤ 8) are in

@@ -1,6 +1,6 @@
 """TI ADS8345: 16-bit, 8-channel SAR ADC with a serial (SPI) interface, at the byte level.
 
-Datasheet facts modelled (DESIGN.md §3, TI SBAS177):
+Datasheet facts modelled (docs/board.md, TI SBAS177):
 - control byte, MSB first: S A2 A1 A0 x SGL/DIF PD1 PD0; a frame starts at a byte whose
   bit 7 (S) is 1 while the chip waits for a start bit; bytes with S = 0 are leading zeros;
 - single-ended channel addresses are *not* in natural order: CH0..CH7 = A2A1A0 000, 100,

@@ -1,6 +1,6 @@
 """Atmel AT45DB642D: 64-Mbit DataFlash, SPI, two SRAM buffers in front of 8192 pages.
 
-Datasheet facts modelled (DESIGN.md §3, Atmel 3542):
+Datasheet facts modelled (docs/board.md, Atmel 3542):
 - 8192 pages of 1056 bytes (or 1024 after the one-time power-of-two configuration
   3D 2A 80 A6), addressed by 24 bits: page PA12-0 above byte BA10-0 (BA9-0 for 1024);
 - two 1056-byte SRAM buffers; reads D2 (page, 4 dummy bytes), E8 (continuous, 4 dummy),
@@ -48,7 +48,7 @@ DENSITY_BITS = 0b1111 << 2
 ENDURANCE = 100_000
 SIBLING_LIMIT = 10_000
 
-# typical busy times, s (DESIGN.md §3 ranges; Atmel 3542 AC characteristics)
+# typical busy times, s (docs/board.md ranges; Atmel 3542 AC characteristics)
 T_PROGRAM_ERASE = 0.017
 T_PROGRAM = 0.003
 T_PAGE_ERASE = 0.015

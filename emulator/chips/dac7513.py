@@ -1,6 +1,6 @@
 """TI DAC7513: 12-bit voltage-output DAC with a 3-wire serial interface.
 
-Datasheet facts (DESIGN.md §3, TI SBAS217): a 16-bit word, MSB first, while SYNC is low;
+Datasheet facts (docs/board.md, TI SBAS217): a 16-bit word, MSB first, while SYNC is low;
 DB15-14 don't care, DB13-12 PD1-PD0 (00 normal, 01 1 kΩ to GND, 10 100 kΩ to GND,
 11 high impedance), DB11-0 the code; the DAC register updates on the 16th falling SCLK
 edge; VOUT = VREF·D/4096; power-on reset to code 0, normal mode: 0 V. (The seed's Table 1

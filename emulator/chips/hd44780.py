@@ -1,6 +1,6 @@
 """Hitachi HD44780 character LCD controller, 16×2, on an 8-bit bus.
 
-Datasheet facts modelled (DESIGN.md §3, Hitachi ADE-207-272): instructions (RS = 0)
+Datasheet facts modelled (docs/board.md, Hitachi ADE-207-272): instructions (RS = 0)
 0x01 clear, 0x02 home, 0x04|I/D<<1|S entry mode, 0x08|D<<2|C<<1|B display control,
 0x10|S/C<<3|R/L<<2 cursor/display shift, 0x20|DL<<4|N<<3|F<<2 function set, 0x40|a CGRAM
 address, 0x80|a DDRAM address; data (RS = 1) goes to DDRAM or CGRAM at the address

@@ -8,7 +8,7 @@ paper's angle; its lever arm is the derivative a_x·cos φ − a_z·sin φ (virt
 moment equation (4) and the heave equation (1) come from one potential and the model
 conserves energy exactly (the energy-balance test checks it).
 
-What a real bike adds to the seed's model (DESIGN.md §4):
+What a real bike adds to the seed's model (docs/plant.md):
 - front strut: linear spring with preload + linear damper (the fork is passive);
 - rear strut: coil spring + MR damper acting on the shock, which moves 1/L of the wheel
   (L = leverage ratio, wheel travel / shock stroke); the damper's force at the wheel is f/L;

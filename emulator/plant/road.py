@@ -1,7 +1,7 @@
 """Road profiles under the wheels: height z(x) and slope dz/dx along the trail.
 
 The front wheel is at distance x = x0 + v·t, the rear wheel one wheelbase behind, so the
-rear input is the front one delayed by τ = wheelbase / v (DESIGN.md §4).
+rear input is the front one delayed by τ = wheelbase / v (docs/plant.md).
 
 - ``HalfSineBump``: a single bump (or, with a negative height, a dip).
 - ``Iso8608``: a random road of an ISO 8608 class as a sum of harmonics with seeded random

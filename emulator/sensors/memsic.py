@@ -1,6 +1,6 @@
 """MEMSIC ±2 g two-axis thermal accelerometers at the four sites, into the ADS8345.
 
-Each sensor (MXA2312A-class, DESIGN.md §3) measures *specific force* (acceleration minus
+Each sensor (MXA2312A-class, docs/board.md) measures *specific force* (acceleration minus
 gravity) along two axes fixed to the frame: Z (up) and X (forward). At a site whose
 vertical acceleration is a and with the frame pitched nose-up by φ, the specific force is
 (a + g) upwards, so  f_Z = (a + g)·cos φ,  f_X = (a + g)·sin φ  — +1 g on Z at rest, −1 g

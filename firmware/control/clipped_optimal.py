@@ -1,6 +1,6 @@
 """Clipped-optimal: a linear feedback of the pipeline's estimates, tuned on the comfort
 index, clipped to what a semi-active damper can do (seed §4.2: "throughout a chosen index
-optimization another control law can be derived"; DESIGN.md §5).
+optimization another control law can be derived"; docs/firmware.md).
 
     d = g_vs·v_saddle + g_vr·v_rel + g_as·a_saddle + g_ar·a_rear
 

@@ -2,7 +2,7 @@
 
 ``sample(level, now_ms)`` takes the raw levels (``hal.Buttons.read``, a bit a key) once
 in a while and returns the keys pressed since: a level counts once it has held for
-DEBOUNCE_MS, so the contact's chatter (a few ms, DESIGN.md §3) makes no extra press. A
+DEBOUNCE_MS, so the contact's chatter (a few ms, docs/board.md) makes no extra press. A
 held UP or DOWN repeats after REPEAT_AFTER_MS, every REPEAT_MS; an event is (key,
 repeats so far), and ``step(repeats)`` is how far a value moves for it: 1 for the press
 and the first ten repeats, then 10, then 100 (the acceleration), so that a value walked

@@ -3,7 +3,7 @@ from hypothesis import given, strategies as st
 
 from emulator.chips.ads8345 import ADS8345, CONTROL, decode
 
-# DESIGN.md §3 / datasheet table: single-ended CH0..CH7, S = 1, SGL = 1, PD = 11
+# docs/board.md / datasheet table: single-ended CH0..CH7, S = 1, SGL = 1, PD = 11
 DATASHEET_CONTROL = (0x87, 0xC7, 0x97, 0xD7, 0xA7, 0xE7, 0xB7, 0xF7)
 
 

@@ -1,8 +1,8 @@
-"""The firmware's source obeys DESIGN.md §1: integers only, and only hal, protocol's pure
+"""The firmware's source obeys docs/architecture.md: integers only, and only hal, protocol's pure
 codec and the standard library underneath it — checked on every file the firmware
 reaches through its imports (the image's payload, ``tools.deploy.image.sources``), not only on
 ``firmware/``. The pure codec's two third-party codecs (``cobs``, ``crcmod``: COBS and the
-CRC-16 of PROTOCOL.md §2, pure functions) are what the firmware may depend on beyond
+CRC-16 of docs/protocol.md §2, pure functions) are what the firmware may depend on beyond
 the standard library; a board in C carries its own."""
 import ast
 import sys

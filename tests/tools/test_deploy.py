@@ -15,7 +15,7 @@ from protocol.transport import Client
 from tests.emulators import Emulator
 from tests.tools.test_image import dev_key, variant
 from tests.tools.test_logs_cli import mrs
-from tools import patience
+from tools import port
 from tools.deploy import deploy, image
 from tools.errors import UserError
 
@@ -158,7 +158,7 @@ def test_a_board_that_stored_other_bytes_is_not_activated(tmp_path, images):
         held = bytearray(sent)
         held[5000] ^= 0x04
         args = argparse.Namespace(allow_downgrade=False, baud=115200, permanent=False)
-        with Client(e.url, timeout_s=patience.timeout_for(115200), retries=patience.RETRIES) as client:
+        with Client(e.url, timeout_s=port.timeout_for(115200), retries=port.RETRIES) as client:
             deploy.into_bootloader(client)
             active, _ = deploy.slots(client)
             with pytest.raises(UserError, match="not the file's: not activated"):

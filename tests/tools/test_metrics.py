@@ -6,7 +6,7 @@ from scipy import signal
 from emulator.plant import layout as L
 from tools.bench import metrics
 
-CHECK = {1.0: 0.482, 6.3: 1.054, 31.5: 0.405}    # DESIGN.md §6 / ISO 2631-1 Table 3
+CHECK = {1.0: 0.482, 6.3: 1.054, 31.5: 0.405}    # docs/results.md / ISO 2631-1 Table 3
 
 
 @pytest.mark.parametrize("f,gain", CHECK.items())

@@ -1,4 +1,4 @@
-"""Ride-quality indices of a bench run (DESIGN.md §6; the seed's "necessity of the
+"""Ride-quality indices of a bench run (docs/results.md; the seed's "necessity of the
 discussion of the various performance indices").
 
 - ISO 2631-1 frequency weighting Wk (vertical, seated): band limits 0.4 and 100 Hz

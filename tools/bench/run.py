@@ -1,5 +1,5 @@
 """``mrs run``: the firmware on a board — in process, or on the host with the board behind
-a serial link in agent mode (PROTOCOL.md §6).
+a serial link in agent mode (docs/protocol.md §6).
 
     mrs run [--hal emulated|serial] [--port URL] [--scenario NAME ...] [--strategy NAME ...]
             [--duration S] [--seed N] [--bike FILE.toml] [--board rev1|rev2] [--board-dir DIR] [--json]
@@ -33,8 +33,8 @@ from firmware.app import main as firmware
 from firmware.params import STRATEGIES, Params
 from protocol import commands as C
 from protocol.commands import Cmd, Status
-from protocol.transport import Client, LinkError, StatusError
-from tools import bikes, boards, patience
+from protocol.transport import StatusError
+from tools import bikes, boards, port
 from tools.bench import recording, scenarios, suite
 from tools.errors import UserError, folder as make_folder
 
@@ -45,7 +45,7 @@ def register(sub):
                                    "with a board in agent mode behind a serial link.")
     p.add_argument("--hal", choices=("emulated", "serial"), default="emulated",
                    help="emulated: in process (default); serial: through --port")
-    p.add_argument("--port", metavar="URL", help="pyserial URL of a board in agent mode")
+    port.add_port(p, "agent mode (with --hal serial)", required=False)
     p.add_argument("--scenario", nargs="+", metavar="NAME", default=["iso-c-5"],
                    help="bench scenarios to ride (default iso-c-5)")
     p.add_argument("--strategy", nargs="+", metavar="NAME",
@@ -56,7 +56,7 @@ def register(sub):
     boards.add_argument(p)
     p.add_argument("--board-dir", metavar="DIR",
                    help="emulated: ride in this board folder and keep it (its ride logs)")
-    patience.add_arguments(p, timeout_s=0.25, retries=5)
+    port.add_patience(p, **port.SHORT)
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(run=run)
 
@@ -160,7 +160,7 @@ def run(args):
     chosen = scenarios.pick(args.scenario)
     strategies = suite.pick_strategies(args.strategy or ["skyhook-cont"])
     suite.check_duration(args.duration)
-    timeout_s, retries = patience.of(args)
+    timeout_s, retries = port.of(args)
     results = []
     if args.hal == "serial":
         if args.board_dir:
@@ -171,18 +171,15 @@ def run(args):
             raise UserError("--board with --hal serial: the board says its own revision (mrs emulator's --board)")
         if not args.port:
             raise UserError("--hal serial needs --port URL (e.g. the path mrs emulator printed)")
-        try:
-            with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
-                require_agent(client)
-                if not rides_scenarios(client):
-                    return hardware(client, args)
-                for sc in chosen:
-                    for st in strategies:
-                        m, _ = serial_ride(client, sc, st, args.seed, args.duration,
-                                           progress=not args.json)
-                        results.append((sc.name, st, m))
-        except (LinkError, StatusError) as e:
-            raise UserError(str(e)) from None
+        with port.connected(args.port, timeout_s, retries) as client:
+            require_agent(client)
+            if not rides_scenarios(client):
+                return hardware(client, args)
+            for sc in chosen:
+                for st in strategies:
+                    m, _ = serial_ride(client, sc, st, args.seed, args.duration,
+                                       progress=not args.json)
+                    results.append((sc.name, st, m))
     else:
         bike, revision = bikes.of(args), boards.of(args)
         where = make_folder(args.board_dir, "--board-dir") if args.board_dir else None

@@ -23,8 +23,8 @@ import time
 
 from protocol import commands as C
 from protocol.commands import Cmd, Mode
-from protocol.transport import Client, LinkError, StatusError
-from tools import patience
+from protocol.transport import StatusError
+from tools import port
 from tools.board import modes
 from tools.errors import UserError
 
@@ -37,10 +37,10 @@ def register(sub):
                        description="The bring-up checks of a board in agent mode, in order "
                                    "(docs/porting.md): PING, INFO, LINK_STATS, then AG_STEP "
                                    "lockstep at 100 Hz and 1 kHz with the coil off.")
-    p.add_argument("--port", required=True, metavar="URL", help="pyserial URL of the board")
+    port.add_port(p, "agent mode")
     p.add_argument("--seconds", type=float, default=2.0, metavar="S",
                    help="of each AG_STEP stage (default 2)")
-    patience.add_arguments(p, timeout_s=0.25, retries=5)
+    port.add_patience(p, **port.SHORT)
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(run=run)
 
@@ -91,24 +91,20 @@ def lockstep(client, rate_hz, seconds):
 def run(args):
     if args.seconds <= 0 or args.seconds > 600:
         raise UserError("--seconds must be more than 0 and at most 600")
-    timeout_s, retries = patience.of(args)
     out = {}
-    try:
-        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
-            stages = [("PING", ping), ("INFO", info), ("LINK_STATS", link_stats)]
-            stages += [(f"AG_STEP {hz} Hz", lambda c, hz=hz: lockstep(c, hz, args.seconds)) for hz in RATES_HZ]
-            warned = False
-            for name, stage in stages:
-                try:
-                    out[name] = stage(client)
-                except StatusError as e:
-                    raise UserError(f"{name}: {e}") from None
-                short = _short(out[name])
-                warned |= short
-                if not args.json:
-                    print(f"{name:16} {'warn' if short else 'ok  '} {_said(out[name])}", flush=True)
-    except LinkError as e:
-        raise UserError(str(e)) from None
+    with port.client(args) as client:
+        stages = [("PING", ping), ("INFO", info), ("LINK_STATS", link_stats)]
+        stages += [(f"AG_STEP {hz} Hz", lambda c, hz=hz: lockstep(c, hz, args.seconds)) for hz in RATES_HZ]
+        warned = False
+        for name, stage in stages:
+            try:
+                out[name] = stage(client)
+            except StatusError as e:
+                raise UserError(f"{name}: {e}") from None
+            short = _short(out[name])
+            warned |= short
+            if not args.json:
+                print(f"{name:16} {'warn' if short else 'ok  '} {_said(out[name])}", flush=True)
     if args.json:
         print(json.dumps(out))
     return 1 if warned else 0

@@ -16,8 +16,8 @@ import time
 
 from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
-from protocol.transport import Client, LinkError, StatusError
-from tools import patience
+from protocol.transport import LinkError, StatusError
+from tools import port
 from tools.deploy import deploy
 from tools.errors import UserError
 
@@ -27,18 +27,20 @@ def register(sub):
                        description="Reset a board over the link (into its application, or "
                                    "with --bootloader into its bootloader) and wait until it "
                                    "answers again.")
-    p.add_argument("--port", required=True, metavar="URL", help="pyserial URL of the board")
+    port.add_port(p, "app mode or its bootloader")
     p.add_argument("--bootloader", action="store_true", help="stay in the bootloader after the reset")
-    patience.add_arguments(p, timeout_s=0.25, retries=5)
+    port.add_patience(p, **port.SHORT)
     p.set_defaults(run=run)
 
 
-def reset(port, bootloader=False, timeout_s=0.25, retries=5):
-    """Reset the board at ``port``; INFO's fields once it answers in the mode asked."""
-    with Client(port, timeout_s=timeout_s, retries=retries) as client:
+def reset(url: str, bootloader: bool = False, timeout_s: float = port.SHORT["timeout_s"],
+          retries: int = port.SHORT["retries"]) -> dict:
+    """Reset the board at ``url`` (into its application, or its bootloader); INFO's
+    fields once it answers in the mode asked."""
+    with port.connected(url, timeout_s, retries) as client:
         mode = C.INFO.unpack(client.call(Cmd.INFO))["mode"]
         if mode == Mode.AGENT:
-            raise UserError(f"{port}: the board is in agent mode: its firmware runs on the host "
+            raise UserError(f"{url}: the board is in agent mode: its firmware runs on the host "
                             "(stop mrs run); nothing to reset here")
         if bootloader:
             target, want, what = C.RESET_BOOTLOADER, Mode.BOOT, "bootloader"
@@ -49,7 +51,7 @@ def reset(port, bootloader=False, timeout_s=0.25, retries=5):
             info = deploy.reset(client, target, want, what)
         except StatusError as e:
             if e.status == Status.NOT_ALLOWED:
-                raise UserError(f"{port}: this board has no bootloader to stay in") from None
+                raise UserError(f"{url}: this board has no bootloader to stay in") from None
             raise
         if mode == want == Mode.APP:    # the old boot answers in that mode too: wait for the new
             rebooted(client, counted, what)
@@ -87,11 +89,7 @@ def rebooted(client, counted, what):
 
 
 def run(args):
-    timeout_s, retries = patience.of(args)
-    try:
-        info = reset(args.port, args.bootloader, timeout_s, retries)
-    except (LinkError, StatusError) as e:
-        raise UserError(str(e)) from None
+    info = reset(args.port, args.bootloader, *port.of(args))
     where = "its bootloader" if info["mode"] == Mode.BOOT else "its application"
     print(f"{args.port}: reset; the board runs {where}, "
           f"{info['fw_major']}.{info['fw_minor']}.{info['fw_patch']}")

@@ -1,5 +1,5 @@
 """``mrs deploy``: a signed firmware image onto a board over its serial link, as esptool
-writes an ESP32's flash (PROTOCOL.md §7, docs/image.md).
+writes an ESP32's flash (docs/protocol.md §7, docs/image.md).
 
     mrs deploy --port URL FW.img [--test | --permanent] [--baud B] [--allow-downgrade]
                [--timeout S] [--retries N]
@@ -32,8 +32,8 @@ from tqdm import tqdm
 from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
 from protocol.device import SUPPORTED_BAUDS
-from protocol.transport import Client, LinkError, StatusError
-from tools import chunks, patience
+from protocol.transport import LinkError, StatusError
+from tools import chunks, port
 from tools.deploy import image as images
 from tools.errors import UserError
 
@@ -50,7 +50,7 @@ def register(sub):
                        description="Deploy a signed firmware image (mrs image build) to a board: "
                                    "bootloader, transfer, verify, activate, boot, confirm.")
     p.add_argument("image", nargs="?", metavar="FW.img")
-    p.add_argument("--port", required=True, metavar="URL", help="any pyserial URL")
+    port.add_port(p, "app mode or its bootloader")
     how = p.add_mutually_exclusive_group()
     how.add_argument("--test", action="store_true",
                      help="boot it on test: the firmware's health check confirms it or the "
@@ -61,7 +61,7 @@ def register(sub):
     p.add_argument("--allow-downgrade", action="store_true",
                    help="accept a lower security counter than the confirmed image's")
     p.add_argument("--status", action="store_true", help="show both slots, write nothing")
-    patience.add_arguments(p)
+    port.add_patience(p)
     p.set_defaults(run=run)
 
 
@@ -71,14 +71,10 @@ def run(args):
     if args.baud not in SUPPORTED_BAUDS:
         raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
     data, image = (None, None) if args.status else images.read_image(args.image)
-    timeout_s, retries = patience.of(args, args.baud)
-    try:
-        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
-            if args.status:
-                return status(client)
-            return deploy(client, data, image, args)
-    except (LinkError, StatusError) as e:
-        raise UserError(str(e)) from None
+    with port.client(args, args.baud) as client:
+        if args.status:
+            return status(client)
+        return deploy(client, data, image, args)
 
 
 def wait_for(client, mode, what):

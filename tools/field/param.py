@@ -20,8 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from firmware.params import BY_NAME
-from protocol.transport import Client, LinkError, StatusError
-from tools import patience
+from tools import port
 from tools.field import parameters
 from tools.errors import UserError
 
@@ -33,10 +32,8 @@ def register(sub):
                             metavar="{list,get,set,save,defaults,export,import}")
 
     def board_args(q):
-        where = q.add_mutually_exclusive_group(required=True)
-        where.add_argument("--port", metavar="URL", help="pyserial URL of a board in app mode")
-        where.add_argument("--board-dir", metavar="DIR", help="a board folder: its userblock.bin")
-        patience.add_arguments(q, timeout_s=0.25, retries=5)
+        port.add_where(q, "app mode", "its userblock.bin")
+        port.add_patience(q, **port.SHORT)
 
     for name, text, run in (("list", "every parameter: value, unit, bounds, default", list_params),
                             ("save", "save the values in RAM to the user block", save),
@@ -70,12 +67,8 @@ def board(args):
     if args.board_dir:
         yield parameters.FolderParams(args.board_dir)
         return
-    timeout_s, retries = patience.of(args)
-    try:
-        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
-            yield parameters.BoardParams(client)
-    except (LinkError, StatusError) as e:
-        raise UserError(str(e)) from None
+    with port.client(args) as client:
+        yield parameters.BoardParams(client)
 
 
 def _offline(source):

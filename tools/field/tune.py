@@ -19,8 +19,8 @@ from collections import deque
 import hal
 from protocol import commands as C
 from protocol.commands import Cmd
-from protocol.transport import Client, LinkError, StatusError
-from tools import patience
+from protocol.transport import LinkError, StatusError
+from tools import port
 from tools.field import parameters
 from tools.errors import UserError
 
@@ -35,8 +35,7 @@ def register(sub):
     p = sub.add_parser("tune", help="a terminal panel for the board: its LCD, keys, telemetry, parameters",
                        description="Tune a board in app mode from a terminal: its LCD mirrored, the arrow "
                                    "keys, Enter and Esc as its buttons, telemetry charts, parameters.")
-    p.add_argument("--port", required=True, metavar="URL", help="pyserial URL of a board in app mode")
-    patience.add_arguments(p, timeout_s=0.25, retries=5)
+    port.add_link(p, "app mode", short=True)
     p.set_defaults(run=run)
 
 
@@ -230,14 +229,7 @@ def app_class():
 
 
 def run(args):
-    timeout_s, retries = patience.of(args)
-    try:
-        client = Client(args.port, timeout_s=timeout_s, retries=retries)
-    except LinkError as e:
-        raise UserError(str(e)) from None
-    try:
+    with port.client(args) as client:
         app = app_class()(Link(parameters.BoardParams(client)))
         app.run()
-    finally:
-        client.close()
     return app.return_code or 0

@@ -15,17 +15,23 @@ its CRC-32 is LOG_CHECK's) and ``ride-NNNN.npz`` (decoded, as ``export`` makes i
 the link it switches to ``--baud`` (default 921600) and back, shows bytes/s and the time
 left, verifies the CRC-32 and resumes from ``ride-NNNN.bin.part`` after an interruption.
 A corrupt page is a warning line naming it; the rest of the ride is still read.
+
+The same from a script, without argparse: ``list_rides(port_url)`` and
+``download_rides(port_url, [3], "rides/")`` (or ``board_dir=``), and ``opened`` for the
+rest of the rides' interface (``tools.logs.rides``).
 """
 import json
 import sys
 from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Iterator, Sequence
 from pathlib import Path
 
 from protocol import commands as C
 from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
-from protocol.transport import Client, LinkError, StatusError
-from tools import bikes, patience
+from protocol.transport import StatusError
+from tools import bikes, port
 from tools.logs import download, ride_export, ride_report, ride_travel, ridefile, rides
 from tools.errors import UserError, folder
 
@@ -39,20 +45,16 @@ def register(sub):
                             metavar="{list,download,export,plot,report,erase,start,stop}")
 
     def board_args(q):
-        where = q.add_mutually_exclusive_group(required=True)
-        where.add_argument("--port", metavar="URL", help="pyserial URL of a board in app mode")
-        where.add_argument("--board-dir", metavar="DIR",
-                           help="a board folder: read its dataflash.bin, no board attached")
-        patience.add_arguments(q)
+        port.add_where(q, "app mode", "read its dataflash.bin, no board attached")
+        port.add_patience(q)
 
     def port_args(q):
-        q.add_argument("--port", metavar="URL", required=True, help="pyserial URL of a board in app mode")
-        patience.add_arguments(q)
+        port.add_link(q, "app mode")
 
     q = cmds.add_parser("list", help="the rides on the board, a line each")
     board_args(q)
     q.add_argument("--json", action="store_true", help="print the list as JSON")
-    q.set_defaults(run=list_rides)
+    q.set_defaults(run=list_command)
 
     q = cmds.add_parser("download", help="rides into DIR/ride-NNNN.bin (+ .npz), verified")
     board_args(q)
@@ -61,7 +63,7 @@ def register(sub):
     q.add_argument("--out", required=True, metavar="DIR", help="where the files go (made if missing)")
     q.add_argument("--baud", type=int, default=DOWNLOAD_BAUD, metavar="B",
                    help=f"line rate for the transfer (default {DOWNLOAD_BAUD}; back to 115200 after)")
-    q.set_defaults(run=download_rides)
+    q.set_defaults(run=download_command)
 
     q = cmds.add_parser("export", help="a ride file as CSV, Parquet or npz (g, mA, s, codes kept)")
     q.add_argument("file", metavar="RIDE.bin")
@@ -97,34 +99,97 @@ def register(sub):
         q.set_defaults(run=control)
 
 
+@dataclass
+class Saved:
+    """A ride downloaded: its file (``fetched``: how it came), and its decoded records."""
+    fetched: download.Fetched
+    ride: ridefile.RideFile
+    npz: Path
+    still_recording: bool
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a ride's transfer: what is kept of it, for the next run to resume."""
+
+    def __init__(self, ride, part, kept):
+        super().__init__(ride)
+        self.ride, self.part, self.kept = ride, part, kept
+
+
 @contextmanager
-def board(args, baud=C.DEFAULT_BAUD):
-    """The rides of --port or --board-dir; link failures become one line."""
-    if getattr(args, "board_dir", None):
-        yield rides.DumpRides(args.board_dir)
+def opened(port_url: str | None = None, board_dir: str | Path | None = None, baud: int = C.DEFAULT_BAUD,
+           timeout_s: float | None = None, retries: int = port.RETRIES) -> Iterator[rides.DumpRides | rides.BoardRides]:
+    """The rides of a board at ``port_url`` (in app mode) or of a board folder's
+    ``dataflash.bin``; link failures become one line (UserError)."""
+    if board_dir:
+        yield rides.DumpRides(board_dir)
         return
-    timeout_s, retries = patience.of(args, baud)
-    try:
-        with Client(args.port, timeout_s=timeout_s, retries=retries) as client:
-            yield rides.BoardRides(client)
-    except (LinkError, StatusError) as e:
-        raise UserError(str(e)) from None
+    with port.connected(port_url, timeout_s or port.timeout_for(baud), retries) as client:
+        yield rides.BoardRides(client)
 
 
-def list_rides(args):
-    with board(args) as source:
-        entries = source.entries()
-        warnings = source.warnings()
+def list_rides(port_url: str | None = None, board_dir: str | Path | None = None,
+               **link) -> tuple[str, list[rides.Entry], list[str]]:
+    """(where, entries, warnings): the rides on the board or in the folder, and a line
+    for each corrupt page found."""
+    with opened(port_url, board_dir, **link) as source:
+        return source.where, source.entries(), source.warnings()
+
+
+def download_rides(port_url: str | None = None, wanted: Sequence[int] | None = None, out: str | Path = ".",
+                   board_dir: str | Path | None = None, baud: int = DOWNLOAD_BAUD, progress: bool = False,
+                   **link) -> tuple[str, list[Saved], list[str]]:
+    """Download rides (``wanted``: their numbers, None: every one) into ``out``: each
+    ``ride-NNNN.bin`` verified against the board's CRC-32 (resumed from its ``.part``)
+    and decoded into ``ride-NNNN.npz``. Over a link the line moves to ``baud`` and back.
+    Returns ``(where, [Saved], warnings)``; Ctrl-C is ``Interrupted``."""
+    out = folder(out, "--out")
+    if baud not in SUPPORTED_BAUDS:
+        raise UserError(f"--baud {baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
+    warnings = []
+    with opened(port_url, board_dir, baud, **link) as source:
+        chosen = rides.pick(source.entries(), wanted, wanted is None, source.where)
+        if isinstance(source, rides.DumpRides):
+            warnings += source.warnings()
+            got = [download.from_dump(source, e, out) for e in chosen]
+        else:
+            with source.client.faster(baud):
+                got = []
+                for e in chosen:
+                    try:
+                        got.append(download.from_board(source, e, out, progress))
+                    except KeyboardInterrupt:
+                        part = download.path_for(out, e.ride).with_name(f"ride-{e.ride:04d}.bin.part")
+                        raise Interrupted(e.ride, part, part.stat().st_size if part.exists() else 0) from None
+    recording = {e.ride for e in chosen if e.flag_text.startswith("recording")}
+    saved = []
+    for f in got:
+        rf = ridefile.decode(f.path.read_bytes(), str(f.path))
+        warnings += [f"ride {rf.ride}: {w}" for w in rf.warnings]
+        npz = f.path.with_suffix(".npz")
+        ride_export.write(rf, npz, "npz")
+        saved.append(Saved(f, rf, npz, rf.ride in recording))
+    return source.where, saved, warnings
+
+
+def _link(args, baud=C.DEFAULT_BAUD):
+    """The link options of a command's arguments, for the functions above."""
+    timeout_s, retries = port.of(args, baud)
+    return {"timeout_s": timeout_s, "retries": retries}
+
+
+def list_command(args):
+    where, entries, warnings = list_rides(args.port, args.board_dir, **_link(args))
     for w in warnings:
         print(f"mrs logs: warning: {w}", file=sys.stderr)
     if args.json:
-        print(json.dumps({"where": str(source.where), "rides": [
+        print(json.dumps({"where": str(where), "rides": [
             {"ride": e.ride, "start_s": round(e.start_s, 3), "duration_s": round(e.duration_s, 3),
              "rate_hz": e.rate_hz, "bytes": e.length, "flags": e.flags, "state": e.flag_text}
             for e in entries]}))
         return 0
     if not entries:
-        print(f"no rides on {source.where}")
+        print(f"no rides on {where}")
         return 0
     print(f"{'ride':>5}  {'start':>12}  {'duration':>9}  {'rate':>7}  {'size':>9}  flags")
     for e in entries:
@@ -133,46 +198,29 @@ def list_rides(args):
     return 0
 
 
-def download_rides(args):
-    out = folder(args.out, "--out")
-    if args.baud not in SUPPORTED_BAUDS:
-        raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
-    progress = sys.stderr.isatty()
-    with board(args, args.baud) as source:
-        chosen = rides.pick(source.entries(), args.ride, args.all, source.where)
-        if isinstance(source, rides.DumpRides):
-            for w in source.warnings():
-                print(f"mrs logs: warning: {w}", file=sys.stderr)
-            got = [download.from_dump(source, e, out) for e in chosen]
+def download_command(args):
+    try:
+        _, saved, warnings = download_rides(args.port, None if args.all else args.ride or [], args.out,
+                                            args.board_dir, args.baud, sys.stderr.isatty(),
+                                            **_link(args, args.baud))
+    except Interrupted as e:
+        print(f"mrs logs: interrupted: {e.kept} bytes of ride {e.ride} kept in {e.part}; "
+              "run again to resume", file=sys.stderr)
+        return 130
+    for w in warnings:
+        print(f"mrs logs: warning: {w}", file=sys.stderr)
+    for s in saved:
+        f, rf = s.fetched, s.ride
+        still = " (still recording: what was logged so far)" if s.still_recording else ""
+        if args.board_dir:
+            how = f"from the chip dump (CRC-32 {f.crc32:08x})"
         else:
-            with source.client.faster(args.baud):
-                got = []
-                for e in chosen:
-                    try:
-                        got.append(download.from_board(source, e, out, progress))
-                    except KeyboardInterrupt:
-                        part = download.path_for(out, e.ride).with_name(f"ride-{e.ride:04d}.bin.part")
-                        kept = part.stat().st_size if part.exists() else 0
-                        print(f"mrs logs: interrupted: {kept} bytes of ride {e.ride} kept in {part}; "
-                              "run again to resume", file=sys.stderr)
-                        return 130
-    recording = {e.ride for e in chosen if e.flag_text.startswith("recording")}
-    for f in got:
-        rf = ridefile.decode(f.path.read_bytes(), str(f.path))
-        for w in rf.warnings:
-            print(f"mrs logs: warning: ride {rf.ride}: {w}", file=sys.stderr)
-        npz = f.path.with_suffix(".npz")
-        ride_export.write(rf, npz, "npz")
-        still = " (still recording: what was logged so far)" if rf.ride in recording else ""
-        if isinstance(source, rides.BoardRides):
             how = f"CRC-32 verified ({f.crc32:08x}); {f.fetched} bytes fetched in {f.seconds:.1f} s"
             how += f" ({f.fetched / f.seconds / 1024:.1f} KB/s)" if f.seconds and f.fetched else ""
             how += f", {f.resent} requests sent again" if f.resent else ""
             how += f", resumed at {f.resumed_at}" if f.resumed_at else ""
-        else:
-            how = f"from the chip dump (CRC-32 {f.crc32:08x})"
         print(f"{f.path}: {f.length} bytes, {len(rf.ticks)} records, {rf.duration_s:.1f} s{still}; "
-              f"{how}; decoded into {npz.name}")
+              f"{how}; decoded into {s.npz.name}")
     return 0
 
 
@@ -220,7 +268,7 @@ def report(args):
 
 
 def erase(args):
-    with board(args) as source:
+    with opened(args.port, None, **_link(args)) as source:
         entries = source.entries()
         chosen = rides.pick(entries, args.ride, args.all, source.where)
         live = [e.ride for e in entries if e.flag_text.startswith("recording")]
@@ -254,7 +302,7 @@ def erase(args):
 def control(args):
     """LOG_CONTROL: start a ride, or stop the one being recorded."""
     action = C.LOG_START if args.action == "start" else C.LOG_STOP
-    with board(args) as source:
+    with opened(args.port, None, **_link(args)) as source:
         try:
             ride = C.LOG_RIDE.unpack(source.call(Cmd.LOG_CONTROL, C.LOG_CONTROL.pack(action=action)))["ride"]
         except StatusError as e:
