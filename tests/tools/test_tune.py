@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from emulator.backends.emulated import UserBlock
 from firmware.params import TABLE, Params
@@ -19,6 +21,8 @@ from tests.emulators import Emulator
 from tools.field import parameters, tune
 
 ROOT = Path(__file__).resolve().parents[2]
+ROW = parameters.Row(id=10, name="hybrid_alpha", type=0, scale_exp=-3, min=0, max=1000, default=700,
+                     unit="", value=700)
 
 
 def lcd_of(app):
@@ -50,11 +54,9 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
             row = next(i for i, r in enumerate(app.rows) if r.name == "soft_ma")
             await pilot.press(*["down"] * row, "enter")
             edit = app.screen
-            edit.query_one("#value").value = "2500"
-            await pilot.press("enter")
+            await pilot.press("ctrl+u", *"2500", "enter")
             assert "soft_ma 2500: out of range 0 .. 2000 mA" in str(edit.query_one("#why").content)
-            edit.query_one("#value").value = "150"
-            await pilot.press("enter")
+            await pilot.press(*["backspace"] * 4, *"150", "enter")
             await until(lambda: any(r.name == "soft_ma" and r.value == 150 for r in app.rows), "the edit")
             await pilot.press("q")
         client.close()
@@ -62,6 +64,21 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
         asyncio.run(session())
     finally:
         e.stop()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(st.characters(codec="ascii", exclude_categories=("Cc",)), max_size=12),
+       st.integers(0, 8))
+def test_an_entry_is_what_was_typed_key_by_key(typed, erased):
+    entry = tune.Entry(ROW)
+    for key in ["backspace"] * (len(entry.text) + erased):
+        assert entry.key(key) is None
+    assert entry.text == ""
+    for ch in typed:
+        assert entry.key(ch if ch.isalnum() else "x", ch) is None
+    assert entry.text == typed
+    assert entry.key("ctrl+u") is None and entry.text == ""
+    assert entry.key("enter") == "submit" and entry.key("escape") == "cancel"
 
 
 def test_a_link_lost_while_quitting_is_nobodys_news(tmp_path):
@@ -136,3 +153,38 @@ def test_in_tmux_a_rider_session_and_a_saved_gain_survive_a_power_cycle(tmp_path
         assert parameters.find(rows, "sky_gain").value == 800
     finally:
         again.stop()
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux to drive a terminal")
+def test_in_tmux_keys_typed_in_one_burst_reach_the_board_as_typed(tmp_path):
+    """Tab, the cursor down to a row, Enter, Backspaces, a value and Enter sent as one
+    burst (as a fast typist or a paste): the board gets exactly the value typed."""
+    session = f"mrs-tune-burst-{time.monotonic_ns()}"
+    e = Emulator(tmp_path, "--mode", "app")
+    rows = [p.name for p in TABLE]
+    try:
+        cmd = f"cd {ROOT} && {sys.executable} -m tools.cli tune --port {e.url}"
+        assert tmux("new-session", "-d", "-s", session, "-x", "120", "-y", "32", cmd).returncode == 0
+        for _ in range(150):
+            if "hybrid_alpha" in tmux("capture-pane", "-p", "-t", session).stdout:
+                break
+            time.sleep(0.1)
+        burst = ["Tab", *["Down"] * rows.index("hybrid_alpha"), "Enter", *["BSpace"] * 6, "0", ".", "6",
+                 "Enter", *["Up"] * 3, "Enter", "C-u", "4", "2", "Enter"]
+        assert tmux("send-keys", "-t", session, *burst).returncode == 0
+        for _ in range(150):
+            shown = tmux("capture-pane", "-p", "-t", session).stdout
+            if re.search(r"hybrid_alpha +0\.600", shown) and re.search(r"onoff_off_mg +42 ", shown):
+                break
+            time.sleep(0.1)
+        tmux("send-keys", "-t", session, "q")
+        for _ in range(50):                             # mrs tune gone: the port is free
+            if tmux("has-session", "-t", session).returncode != 0:
+                break
+            time.sleep(0.1)
+        with Client(e.url) as client:
+            got = {r.name: r.show() for r in parameters.BoardParams(client).rows()}
+        assert got["hybrid_alpha"] == "0.600" and got["onoff_off_mg"] == "42", shown
+    finally:
+        tmux("kill-session", "-t", session)
+        e.stop()

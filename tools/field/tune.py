@@ -102,13 +102,36 @@ class Link(threading.Thread):
             self.post("rows", self.source.rows())
 
 
+class Entry:
+    """A value being typed for one parameter, key by key in the order typed (sans-IO:
+    the screen only shows ``text``). It starts as the row's value; Backspace, Ctrl-U
+    and printable characters edit it; ``key`` says "submit" on Enter, "cancel" on Esc."""
+
+    def __init__(self, row):
+        self.row, self.text = row, row.show()
+
+    def key(self, key, character=None):
+        if key == "enter":
+            return "submit"
+        if key == "escape":
+            return "cancel"
+        if key == "backspace":
+            self.text = self.text[:-1]
+        elif key == "ctrl+u":
+            self.text = ""
+        elif character is not None and len(character) == 1 and character.isprintable():
+            self.text += character
+        return None
+
+
 def app_class():
     """The Textual app (imported here: Textual loads only for ``mrs tune``)."""
     from textual.app import App, ComposeResult
     from textual.binding import Binding
     from textual.containers import Horizontal, Vertical
     from textual.screen import ModalScreen
-    from textual.widgets import DataTable, Footer, Input, Label, Sparkline, Static
+    from textual import events
+    from textual.widgets import DataTable, Footer, Label, Sparkline, Static
 
     class Lcd(Static, can_focus=True):
         BINDINGS = [Binding("up", "key('up')", "UP"), Binding("down", "key('down')", "DOWN"),
@@ -119,27 +142,28 @@ def app_class():
             self.app.link.ask("button", self.KEYS[name])
 
     class Edit(ModalScreen):
-        """A value for one parameter, checked against its bounds before it is sent."""
-        BINDINGS = [Binding("escape", "dismiss", "cancel")]
+        """A value for one parameter, checked against its bounds before it is sent. Its
+        keys come from the app (``Tune.on_event``), in the order they were typed."""
 
-        def __init__(self, row):
+        def __init__(self, entry):
             super().__init__()
-            self.row = row
+            self.entry = entry
 
         def compose(self):
-            r = self.row
+            r = self.entry.row
             with Vertical(id="edit"):
                 yield Label(f"{r.name} ({r.show(r.min)} .. {r.show(r.max)} {r.unit})".rstrip())
-                yield Input(value=r.show(), id="value")
-                yield Label("", id="why")
+                yield Static(self._shown(), id="value")
+                yield Label("Enter: send to the board   Esc: cancel", id="why")
 
-        def on_input_submitted(self, event):
-            try:
-                raw = self.row.parse(event.value)
-            except UserError as e:
-                self.query_one("#why", Label).update(str(e))
-                return
-            self.dismiss(raw)
+        def _shown(self):
+            return f"{self.entry.text}▏"
+
+        def typed(self, why=None):
+            if self.is_mounted:
+                self.query_one("#value", Static).update(self._shown())
+                if why is not None:
+                    self.query_one("#why", Label).update(why)
 
     class Tune(App):
         CSS = """
@@ -150,13 +174,15 @@ def app_class():
         #edit { border: round $accent; width: 60; height: auto; padding: 1; background: $panel; }
         #note { height: 1; color: $warning; }
         """
-        BINDINGS = [Binding("tab", "focus_next", "switch panel"), Binding("s", "save", "save params"),
-                    Binding("q", "quit", "quit")]
+        # Tab at once (a priority binding), so that the keys typed after it go where it points
+        BINDINGS = [Binding("tab", "focus_next", "switch panel", priority=True),
+                    Binding("s", "save", "save params"), Binding("q", "quit", "quit")]
 
         def __init__(self, link):
             super().__init__()
             self.link = link
             self.rows = []
+            self.entry = None                           # the value being typed, if any
             self.ma = deque([0] * CHART_POINTS, maxlen=CHART_POINTS)
             self.g = deque([0.0] * CHART_POINTS, maxlen=CHART_POINTS)
 
@@ -214,9 +240,56 @@ def app_class():
             if rows:
                 table.move_cursor(row=min(at, len(rows) - 1))
 
+        async def on_event(self, event):
+            # Textual hands a key to the widget focused when it is dispatched, and moves
+            # the focus and the table's cursor later: keys typed fast (a paste, tmux)
+            # would go to the old focus and be lost, or edit the wrong row. The
+            # parameter panel's keys and an edit's are taken here, as they arrive.
+            if isinstance(event, events.Key) and not event.is_forwarded and self._panel_key(event):
+                return
+            await super().on_event(event)
+
+        def _panel_key(self, event):
+            if self.entry is not None:
+                self._type(event)
+                return True
+            table = self._main("#params", DataTable)
+            if self.focused is not table or not self.rows:
+                return False
+            if event.key in ("up", "down"):
+                step = 1 if event.key == "down" else -1
+                table.move_cursor(row=min(max(table.cursor_row + step, 0), len(self.rows) - 1))
+                return True
+            if event.key == "enter":
+                self._edit(table.cursor_row)
+                return True
+            return False
+
+        def _edit(self, index):
+            self.entry = Entry(self.rows[index])
+            self.push_screen(Edit(self.entry))
+
+        def _type(self, event):
+            entry, edit = self.entry, self.screen
+            done = entry.key(event.key, event.character)
+            if done == "cancel":
+                self.entry = None
+                edit.dismiss()
+            elif done == "submit":
+                try:
+                    raw = entry.row.parse(entry.text)
+                except UserError as e:
+                    edit.typed(str(e))
+                    return
+                self.entry = None
+                edit.dismiss()
+                self.link.ask("set", entry.row, raw)
+            else:
+                edit.typed()
+
         def on_data_table_row_selected(self, event):
-            row = self.rows[event.cursor_row]
-            self.push_screen(Edit(row), lambda raw: raw is None or self.link.ask("set", row, raw))
+            if self.entry is None:                      # a click: the keyboard's Enter is taken above
+                self._edit(event.cursor_row)
 
         def action_save(self):
             self.link.ask("save")
