@@ -181,17 +181,19 @@ class Bootloader:
     def check(self, slot, allow_downgrade=True):
         """(OK, image) when the slot holds a whole image signed by a trusted key (and, unless
         ``allow_downgrade``, not below a confirmed image's security counter), else
-        (VERIFY_FAILED or AUTH_FAILED, why)."""
+        (VERIFY_FAILED, why) or (AUTH_FAILED, its BL_REFUSED payload: which rule)."""
         try:
             image = mcuboot.parse(slot.image_bytes())
         except mcuboot.ImageError as e:
             return Status.VERIFY_FAILED, str(e)
         if mcuboot.signed_by(image, self.keys) is None:
-            return Status.AUTH_FAILED, "not signed by a key this board trusts"
+            return Status.AUTH_FAILED, C.BL_REFUSED.pack(reason=C.REFUSED_KEY, counter=image.security_counter,
+                                                         floor=0)
         if not allow_downgrade:
             floor = self.confirmed_counter(other_than=slot)
             if image.security_counter < floor:
-                return Status.AUTH_FAILED, f"security counter {image.security_counter} < {floor}"
+                return Status.AUTH_FAILED, C.BL_REFUSED.pack(reason=C.REFUSED_DOWNGRADE,
+                                                             counter=image.security_counter, floor=floor)
         return Status.OK, image
 
     def confirmed_counter(self, other_than):
@@ -376,7 +378,9 @@ class Bootloader:
         self.transfer = None
         if t.ended() is not None:
             return Status.VERIFY_FAILED, b""
-        status, _ = self.check(t.slot, t.allow_downgrade)
+        status, why = self.check(t.slot, t.allow_downgrade)
+        if status == Status.AUTH_FAILED:
+            return status, why
         if status != Status.OK:
             return status, b""
         if t.allow_downgrade:
@@ -389,7 +393,9 @@ class Bootloader:
         if index not in (0, 1) or mode not in (C.ACTIVATE_TEST, C.ACTIVATE_PERMANENT):
             return Status.BAD_ARGUMENT, b""
         slot = self.slots[index]
-        status, _ = self.check(slot, allow_downgrade=self.downgrade_allowed is slot)
+        status, why = self.check(slot, allow_downgrade=self.downgrade_allowed is slot)
+        if status == Status.AUTH_FAILED:
+            return status, why
         if status != Status.OK:
             return status, b""
         trailer = slot.trailer()

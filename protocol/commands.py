@@ -210,6 +210,10 @@ BL_BEGIN = Layout(("slot", "B"), ("size", "I"), ("compression", "B"), tail="flag
 BL_DATA = Layout(("offset", "I"), tail="data")
 BL_ENDED = Layout(("sha256", "32s"))
 BL_ACTIVATE = Layout(("slot", "B"), ("mode", "B"))
+# AUTH_FAILED from BL_END or BL_ACTIVATE says which rule refused the image (docs/protocol.md §7):
+# an untrusted signature, or a security counter below the confirmed image's (``floor``)
+BL_REFUSED = Layout(("reason", "B"), ("counter", "I"), ("floor", "I"))
+REFUSED_KEY, REFUSED_DOWNGRADE = 1, 2
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
 SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")
@@ -252,9 +256,12 @@ def unpack_bl_status(payload):
 
 def plausible(cmd, request, status, payload):
     """Whether a response's payload can be the answer to ``request`` (an error carries
-    none; a PING echoes as many bytes — not necessarily the same: a board answering
+    none, but for the errors that state one: a bootloader's AUTH_FAILED says its rule in
+    BL_REFUSED; a PING echoes as many bytes — not necessarily the same: a board answering
     from its memory of an earlier session echoes that session's, and sending the same
     seq again could never mend that; the others have their layout's length)."""
+    if status == Status.AUTH_FAILED and cmd in (Cmd.BL_END, Cmd.BL_ACTIVATE):
+        return len(payload) in (0, BL_REFUSED.size)
     if status != Status.OK:
         return not payload
     if cmd == Cmd.PING:

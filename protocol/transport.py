@@ -34,13 +34,14 @@ class LinkError(Exception):
 
 
 class StatusError(Exception):
-    def __init__(self, cmd, status):
+    def __init__(self, cmd, status, payload=b""):
         try:
             name = Status(status).name
         except ValueError:
             name = f"status {status}"
         super().__init__(f"{command_name(cmd)} answered {name}")
         self.cmd, self.status = cmd, status
+        self.payload = payload                  # an error's payload, where a command states one
 
 
 def open_port(url, baud=DEFAULT_BAUD, timeout_s=POLL_S):
@@ -214,7 +215,7 @@ class Client:
             while waiting and waiting[0].done:
                 r = waiting.pop(0)
                 if r.response.status != Status.OK:
-                    raise StatusError(r.cmd, r.response.status)
+                    raise StatusError(r.cmd, r.response.status, r.response.payload)
                 yield r.response.payload
             if exhausted and not waiting:
                 return

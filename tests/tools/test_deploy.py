@@ -98,8 +98,11 @@ def test_refusals_are_one_line_and_the_old_image_runs_on(tmp_path, images):
     e = Emulator(tmp_path / "board", "--mode", "app")
     try:
         assert mrs("deploy", "--port", e.url, images["new"], "--permanent").returncode == 0
-        for name, words in (("unsigned", "AUTH_FAILED"), ("team", "AUTH_FAILED"),
-                            ("old", "AUTH_FAILED"), ("badsig", "AUTH_FAILED"),
+        untrusted = "AUTH_FAILED (no key this board trusts signed it (the image names key hash"
+        for name, words in (("unsigned", "AUTH_FAILED (the image carries no signature"),
+                            ("team", untrusted), ("badsig", untrusted),
+                            ("old", "AUTH_FAILED (a downgrade: its security counter 1 is below the "
+                                    "confirmed image's 2; --allow-downgrade"),
                             ("flipped", "SHA-256 mismatch")):     # this one mrs refuses itself
             p = mrs("deploy", "--port", e.url, images[name])
             assert p.returncode == 2 and words in p.stderr, (name, p.stderr)

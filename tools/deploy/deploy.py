@@ -189,11 +189,24 @@ def status(client):
     return 0
 
 
-REFUSED = {Status.AUTH_FAILED: "not signed by a key the board trusts, or a lower security "
+REFUSED = {Status.AUTH_FAILED: "no key the board trusts signed it, or a lower security "
                                "counter than the confirmed image's (--allow-downgrade)",
            Status.VERIFY_FAILED: "the image arrived corrupt or cut short",
            Status.NOT_ALLOWED: "the slot may not be written now",
            Status.OUT_OF_RANGE: "larger than the board's slot"}
+
+
+def refusal(e, image):
+    """Why the board refused the image: the rule its AUTH_FAILED names, else the status's gist."""
+    if e.status == Status.AUTH_FAILED and len(e.payload) == C.BL_REFUSED.size:
+        why = C.BL_REFUSED.unpack(e.payload)
+        if why["reason"] == C.REFUSED_KEY:
+            return (f"no key this board trusts signed it (the image names key hash "
+                    f"{image.key_hash.hex()[:16]})" if image.key_hash else "the image carries no signature")
+        if why["reason"] == C.REFUSED_DOWNGRADE:
+            return (f"a downgrade: its security counter {why['counter']} is below the confirmed image's "
+                    f"{why['floor']}; --allow-downgrade if that is what you mean")
+    return REFUSED[e.status]
 
 
 def deploy(client, data, image, args):
@@ -212,7 +225,7 @@ def deploy(client, data, image, args):
             still = "; the board stays in its bootloader (mrs deploy again)"
         if isinstance(e, StatusError) and e.status in REFUSED:
             raise UserError(f"the board refused {args.image}: {Status(e.status).name} "
-                            f"({REFUSED[e.status]}){still}") from None
+                            f"({refusal(e, image)}){still}") from None
         if isinstance(e, (UserError, LinkError)):
             raise UserError(f"{e}{still}") from None
         raise
