@@ -29,6 +29,22 @@ def test_json_shape(capsys):
     assert doc["results"][0]["metrics"]["wk_rms_saddle_ms2"] > 0
 
 
+def test_a_parameter_file_rides_as_its_values_given_one_by_one(tmp_path, capsys):
+    """``--params`` (a file as mrs param export and mrs design write it: its strategy
+    aside) gives the rides what the same ``--param`` values give; ``--param`` is over it."""
+    designed = tmp_path / "designed.toml"
+    designed.write_text('strategy = "groundhook"  # the bench rides --strategy\nsoft_ma = 150\nsky_gain = 900\n')
+    by_file = bench_json(capsys, "--params", str(designed))
+    assert by_file == bench_json(capsys, "--param", "soft_ma=150", "--param", "sky_gain=900")
+    assert by_file != bench_json(capsys)
+    assert [r["strategy"] for r in by_file["results"]] == ["passive-soft", "skyhook"]
+    assert bench_json(capsys, "--params", str(designed), "--param", "soft_ma=300") == \
+        bench_json(capsys, "--param", "soft_ma=300", "--param", "sky_gain=900")
+    (tmp_path / "bad.toml").write_text("soft_ma = [\n")
+    assert main(["bench", *SHORT, "--params", str(tmp_path / "bad.toml")]) == 2
+    assert "bad.toml: not TOML" in capsys.readouterr().err
+
+
 def test_results_are_identical_whatever_the_jobs(capsys):
     assert bench_json(capsys, "--jobs", "1") == bench_json(capsys, "--jobs", "2")
 
@@ -111,6 +127,10 @@ def test_malformed_road_files_name_the_line(tmp_path, capsys, content, message):
     (["--speed", "3"], "--speed goes with --road"),
     (["--road", "/no/such.csv", "--speed", "3"], "cannot read"),
     (["--param", "soft_ma=100", "--param", "soft_ma=200"], "--param soft_ma=200: soft_ma is given twice"),
+    (["--param", "soft_ma"], "--param 'soft_ma': give NAME=VALUE (physical units, as mrs param)"),
+    (["--param", "soft_ma=100:200:50"], "the bench takes one value (mrs sweep rides ranges and lists)"),
+    (["--param", "soft_ma=5000"], "soft_ma 5000: out of range 0 .. 2000 mA"),
+    (["--params", "/no/such.toml"], "/no/such.toml: cannot read"),
 ])
 def test_bad_input(capsys, args, message):
     assert main(["bench", *args]) == 2

@@ -16,6 +16,7 @@ import pytest
 
 from emulator.board import EmulatedBoard
 from firmware.app import main as firmware
+from firmware.params import STRATEGIES
 from protocol import ridelog
 from tests.emulators import Emulator
 from tools.bench import recording, scenarios
@@ -222,6 +223,7 @@ def _erase_export_plot_and_report(e, tmp_path):
     first = dict(zip(head, rows[1].split(",")))
     assert int(first["saddle_z_code"]) == rf.codes[0, 4]
     assert float(first["saddle_z_g"]) == pytest.approx((rf.codes[0, 4] - rf.zero[0, 4]) / 4089, abs=1e-6)
+    assert {dict(zip(head, r.split(",")))["strategy"] for r in rows[1:]} == {STRATEGIES[s] for s in set(rf.strategy)}
     p = mrs("logs", "plot", ride, "--out", tmp_path / "r.png")
     assert p.returncode == 0 and (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     p = mrs("logs", "report", ride, "--json")

@@ -204,3 +204,24 @@ def test_without_dask_a_cluster_is_one_line(tmp_path, mrs_here, monkeypatch):
     code, _, err = mrs_here("sweep", "--param", "co_v_saddle=1,2", "--cluster", "local", "--out", tmp_path / "x")
     assert code == 2 and "--cluster needs Dask: pip install 'mtb-mrs[cluster]'" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+
+
+def test_a_parameter_file_holds_every_ride_and_the_swept_values_are_over_it(tmp_path, mrs_here):
+    """``--params``: the file's values unlike the defaults ride as one-value axes (its
+    strategy aside; a swept name keeps its --param values), and each ride is the bench's
+    with the same values."""
+    designed = tmp_path / "designed.toml"
+    designed.write_text('strategy = "groundhook"\nsoft_ma = 150\nco_v_saddle = 500\nsky_gain = 500\n')
+    code, _, err = mrs_here("sweep", "--param", "co_v_saddle=1000,2000", "--params", designed,
+                            "--strategy", "clipped-optimal", "--scenario", "bump-50", "--duration", "1.2",
+                            "--out", tmp_path / "s")
+    assert code == 0, err
+    rows = read_table(tmp_path / "s" / "rides.parquet")
+    assert sorted(float(r["co_v_saddle"]) for r in rows) == [1000, 2000]
+    assert {float(r["soft_ma"]) for r in rows} == {150}
+    assert "sky_gain" not in rows[0] and "strategy" in rows[0]        # 500 is the default: no axis
+    code, out, _ = mrs_here("bench", "--scenario", "bump-50", "--strategy", "clipped-optimal",
+                            "--duration", "1.2", "--param", "co_v_saddle=2000", "--param", "soft_ma=150",
+                            "--json")
+    bench = json.loads(out)["results"][0]["metrics"]["wk_rms_saddle_ms2"]
+    assert [float(r["wk_rms_saddle_ms2"]) for r in rows if float(r["co_v_saddle"]) == 2000] == [bench]

@@ -2,8 +2,8 @@
 (scenario, strategy) pair, ISO 2631-1 indices, a comparison table and a report with plots.
 
     mrs bench [--scenario NAME ...] [--road FILE --speed V] [--strategy NAME ...]
-              [--duration S] [--seed N] [--param NAME=VALUE …] [--bike FILE.toml] [--board rev1|rev2] [--jobs N]
-              [--out DIR] [--json]
+              [--duration S] [--seed N] [--params FILE.toml] [--param NAME=VALUE …]
+              [--bike FILE.toml] [--board rev1|rev2] [--jobs N] [--out DIR] [--json]
     mrs bench --profile [--json]
 
 The command's shell: the pairs are ridden by ``tools.bench.suite`` (each one a
@@ -13,17 +13,17 @@ The command's shell: the pairs are ridden by ``tools.bench.suite`` (each one a
 import json
 from pathlib import Path
 
+from firmware import params as table
 from tools import bikes, boards
-
 from tools.bench import suite
-
-from tools.sweep import sweep_plan
+from tools.helptext import about
 from tools.errors import UserError, folder
+from tools.field import parameters
 
 
 def register(sub):
     p = sub.add_parser("bench", help="HIL bench: firmware in the loop on the emulated board",
-                       description=__doc__.splitlines()[0])
+                       description=about(__doc__))
     p.add_argument("--scenario", nargs="+", metavar="NAME", help="scenarios (default: all)")
     p.add_argument("--road", metavar="FILE.csv", help="a road file (header x_m,z_m) to ride")
     p.add_argument("--speed", type=float, metavar="M/S", help="speed on --road")
@@ -31,8 +31,12 @@ def register(sub):
                    help="strategies (default: all but identify and shaped)")
     p.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration")
     p.add_argument("--seed", type=int, default=1, help="board seed: sensor units and noise (default 1)")
+    p.add_argument("--params", metavar="FILE.toml",
+                   help="parameter values for every ride's user block: a file of mrs param export "
+                        "or mrs design (its strategy aside: --strategy chooses)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="a parameter's value in every ride's user block (physical units, as mrs param)")
+                   help="a parameter's value in every ride's user block (physical units, as mrs param; "
+                        "over --params)")
     bikes.add_argument(p)
     boards.add_argument(p)
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="processes (default 1)")
@@ -40,6 +44,30 @@ def register(sub):
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--profile", action="store_true", help="real-time factor and where the time goes")
     p.set_defaults(run=run)
+
+
+def user_values(path, texts):
+    """{name: raw} for the rides' user block: a parameter file's values (its strategy
+    aside), then each ``NAME=VALUE`` over them; UserError in one line."""
+    rows = parameters.table_rows(table.Params().values)
+    values = {}
+    if path:
+        values = {n: raw for n, raw in parameters.file_values(path, rows).items() if n != "strategy"}
+    given = set()
+    for text in texts:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise UserError(f"--param {text!r}: give NAME=VALUE (physical units, as mrs param)")
+        row = parameters.find(rows, name.strip())
+        if row.name == "strategy":
+            raise UserError("--param strategy: choose strategies with --strategy")
+        if row.name in given:
+            raise UserError(f"--param {text}: {row.name} is given twice")
+        if "," in value or ":" in value:
+            raise UserError(f"--param {text}: the bench takes one value (mrs sweep rides ranges and lists)")
+        given.add(row.name)
+        values[row.name] = row.parse(value)
+    return values
 
 
 def run(args):
@@ -50,14 +78,7 @@ def run(args):
     bike = bikes.of(args)
     if args.out:
         folder(args.out, "--out")
-    values = {}
-    for text in args.param:
-        axis = sweep_plan.axis(text)
-        if len(axis.raws) != 1:
-            raise UserError(f"--param {text}: the bench takes one value (mrs sweep takes more)")
-        if axis.name in values:
-            raise UserError(f"--param {text}: {axis.name} is given twice")
-        values[axis.name] = axis.raws[0]
+    values = user_values(args.params, args.param)
     results = suite.suite(chosen, strategies, args.seed, args.duration, args.jobs,
                           progress=not args.json, bike=bike, values=values, revision=boards.of(args))
     if args.json:

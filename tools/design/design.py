@@ -36,6 +36,7 @@ from firmware.control import shaped
 from firmware.params import BY_NAME
 from tools import figures
 from tools.design import shaping
+from tools.helptext import about
 from tools.errors import UserError
 from tools.identify.identify import parse_band
 
@@ -47,7 +48,7 @@ def register(sub):
                        description="Design a controller on an identified model.")
     how = p.add_subparsers(dest="method", required=True, metavar="METHOD")
     s = how.add_parser("shape", help="frequency-response shaping of T = 1/(1+KC) (seed §4.3)",
-                       description=__doc__.splitlines()[0])
+                       description=about(__doc__))
     s.add_argument("model", metavar="K.json", help="K(s) from mrs identify frf")
     s.add_argument("--band", action="append", required=True, metavar="F1-F2[:W]",
                    help="a band (Hz) where |T| is to be small, with a weight (default 1)")

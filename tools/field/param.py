@@ -15,7 +15,6 @@ and saves; one unknown name or out-of-range value refuses the whole file.
 """
 import json
 import sys
-import tomllib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -162,12 +161,7 @@ def export(args):
 
 
 def import_(args):
-    try:
-        doc = tomllib.loads(Path(args.file).read_text())
-    except OSError as e:
-        raise UserError(f"{args.file}: cannot read ({e.strerror})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise UserError(f"{args.file}: not TOML ({e})") from None
+    doc = parameters.read_file(args.file)
     with board(args) as source:
         rows = source.rows()
         plan = []

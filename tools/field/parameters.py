@@ -6,6 +6,7 @@ firmware's own table and record.
 A row's value is shown and taken in physical units: raw · 10^scale_exp of its unit
 (``hybrid_alpha 0.700``, ``co_a_saddle 26.5 mA/m/s2``); the strategy by its name.
 """
+import tomllib
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
@@ -139,3 +140,20 @@ def find(rows, name):
         if row.name == name:
             return row
     raise UserError(f"unknown parameter '{name}'; valid: {', '.join(r.name for r in rows)}")
+
+
+def read_file(path):
+    """A parameter file (``mrs param export``'s, ``mrs design``'s: ``name = value`` in
+    physical units) as {name: value}; one line for a file that is missing or not TOML."""
+    try:
+        doc = tomllib.loads(Path(path).read_text())
+    except OSError as e:
+        raise UserError(f"{path}: cannot read ({e.strerror})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise UserError(f"{path}: not TOML ({e})") from None
+    return doc
+
+
+def file_values(path, rows):
+    """{name: raw} of a parameter file, each value checked against its row's bounds."""
+    return {(row := find(rows, name)).name: row.parse(value) for name, value in read_file(path).items()}

@@ -41,6 +41,7 @@ from tools import bikes, figures
 from tools.field import param_files
 from tools.identify import frf, grey_box
 from tools.logs import ridefile
+from tools.helptext import about
 from tools.errors import UserError
 
 
@@ -49,7 +50,7 @@ def register(sub):
                        description="Identify the bike and damper model from ride logs.")
     how = p.add_subparsers(dest="method", required=True, metavar="METHOD")
     g = how.add_parser("grey", help="fit chosen parameters of the model (seed §4.4.1)",
-                       description=__doc__.splitlines()[0])
+                       description=about(__doc__))
     g.add_argument("rides", nargs="+", metavar="RIDE.bin")
     g.add_argument("--free", required=True, metavar="NAME,NAME...",
                    help="the parameters to fit, as section.key of the bike or damper file")

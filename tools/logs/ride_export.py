@@ -2,7 +2,8 @@
 npz, in physical units with the raw codes kept: one row per record, columns t_s, tick,
 each channel in g (on a rev-2 board, CH_STROKE as stroke_mm, its code stroke_code) and
 as its ADC code, ma, dac, strategy, faults; physical units as decimals, codes as
-integers. The npz holds each
+integers, the strategy by its name (in the npz by its index in ``strategies``, an array
+of the names beside it). The npz holds each
 column in the narrowest type that keeps it (an hour at 200 Hz is about 50 MB), written
 uncompressed: a download writes one beside every ride.
 
@@ -11,6 +12,7 @@ Parquet goes through pyarrow, an optional extra (``pip install '.[parquet]'``).
 import numpy as np
 
 import hal
+from firmware.params import STRATEGIES
 from tools.errors import UserError
 
 FORMATS = ("csv", "parquet", "npz")
@@ -38,7 +40,7 @@ def write(rf, path, fmt):
             _csv(cols, path)
         elif fmt == "npz":
             np.savez(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
-                     start_tick=rf.start_tick, **_compact(cols))
+                     start_tick=rf.start_tick, strategies=np.array(STRATEGIES), **_compact(cols))
         elif fmt == "parquet":
             _parquet(cols, path)
         else:
@@ -65,10 +67,21 @@ def _compact(cols):
 
 def _csv(cols, path):
     names = list(cols)
-    # physical units (t_s, the g, the stroke in mm) as decimals, the codes as integers
-    fmt = ",".join("%.6f" if np.asarray(cols[n]).dtype.kind == "f" else "%d" for n in names)
-    table = np.column_stack([np.asarray(cols[n], dtype=float) for n in names])
-    np.savetxt(path, table, fmt=fmt, delimiter=",", header=",".join(names), comments="")
+    # physical units (t_s, the g, the stroke in mm) as decimals, the codes as integers,
+    # the strategy by its name
+    text = [strategy_names(cols[n]) if n == "strategy" else
+            np.char.mod("%.6f" if np.asarray(cols[n]).dtype.kind == "f" else "%d", np.asarray(cols[n]))
+            for n in names]
+    with open(path, "w", encoding="ascii") as f:
+        f.write(",".join(names) + "\n")
+        f.writelines(",".join(row) + "\n" for row in zip(*text))
+
+
+def strategy_names(indices):
+    """The strategies' names (firmware.params.STRATEGIES) for their indices in a ride."""
+    known = np.array(list(STRATEGIES) + ["?"])
+    indices = np.asarray(indices, dtype=np.int64)
+    return known[np.where((indices >= 0) & (indices < len(STRATEGIES)), indices, len(STRATEGIES))]
 
 
 def _parquet(cols, path):
@@ -77,4 +90,5 @@ def _parquet(cols, path):
         import pyarrow.parquet as pq
     except ImportError:
         raise UserError("--format parquet needs pyarrow: pip install '.[parquet]'") from None
-    pq.write_table(pa.table({n: np.asarray(v) for n, v in cols.items()}), path)
+    pq.write_table(pa.table({n: strategy_names(v) if n == "strategy" else np.asarray(v)
+                             for n, v in cols.items()}), path)

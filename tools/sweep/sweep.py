@@ -25,15 +25,19 @@ from firmware.params import STRATEGIES
 from tools import bikes, boards
 from tools.bench import scenarios, suite
 from tools.sweep import sweep_plan
+from tools.helptext import about
 from tools.errors import UserError
 from tools.bench.metrics import KEYS
 
 
 def register(sub):
     p = sub.add_parser("sweep", help="the bench over a grid of parameters, scenarios and seeds",
-                       description=__doc__.splitlines()[0])
+                       description=about(__doc__))
     p.add_argument("--param", action="append", default=[], metavar="NAME=RANGE",
                    help="a swept parameter: NAME=START:STOP:STEP or NAME=V1,V2,… (physical units)")
+    p.add_argument("--params", metavar="FILE.toml",
+                   help="every ride's other values: a file of mrs param export or mrs design (those "
+                        "unlike the firmware's defaults ride as one-value axes; --param over them)")
     p.add_argument("--scenario", nargs="+", metavar="NAME", help="scenarios (default: the ISO C and D roads)")
     p.add_argument("--strategy", nargs="+", metavar="NAME", help="strategies (default: clipped-optimal)")
     p.add_argument("--seeds", default="1", metavar="A-B", help="board seeds (default 1)")
@@ -71,6 +75,8 @@ def _check(args):
     axes = [sweep_plan.axis(t) for t in args.param]
     if len({a.name for a in axes}) != len(axes):
         raise UserError("--param names a parameter twice")
+    if args.params:
+        axes += sweep_plan.fixed(args.params, {a.name for a in axes})
     return axes, names, strategies, sweep_plan.seeds(args.seeds)
 
 
@@ -175,6 +181,7 @@ def _optimize(args, sweep, axes, names, strategies, seed_list, out):
         if len(a.raws) < 2 or ":" not in text:
             raise UserError(f"--param {text}: --optimize needs a range LO:HI:STEP")
         bounds.append((min(a.raws), max(a.raws)))
+    bounds += [(a.raws[0], a.raws[0]) for a in axes[len(args.param):]]     # --params': held
     opt = Optimisation(axes, bounds, names, seed_list, strategies[0], args.against, args.index,
                        args.road_seed_shift, lambda rides: sweep.ride(rides, "generation"))
     best, score = opt.run(args.generations, args.popsize)

@@ -90,6 +90,15 @@ def axis(text, known=None):
     return Axis(row, raws)
 
 
+def fixed(path, swept):
+    """One-value axes from a parameter file: its values unlike the firmware's defaults,
+    but for ``swept`` names and the strategy (``--strategy`` chooses)."""
+    known = rows()
+    return [Axis(row, (raw,)) for name, raw in parameters.file_values(path, known).items()
+            if (row := parameters.find(known, name)).name not in swept and name != "strategy"
+            and raw != row.default]
+
+
 def seeds(text):
     """Board seeds from ``A-B`` or ``A``."""
     a, sep, b = text.partition("-")
