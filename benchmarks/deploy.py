@@ -24,7 +24,6 @@ import sys
 import tempfile
 import time
 import zlib
-from argparse import Namespace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -79,12 +78,10 @@ def deploys(rounds, images):
         try:
             for i in range(rounds):
                 data = images[i % 2]
-                args = Namespace(image=f"image-{i % 2}", test=False, permanent=False, baud=BAUD,
-                                 allow_downgrade=False)
                 with Client(url, timeout_s=0.25, retries=50) as client, timed_phases() as spent:
                     t0 = time.perf_counter()
                     with contextlib.redirect_stdout(io.StringIO()):
-                        deploy.deploy(client, data, mcuboot.parse(data), args)
+                        deploy.deploy(client, data, mcuboot.parse(data), f"image-{i % 2}", baud=BAUD)
                     totals.append(time.perf_counter() - t0)
                 phases.append(spent)
         finally:

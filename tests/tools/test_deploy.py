@@ -2,7 +2,6 @@
 a deployed image with another version and another default strategy runs; an image left
 on test and reset before it confirms itself is reverted; refusals are one line, exit 2,
 and the old image goes on; a noisy line still deploys; ``--trust`` admits a team key."""
-import argparse
 import time
 import zlib
 
@@ -160,12 +159,12 @@ def test_a_board_that_stored_other_bytes_is_not_activated(tmp_path, images):
         sent = images["next"].read_bytes()
         held = bytearray(sent)
         held[5000] ^= 0x04
-        args = argparse.Namespace(allow_downgrade=False, baud=115200, permanent=False)
         with Client(e.url, timeout_s=port.timeout_for(115200), retries=port.RETRIES) as client:
             deploy.into_bootloader(client)
             active, _ = deploy.slots(client)
             with pytest.raises(UserError, match="not the file's: not activated"):
-                deploy.write(client, 1 - active, bytes(held), zlib.compress(sent, 9), args)
+                deploy.write(client, 1 - active, bytes(held), zlib.compress(sent, 9), baud=115200,
+                             permanent=False, allow_downgrade=False, progress=False)
             deploy.boot_application(client)
         assert running(e.url) == (0, 9, 0)
     finally:
@@ -187,5 +186,19 @@ def test_a_refused_downgrade_is_not_listed_as_valid(tmp_path, images):
         (running_row,) = [line for line in p.stdout.splitlines() if " 0.9.0 " in line]
         assert " bad " in refused and "valid" not in refused, p.stdout
         assert running_row.startswith("*") and " confirmed " in running_row, p.stdout
+    finally:
+        e.stop()
+
+
+def test_a_script_deploys_a_file_without_argparse(tmp_path, images):
+    e = Emulator(tmp_path / "board", "--mode", "app")
+    try:
+        done = deploy.deploy_file(e.url, images["next"], permanent=True, baud=115200)
+        assert done.how == "permanent" and done.size == images["next"].stat().st_size
+        assert 0 < done.sent < done.size and done.write_s > done.erase_s >= 0
+        assert running(e.url) == (0, 9, 5)
+        with pytest.raises(UserError, match="a downgrade: its security counter 1 is below"):
+            deploy.deploy_file(e.url, images["old"])
+        assert running(e.url) == (0, 9, 5)
     finally:
         e.stop()

@@ -103,3 +103,27 @@ def test_the_bench_is_split_into_its_ideas():
     g = graph()
     assert {"tools.bench.suite", "tools.bench.report", "tools.bench.profiler"} <= g["tools.bench.bench"]
     assert "tools.bench.bench" not in set().union(*(g[m] for m in g if m != "tools.cli"))
+
+
+def project_imports(path):
+    """Every module of the project's packages a file imports, anywhere in it."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+    return {m for m in out if m.split(".")[0] in ("emulator", "firmware", "hal", "protocol", "tools")}
+
+
+def test_the_plant_knows_no_board_and_the_bikes_tools_know_only_the_plant():
+    root = TOOLS.parent
+    plant = {p: project_imports(p) for p in (root / "emulator" / "plant").glob("*.py")}
+    assert not {p.name: sorted(m for m in ms if m.startswith("emulator.") and not m.startswith("emulator.plant"))
+                for p, ms in plant.items() if any(m.startswith("emulator.") and not m.startswith("emulator.plant")
+                                                  for m in ms)}
+    bikes_only = [*(TOOLS / "identify").glob("*.py"), TOOLS / "design" / "lqr.py",
+                  TOOLS / "design" / "shaping.py", TOOLS / "design" / "design.py", TOOLS / "bench" / "metrics.py"]
+    board = {p.name: sorted(m for m in project_imports(p) if m.startswith("emulator.") and
+                            not m.startswith("emulator.plant")) for p in bikes_only}
+    assert not any(board.values()), board

@@ -20,6 +20,7 @@ from firmware.params import STRATEGIES
 from protocol import ridelog
 from tests.emulators import Emulator
 from tools.bench import recording, scenarios
+from tools.errors import UserError
 from tools.logs import ridefile, rides
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -339,3 +340,18 @@ def test_wrong_bytes_under_good_frames_are_refused_after_one_refetch(logged, tmp
         assert not (tmp_path / "second" / "ride-0001.bin").exists()
     finally:
         e.stop()
+
+
+def test_a_script_lists_and_downloads_without_argparse(tmp_path, served, logged):
+    """The library under the command: list_rides and download_rides over a link, and
+    on a board folder, give what mrs logs does."""
+    from tools.logs import logs
+    url = served[0].url
+    where, entries, warnings = logs.list_rides(url)
+    assert [e.ride for e in entries][:2] == [1, 2] and warnings == [] and where == url
+    _, saved, _ = logs.download_rides(url, [1], tmp_path / "link")
+    assert [s.fetched.path.name for s in saved] == ["ride-0001.bin"] and saved[0].npz.is_file()
+    _, offline, _ = logs.download_rides(board_dir=logged, wanted=[1], out=tmp_path / "dump")
+    assert offline[0].fetched.path.read_bytes() == saved[0].fetched.path.read_bytes()
+    with pytest.raises(UserError, match="ride 9 is not on"):
+        logs.download_rides(board_dir=logged, wanted=[9], out=tmp_path)

@@ -21,11 +21,16 @@ trusts, or a lower security counter than the confirmed image's without
 ``--status`` shows both slots as the running application reports them (BL_STATUS in app
 mode: no reset, so an image on test stays on test); a firmware that does not answer it
 is taken into its bootloader and back.
+
+From a script: ``deploy_file(port_url, "fw.img")`` (or ``deploy`` on an open link, and
+``status``), a ``Deployed`` back, a UserError for a refusal.
 """
 import hashlib
 import sys
 import time
 import zlib
+from dataclasses import dataclass
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -74,7 +79,10 @@ def run(args):
     with port.client(args, args.baud) as client:
         if args.status:
             return status(client)
-        return deploy(client, data, image, args)
+        done = deploy(client, data, image, args.image, test=args.test, permanent=args.permanent,
+                      allow_downgrade=args.allow_downgrade, baud=args.baud, progress=sys.stderr.isatty())
+    print(said(done, args.image, image))
+    return 0
 
 
 def wait_for(client, mode, what):
@@ -209,14 +217,42 @@ def refusal(e, image):
     return REFUSED[e.status]
 
 
-def deploy(client, data, image, args):
+@dataclass
+class Deployed:
+    """An image written, verified, booted and (unless on test or permanent) confirmed."""
+    slot: int
+    how: str                    # "confirmed", "permanent" or "on test: ..."
+    size: int                   # the image's bytes
+    sent: int                   # the zlib stream's bytes
+    erase_s: float              # BL_BEGIN's erase
+    write_s: float              # BL_BEGIN to BL_END's answer
+    total_s: float
+    baud: int
+
+
+def deploy_file(port_url: str, path: str | Path, *, test: bool = False, permanent: bool = False,
+                allow_downgrade: bool = False, baud: int = DEPLOY_BAUD, progress: bool = False,
+                timeout_s: float | None = None, retries: int = port.RETRIES) -> Deployed:
+    """Deploy the image file at ``path`` to the board at ``port_url``: the whole flow of
+    ``mrs deploy``; a refusal or a failure is one line (UserError), the old image running."""
+    data, image = images.read_image(path)
+    with port.connected(port_url, timeout_s or port.timeout_for(baud), retries) as client:
+        return deploy(client, data, image, str(path), test=test, permanent=permanent,
+                      allow_downgrade=allow_downgrade, baud=baud, progress=progress)
+
+
+def deploy(client, data: bytes, image, name: str, *, test: bool = False, permanent: bool = False,
+           allow_downgrade: bool = False, baud: int = DEPLOY_BAUD, progress: bool = False) -> Deployed:
+    """The flow of the module's docstring on an open link, for the image ``data`` (parsed:
+    ``image``; ``name`` for the messages)."""
     started = time.monotonic()
     stream = zlib.compress(data, 9)
     into_bootloader(client)
     try:
         active, _ = slots(client)
         slot = 0 if active == 0xFF else 1 - active
-        erased, sent = write(client, slot, data, stream, args)
+        erased, sent = write(client, slot, data, stream, baud=baud, permanent=permanent,
+                             allow_downgrade=allow_downgrade, progress=progress)
     except BaseException as e:
         try:
             boot_application(client)        # whatever went wrong, the old image runs again
@@ -224,7 +260,7 @@ def deploy(client, data, image, args):
         except (LinkError, StatusError, UserError):
             still = "; the board stays in its bootloader (mrs deploy again)"
         if isinstance(e, StatusError) and e.status in REFUSED:
-            raise UserError(f"the board refused {args.image}: {Status(e.status).name} "
+            raise UserError(f"the board refused {name}: {Status(e.status).name} "
                             f"({refusal(e, image)}){still}") from None
         if isinstance(e, (UserError, LinkError)):
             raise UserError(f"{e}{still}") from None
@@ -240,36 +276,38 @@ def deploy(client, data, image, args):
     elif running != image.version[:3]:
         raise UserError(f"the board runs {'.'.join(map(str, running))}, not {image.version_text}: "
                         "it did not boot the new image (reverted)")
-    if not (args.test or args.permanent):
+    if not (test or permanent):
         client.call(Cmd.CONFIRM)
-    how = "permanent" if args.permanent else ("on test: the firmware confirms itself" if args.test
-                                              else "confirmed")
-    total = time.monotonic() - started
-    print(f"{args.image}: {image.version_text} in slot {'AB'[slot]}, {how}. "
-          f"{len(data)} bytes ({len(stream)} compressed, {len(data) / len(stream):.2f}:1) "
-          f"erased in {erased:.2f} s, written and verified in {sent:.2f} s "
-          f"({len(stream) / (sent - erased) / 1024:.1f} KB/s effective at {args.baud} baud); "
-          f"deploy {total:.2f} s")
-    return 0
+    how = "permanent" if permanent else ("on test: the firmware confirms itself" if test else "confirmed")
+    return Deployed(slot, how, len(data), len(stream), erased, sent, time.monotonic() - started, baud)
 
 
-def write(client, slot, data, stream, args):
-    """BL_BEGIN, BL_DATA, BL_END (its SHA-256 checked) and BL_ACTIVATE at ``--baud``;
+def said(d: Deployed, name, image):
+    """The command's line for a deploy."""
+    return (f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
+            f"{d.size} bytes ({d.sent} compressed, {d.size / d.sent:.2f}:1) "
+            f"erased in {d.erase_s:.2f} s, written and verified in {d.write_s:.2f} s "
+            f"({d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective at {d.baud} baud); "
+            f"deploy {d.total_s:.2f} s")
+
+
+def write(client, slot, data, stream, *, baud, permanent, allow_downgrade, progress):
+    """BL_BEGIN, BL_DATA, BL_END (its SHA-256 checked) and BL_ACTIVATE at ``baud``;
     (seconds erasing, seconds from BL_BEGIN to BL_END's answer)."""
-    flags = bytes((C.BEGIN_ALLOW_DOWNGRADE,)) if args.allow_downgrade else b""
-    with client.faster(args.baud):
+    flags = bytes((C.BEGIN_ALLOW_DOWNGRADE,)) if allow_downgrade else b""
+    with client.faster(baud):
         sent_at = time.monotonic()
         client.call(Cmd.BL_BEGIN, C.BL_BEGIN.pack(slot=slot, size=len(data),
                                                   compression=C.COMPRESSION_ZLIB, flags=flags))
         erased = time.monotonic() - sent_at
-        transfer(client, stream, sys.stderr.isatty())
+        transfer(client, stream, progress)
         stored = C.BL_ENDED.unpack(client.call(Cmd.BL_END))["sha256"]
         sent = time.monotonic() - sent_at
         if stored != hashlib.sha256(data).digest():
             raise UserError(f"the board stored an image with SHA-256 {stored.hex()[:16]}, "
                             "not the file's: not activated")
         print("Hash of data verified.")
-        mode = C.ACTIVATE_PERMANENT if args.permanent else C.ACTIVATE_TEST
+        mode = C.ACTIVATE_PERMANENT if permanent else C.ACTIVATE_TEST
         client.call(Cmd.BL_ACTIVATE, C.BL_ACTIVATE.pack(slot=slot, mode=mode))
     return erased, sent
 
