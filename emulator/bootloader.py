@@ -65,6 +65,21 @@ def rom(trusted_keys):
     return power_on
 
 
+def untrusted(board, trusted_keys):
+    """(slot index, key hash) of each slot whose image parses but no key in
+    ``trusted_keys`` signed: what a board started without its owner's keys cannot boot."""
+    out = []
+    for i in range(2):
+        slot = slots.Slot(flash_of(board), i, busy=lambda seconds: None)
+        try:
+            image = mcuboot.parse(slot.image_bytes())
+        except mcuboot.ImageError:
+            continue
+        if mcuboot.signed_by(image, trusted_keys) is None:
+            out.append((i, image.key_hash))
+    return out
+
+
 def factory_program(board, image):
     """A new board as it leaves the factory: ``image`` in slot A, confirmed (by the
     factory's programmer: no board time passes)."""

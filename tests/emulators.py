@@ -21,10 +21,12 @@ class Emulator:
         self.url = line.split(" on ")[1].strip()
 
     def stop(self):
+        """Stop it; what it said on stderr."""
         self.proc.terminate()
         _, err = self.proc.communicate(timeout=20)
         assert self.proc.returncode == 0, err
         assert "Traceback" not in err, err
+        return err
 
 
 @functools.cache

@@ -23,6 +23,8 @@ def require_mode(client, mode, hint):
             name = Mode(info["mode"]).name.lower()
         except ValueError:
             name = f"an unknown ({info['mode']})"
+        if info["mode"] == Mode.BOOT and mode == Mode.APP:
+            hint = f"it sits in its bootloader: mrs reset --port {client.url} boots its application"
         raise hal.HalError(f"{client.url}: the board is in {name} mode, not {Mode(mode).name.lower()} "
                            f"({hint})")
     return info

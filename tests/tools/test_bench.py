@@ -175,3 +175,11 @@ def test_profile_json(capsys):
         for r in doc["timed_rides"][kind]:
             assert r["telemetry_events"] == doc["telemetry_hz"] * seconds
             assert (r["log_pages"] > 10) == logs and (r["log_pages"] == 0) != logs
+
+
+def test_a_parameter_file_given_as_a_bike_is_said_so(tmp_path, capsys):
+    params = tmp_path / "params.toml"
+    params.write_text("sky_gain = 800\nhybrid_alpha = 0.6\n")
+    assert main(["bench", *SHORT, "--bike", str(params)]) == 2
+    assert "a file of the firmware's parameters (mrs param export, mrs design), not a bike: give it " \
+           "to --params" in capsys.readouterr().err

@@ -134,7 +134,10 @@ def test_a_noisy_line_still_deploys_and_trust_admits_a_team_key(tmp_path, images
         assert p.returncode == 0, p.stderr
         assert "Hash of data verified." in p.stdout and "0.9.7 in slot B, confirmed" in p.stdout
     finally:
-        e.stop()
+        assert "warning" not in e.stop()
+    again = Emulator(tmp_path / "board", "--mode", "app")       # the team's key not given this time
+    said = again.stop()
+    assert "warning: slot B's image is signed by key hash" in said and "--trust" in said, said
 
 
 def test_an_agent_board_is_not_deployed_to(tmp_path, images):

@@ -80,7 +80,7 @@ def test_list_over_the_link_and_offline_agree(served, logged):
     lines = p.stdout.splitlines()
     assert lines[0].split()[:3] == ["ride", "start", "duration"]
     assert "complete" in lines[1] and lines[1].split()[0] == "1"
-    assert "cut by power loss" in lines[2] and lines[2].split()[0] == "2"
+    assert "cut (power loss or reset)" in lines[2] and lines[2].split()[0] == "2"
     assert "recording" in lines[3] and lines[3].split()[0] == "3"
     offline = mrs("logs", "list", "--board-dir", logged)
     assert offline.stdout.splitlines()[1:3] == lines[1:3] and offline.stderr == ""

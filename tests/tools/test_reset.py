@@ -21,6 +21,8 @@ def test_reset_into_the_bootloader_and_back_and_the_stable_link(tmp_path):
         assert p.returncode == 0 and "runs its bootloader, 1.0.0" in p.stdout, p.stderr
         p = mrs("reset", "--port", link, "--bootloader")    # there already: it stays
         assert p.returncode == 0 and "runs its bootloader, 1.0.0" in p.stdout, p.stderr
+        p = mrs("logs", "list", "--port", link)             # the way out is said
+        assert p.returncode == 2 and f"mrs reset --port {link} boots its application" in p.stderr, p.stderr
         p = mrs("reset", "--port", e.url)
         assert p.returncode == 0 and "runs its application" in p.stdout, p.stderr
         with Client(e.url) as client:

@@ -171,10 +171,15 @@ def boot_from_flash(board, keys):
     fresh = not (board.folder / "flash.bin").exists()
     if fresh:
         bootloader.factory_program(board, image.dev_image())
-    board.boot(bootloader.rom(keys))
     if fresh:
         print(f"mrs emulator: {board.folder} is a new board: factory programmed with this "
               f"source's firmware {image.version_text()} (development key)", file=sys.stderr)
+    # the keys a board trusts are its bootloader's, given at each start (not kept in the folder)
+    for index, key_hash in bootloader.untrusted(board, keys):
+        print(f"mrs emulator: warning: slot {'AB'[index]}'s image is signed by key hash "
+              f"{key_hash.hex()[:16] or '(none)'}, which this board does not trust: it cannot boot "
+              "it (give that key's --trust PUB.pem)", file=sys.stderr)
+    board.boot(bootloader.rom(keys))
 
 
 def run(args):

@@ -226,7 +226,8 @@ def info_command(args):
     data, image = read_image(args.image)
     print(f"image         {args.image}")
     print(f"version       {image.version_text}")
-    print(f"size          {len(data)} bytes (payload {len(image.payload)}, header {image.header_size})")
+    print(f"size          {len(data)} bytes (payload {len(image.payload)}, header {image.header_size}, "
+          f"TLVs {len(data) - image.header_size - len(image.payload)}: hashes, key hash, signature)")
     print(f"sha256        {image.sha256.hex()}")
     print(f"signer        {image.key_hash.hex() if image.key_hash else '(unsigned)'}")
     print(f"sec. counter  {image.security_counter}")

@@ -152,7 +152,8 @@ def app_class():
         def compose(self):
             r = self.entry.row
             with Vertical(id="edit"):
-                yield Label(f"{r.name} ({r.show(r.min)} .. {r.show(r.max)} {r.unit})".rstrip())
+                unit = f" {r.unit}" if r.unit else ""
+                yield Label(f"{r.name} ({r.show(r.min)} .. {r.show(r.max)}{unit})")
                 yield Static(self._shown(), id="value")
                 yield Label("Enter: send to the board   Esc: cancel", id="why")
 

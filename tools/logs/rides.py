@@ -23,7 +23,7 @@ from tools.errors import UserError
 
 PAGE = ridelog.PAGE_SIZE
 DUMP_SIZE = hal.DF_PAGES * PAGE
-FLAG_NAMES = ((C.LOG_COMPLETE, "complete"), (C.LOG_CUT, "cut by power loss"),
+FLAG_NAMES = ((C.LOG_COMPLETE, "complete"), (C.LOG_CUT, "cut (power loss or reset)"),
               (C.LOG_OVERWRITTEN, "overwritten"))
 
 
