@@ -65,9 +65,17 @@ def rom(trusted_keys):
     return power_on
 
 
+def unsigned_reason(image, trusted_keys):
+    """Why no key in ``trusted_keys`` verifies the image's signature: BL_REFUSED's
+    REFUSED_SIGNATURE when it names one of them (the image changed after signing), else
+    REFUSED_KEY."""
+    named = image.key_hash and any(mcuboot.key_hash(k) == image.key_hash for k in trusted_keys)
+    return C.REFUSED_SIGNATURE if named else C.REFUSED_KEY
+
+
 def untrusted(board, trusted_keys):
-    """(slot index, key hash) of each slot whose image parses but no key in
-    ``trusted_keys`` signed: what a board started without its owner's keys cannot boot."""
+    """(slot index, key hash, reason) of each slot whose image parses but that no key in
+    ``trusted_keys`` verifies: what a board started without its owner's keys cannot boot."""
     out = []
     for i in range(2):
         slot = slots.Slot(flash_of(board), i, busy=lambda seconds: None)
@@ -76,7 +84,7 @@ def untrusted(board, trusted_keys):
         except mcuboot.ImageError:
             continue
         if mcuboot.signed_by(image, trusted_keys) is None:
-            out.append((i, image.key_hash))
+            out.append((i, image.key_hash, unsigned_reason(image, trusted_keys)))
     return out
 
 
@@ -202,8 +210,8 @@ class Bootloader:
         except mcuboot.ImageError as e:
             return Status.VERIFY_FAILED, str(e)
         if mcuboot.signed_by(image, self.keys) is None:
-            return Status.AUTH_FAILED, C.BL_REFUSED.pack(reason=C.REFUSED_KEY, counter=image.security_counter,
-                                                         floor=0)
+            return Status.AUTH_FAILED, C.BL_REFUSED.pack(reason=unsigned_reason(image, self.keys),
+                                                         counter=image.security_counter, floor=0)
         if not allow_downgrade:
             floor = self.confirmed_counter(other_than=slot)
             if image.security_counter < floor:

@@ -211,9 +211,10 @@ BL_DATA = Layout(("offset", "I"), tail="data")
 BL_ENDED = Layout(("sha256", "32s"))
 BL_ACTIVATE = Layout(("slot", "B"), ("mode", "B"))
 # AUTH_FAILED from BL_END or BL_ACTIVATE says which rule refused the image (docs/protocol.md §7):
-# an untrusted signature, or a security counter below the confirmed image's (``floor``)
+# no trusted key's signature, a trusted key named but its signature not verifying, or a
+# security counter below the confirmed image's (``floor``)
 BL_REFUSED = Layout(("reason", "B"), ("counter", "I"), ("floor", "I"))
-REFUSED_KEY, REFUSED_DOWNGRADE = 1, 2
+REFUSED_KEY, REFUSED_DOWNGRADE, REFUSED_SIGNATURE = 1, 2, 3     # 3: a trusted key's, not verifying
 SIM_RIDE = Layout(("seed", "I"), ("duration_ms", "I"), tail="scenario")
 SIM_RESULT = Layout(("offset", "I"), ("length", "H"))
 SIM_RESULTED = Layout(("total", "I"), tail="data")

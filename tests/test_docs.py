@@ -7,6 +7,20 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TEXT = (".py", ".md", ".toml", ".c", ".h", ".txt", ".cfg")
+OUTSIDE = re.compile(r"\.\./shared|\bDESIGN\.md|\bPROTOCOL\.md")
+PAGE = re.compile(r"\bdocs/([\w-]+\.md)")
+# a protocol section cited: "docs/protocol.md §6", or a link "[protocol.md](protocol.md) §6"
+SECTION = re.compile(r"protocol\.md\)?\s*§(\d+)")
+LINK = re.compile(r"\]\(([^)#\s]+)?(?:#([^)\s]*))?\)")
+
+
+def slug(heading):
+    """A heading's anchor as GitHub makes it."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def anchors(page):
+    return {slug(h) for h in re.findall(r"^#+ (.+)$", page.read_text(), re.M)}
 
 
 def tracked():
@@ -16,9 +30,8 @@ def tracked():
 
 
 def test_nothing_cites_a_file_outside_the_repository():
-    outside = re.compile(r"\.\./shared|\bDESIGN\.md|\bPROTOCOL\.md")
     hits = [f"{p.relative_to(ROOT)}:{n}" for p in tracked()
-            for n, line in enumerate(p.read_text().splitlines(), 1) if outside.search(line)]
+            for n, line in enumerate(p.read_text().splitlines(), 1) if OUTSIDE.search(line)]
     assert not hits, hits
 
 
@@ -28,18 +41,22 @@ def test_every_docs_page_cited_exists_and_every_protocol_section_too():
     missing, bad = set(), set()
     for p in tracked():
         text = p.read_text()
-        missing |= {m for m in re.findall(r"\bdocs/([\w-]+\.md)", text) if not (ROOT / "docs" / m).is_file()}
-        bad |= {f"{p.relative_to(ROOT)}: §{s}" for s in re.findall(r"docs/protocol\.md §(\d+)", text)
-                if s not in sections}
+        missing |= {m for m in PAGE.findall(text) if not (ROOT / "docs" / m).is_file()}
+        bad |= {f"{p.relative_to(ROOT)}: §{s}" for s in SECTION.findall(text) if s not in sections}
     assert not missing and not bad, (missing, bad)
 
 
-def test_the_readme_and_the_docs_link_to_files_that_exist():
+def test_the_readme_and_the_docs_link_to_files_and_headings_that_exist():
     broken = []
     for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
-        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text()):
-            if not re.match(r"[a-z]+://", target) and not (page.parent / target).exists():
+        for target, anchor in LINK.findall(page.read_text()):
+            if re.match(r"[a-z]+://", target):
+                continue
+            to = page.parent / target if target else page
+            if not to.exists():
                 broken.append(f"{page.name} → {target}")
+            elif anchor and to.suffix == ".md" and anchor not in anchors(to):
+                broken.append(f"{page.name} → {target}#{anchor}")
     assert not broken, broken
 
 
@@ -52,6 +69,9 @@ def test_the_readme_is_a_guide_that_starts_with_the_two_commands():
 
 def test_the_checks_find_what_they_look_for():
     cited = "see " + "../" + "shared/" + "DESIGN" + ".md §3"        # not spelt out: this file is tracked too
-    assert re.search(r"\.\./shared|\bDESIGN\.md", cited)
-    assert re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", "[a](pages/x.md#y) [b](https://e.org)") == \
-        ["pages/x.md", "https://e.org"]
+    assert OUTSIDE.search(cited)
+    assert SECTION.findall("docs/protocol.md §6, [protocol.md](protocol.md)\n§9") == ["6", "9"]
+    assert PAGE.findall("see " + "docs/" + "x-y.md and " + "docs/" + "z.md") == ["x-y.md", "z.md"]
+    assert LINK.findall("[a](pages/x.md#y) [b](https://e.org) [c](#here)") == \
+        [("pages/x.md", "y"), ("https://e.org", ""), ("", "here")]
+    assert slug("§6 HIL agent (mode 2): the HAL") == "6-hil-agent-mode-2-the-hal"

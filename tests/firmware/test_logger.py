@@ -199,7 +199,7 @@ def test_a_reboot_with_the_newest_page_the_rings_last_logs_on_from_its_first(tmp
     again = EmulatedBoard(tmp_path)
     again.boot(firmware)
     log2 = until_ready(again).logger
-    assert log2._head == 0
+    assert log2.ring.head == 0
     again.run(0.5)                                      # log_auto's ride, on from page 0
     newest = log2.ring.rides[max(log2.ring.rides)]
     assert newest.pages[0] == 0 and len(newest.pages) >= 2

@@ -97,9 +97,12 @@ def test_refusals_are_one_line_and_the_old_image_runs_on(tmp_path, images):
     e = Emulator(tmp_path / "board", "--mode", "app")
     try:
         assert mrs("deploy", "--port", e.url, images["new"], "--permanent").returncode == 0
-        untrusted = "AUTH_FAILED (no key this board trusts signed it (the image names key hash"
+        team_hash = mcuboot.key_hash(mcuboot.load_public_key(images["team_pub"].read_bytes())).hex()[:16]
         for name, words in (("unsigned", "AUTH_FAILED (the image carries no signature"),
-                            ("team", untrusted), ("badsig", untrusted),
+                            ("team", f"AUTH_FAILED (no key this board trusts signed it (the image names key "
+                                     f"hash {team_hash})"),
+                            ("badsig", "AUTH_FAILED (its signature does not verify with the key it names, "
+                                       "which this board trusts"),
                             ("old", "AUTH_FAILED (a downgrade: its security counter 1 is below the "
                                     "confirmed image's 2; --allow-downgrade"),
                             ("flipped", "SHA-256 mismatch")):     # this one mrs refuses itself
@@ -134,10 +137,11 @@ def test_a_noisy_line_still_deploys_and_trust_admits_a_team_key(tmp_path, images
         assert p.returncode == 0, p.stderr
         assert "Hash of data verified." in p.stdout and "0.9.7 in slot B, confirmed" in p.stdout
     finally:
-        assert "warning" not in e.stop()
-    again = Emulator(tmp_path / "board", "--mode", "app")       # the team's key not given this time
-    said = again.stop()
-    assert "warning: slot B's image is signed by key hash" in said and "--trust" in said, said
+        e.stop()
+    said = Emulator(tmp_path / "board", "--mode", "app").stop()      # the team's key not given
+    assert "warning: slot B's image cannot boot: it is signed by key hash" in said and "--trust" in said, said
+    said = Emulator(tmp_path / "board", "--mode", "app", "--trust", images["team_pub"]).stop()
+    assert "warning" not in said, said
 
 
 def test_an_agent_board_is_not_deployed_to(tmp_path, images):

@@ -97,6 +97,17 @@ def test_each_command_is_a_module_named_after_it_in_a_room():
     for command, module in cli.COMMANDS.items():
         path = TOOLS / (module.replace(".", "/") + ".py")
         assert path.is_file() and path.stem == command and path.parent != TOOLS, (command, module)
+        sub = next(a for a in cli.parser(command)._actions if a.dest == "command")
+        assert set(sub.choices) == {command}, (command, sorted(sub.choices))     # it registers itself
+
+
+def test_no_module_imports_relatively():
+    """Relative imports would slip past the graphs above (which read absolute names)."""
+    root = TOOLS.parent
+    relative = [str(p.relative_to(root)) for d in ("tools", "emulator", "firmware", "hal", "protocol")
+                for p in (root / d).rglob("*.py")
+                if any(isinstance(n, ast.ImportFrom) and n.level for n in ast.walk(ast.parse(p.read_text())))]
+    assert not relative, relative
 
 
 def test_the_bench_is_split_into_its_ideas():

@@ -16,7 +16,6 @@ import pytest
 
 from emulator.board import EmulatedBoard
 from firmware.app import main as firmware
-from firmware.params import STRATEGIES
 from protocol import ridelog
 from tests.emulators import Emulator
 from tools.bench import recording, scenarios
@@ -224,7 +223,13 @@ def _erase_export_plot_and_report(e, tmp_path):
     first = dict(zip(head, rows[1].split(",")))
     assert int(first["saddle_z_code"]) == rf.codes[0, 4]
     assert float(first["saddle_z_g"]) == pytest.approx((rf.codes[0, 4] - rf.zero[0, 4]) / 4089, abs=1e-6)
-    assert {dict(zip(head, r.split(",")))["strategy"] for r in rows[1:]} == {STRATEGIES[s] for s in set(rf.strategy)}
+    assert {dict(zip(head, r.split(",")))["strategy"] for r in rows[1:]} == {"skyhook"}   # the fixture's
+    p = mrs("logs", "export", ride, "--format", "parquet", "--out", tmp_path / "r.parquet")
+    pq = pytest.importorskip("pyarrow.parquet")
+    assert p.returncode == 0 and set(pq.read_table(tmp_path / "r.parquet")["strategy"].to_pylist()) == {"skyhook"}
+    p = mrs("logs", "export", ride, "--format", "npz", "--out", tmp_path / "r.npz")
+    npz = np.load(tmp_path / "r.npz")
+    assert p.returncode == 0 and {str(npz["strategies"][i]) for i in set(npz["strategy"])} == {"skyhook"}
     p = mrs("logs", "plot", ride, "--out", tmp_path / "r.png")
     assert p.returncode == 0 and (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     p = mrs("logs", "report", ride, "--json")

@@ -219,7 +219,8 @@ def test_a_parameter_file_holds_every_ride_and_the_swept_values_are_over_it(tmp_
     rows = read_table(tmp_path / "s" / "rides.parquet")
     assert sorted(float(r["co_v_saddle"]) for r in rows) == [1000, 2000]
     assert {float(r["soft_ma"]) for r in rows} == {150}
-    assert "sky_gain" not in rows[0] and "strategy" in rows[0]        # 500 is the default: no axis
+    assert "sky_gain" not in rows[0]                                 # 500 is the default: no axis
+    assert {r["strategy"] for r in rows} == {"clipped-optimal"}       # the file's groundhook aside
     code, out, _ = mrs_here("bench", "--scenario", "bump-50", "--strategy", "clipped-optimal",
                             "--duration", "1.2", "--param", "co_v_saddle=2000", "--param", "soft_ma=150",
                             "--json")

@@ -66,18 +66,29 @@ def test_headless_the_lcd_follows_the_keys_and_a_bad_value_is_refused(tmp_path):
         e.stop()
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.text(st.characters(codec="ascii", exclude_categories=("Cc",)), max_size=12),
-       st.integers(0, 8))
-def test_an_entry_is_what_was_typed_key_by_key(typed, erased):
-    entry = tune.Entry(ROW)
-    for key in ["backspace"] * (len(entry.text) + erased):
-        assert entry.key(key) is None
-    assert entry.text == ""
-    for ch in typed:
-        assert entry.key(ch if ch.isalnum() else "x", ch) is None
-    assert entry.text == typed
-    assert entry.key("ctrl+u") is None and entry.text == ""
+KEYS = st.one_of(
+    st.tuples(st.just("backspace"), st.none()), st.tuples(st.just("ctrl+u"), st.none()),
+    st.tuples(st.sampled_from(["tab", "up", "down", "left", "home"]), st.sampled_from([None, "\t"])),
+    st.text(st.characters(codec="ascii", exclude_categories=("Cc",)), min_size=1, max_size=1).map(
+        lambda ch: (ch if ch.isalnum() else "x", ch)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(KEYS, max_size=30))
+def test_an_entry_is_what_was_typed_key_by_key(keys):
+    """Each key edits the text as a line editor's model says: a printable character
+    appends, Backspace drops the last, Ctrl-U clears, any other key changes nothing."""
+    entry, model = tune.Entry(ROW), list(ROW.show())
+    assert entry.text == "0.700"
+    for key, character in keys:
+        assert entry.key(key, character) is None
+        if key == "backspace":
+            model = model[:-1]
+        elif key == "ctrl+u":
+            model = []
+        elif character is not None and character.isprintable():
+            model.append(character)
+        assert entry.text == "".join(model), (key, character)
     assert entry.key("enter") == "submit" and entry.key("escape") == "cancel"
 
 

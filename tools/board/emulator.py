@@ -41,6 +41,7 @@ from emulator.plant.ride import Replay
 from emulator.serve import Line, Server
 from emulator.wire import Wire
 from firmware import calibration, link
+from protocol import commands as C
 from protocol.commands import DEFAULT_BAUD, Mode
 from protocol.device import SUPPORTED_BAUDS
 from tools import bikes, boards, errors
@@ -175,10 +176,15 @@ def boot_from_flash(board, keys):
         print(f"mrs emulator: {board.folder} is a new board: factory programmed with this "
               f"source's firmware {image.version_text()} (development key)", file=sys.stderr)
     # the keys a board trusts are its bootloader's, given at each start (not kept in the folder)
-    for index, key_hash in bootloader.untrusted(board, keys):
-        print(f"mrs emulator: warning: slot {'AB'[index]}'s image is signed by key hash "
-              f"{key_hash.hex()[:16] or '(none)'}, which this board does not trust: it cannot boot "
-              "it (give that key's --trust PUB.pem)", file=sys.stderr)
+    for index, key_hash, reason in bootloader.untrusted(board, keys):
+        if reason == C.REFUSED_SIGNATURE:
+            why = "its signature does not verify (the image changed after signing)"
+        elif key_hash:
+            why = (f"it is signed by key hash {key_hash.hex()[:16]}, which this board does not trust "
+                   "(give that key's --trust PUB.pem)")
+        else:
+            why = "it carries no signature"
+        print(f"mrs emulator: warning: slot {'AB'[index]}'s image cannot boot: {why}", file=sys.stderr)
     board.boot(bootloader.rom(keys))
 
 

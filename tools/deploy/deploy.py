@@ -211,6 +211,9 @@ def refusal(e, image):
         if why["reason"] == C.REFUSED_KEY:
             return (f"no key this board trusts signed it (the image names key hash "
                     f"{image.key_hash.hex()[:16]})" if image.key_hash else "the image carries no signature")
+        if why["reason"] == C.REFUSED_SIGNATURE:
+            return ("its signature does not verify with the key it names, which this board trusts: "
+                    "the image changed after signing")
         if why["reason"] == C.REFUSED_DOWNGRADE:
             return (f"a downgrade: its security counter {why['counter']} is below the confirmed image's "
                     f"{why['floor']}; --allow-downgrade if that is what you mean")

@@ -28,6 +28,7 @@ LCD_POLL_S = 0.1
 TELEMETRY_HZ = 50
 CHART_POINTS = 250                   # 5 s at 50 Hz
 HOLD_MS = 80
+QUIT_KEYS = ("ctrl+c", "ctrl+q")
 G = 9.80665
 
 
@@ -184,6 +185,7 @@ def app_class():
             self.link = link
             self.rows = []
             self.entry = None                           # the value being typed, if any
+            self.edit = None                            # and its dialog
             self.ma = deque([0] * CHART_POINTS, maxlen=CHART_POINTS)
             self.g = deque([0.0] * CHART_POINTS, maxlen=CHART_POINTS)
 
@@ -248,10 +250,17 @@ def app_class():
             # parameter panel's keys and an edit's are taken here, as they arrive.
             if isinstance(event, events.Key) and not event.is_forwarded and self._panel_key(event):
                 return
+            if isinstance(event, events.Paste) and self.entry is not None:
+                for character in event.text:            # a terminal's bracketed paste: its characters
+                    self.entry.key(character, character)
+                self.edit.typed()
+                return
             await super().on_event(event)
 
         def _panel_key(self, event):
             if self.entry is not None:
+                if event.key in QUIT_KEYS:
+                    return False                        # quitting still quits
                 self._type(event)
                 return True
             table = self._main("#params", DataTable)
@@ -268,10 +277,11 @@ def app_class():
 
         def _edit(self, index):
             self.entry = Entry(self.rows[index])
-            self.push_screen(Edit(self.entry))
+            self.edit = Edit(self.entry)
+            self.push_screen(self.edit)
 
         def _type(self, event):
-            entry, edit = self.entry, self.screen
+            entry, edit = self.entry, self.edit
             done = entry.key(event.key, event.character)
             if done == "cancel":
                 self.entry = None

@@ -129,6 +129,8 @@ def run(args):
             "bike": bike, "board": args.board, "duration": args.duration, "road_seed_shift": args.road_seed_shift,
             "optimize": args.optimize and {"index": args.index, "against": args.against,
                                            "generations": args.generations, "popsize": args.popsize}}
+    if args.params:                     # the values held from the file: another file, another sweep
+        spec["held"] = {a.name: a.raws[0] for a in axes[len(args.param):]}
     from tools.sweep import sweep_backends, sweep_journal
     backend = sweep_backends.backend(args.cluster, args.jobs)     # an unreachable one before any file
     try:
