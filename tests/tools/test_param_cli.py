@@ -117,3 +117,19 @@ def test_bad_input_is_one_line(board, tmp_path):
         assert mrs("get", "--port", e.url, "ground_gain").stdout == "ground_gain = 1500 uA/mm/s\n"  # none set
     finally:
         agent.stop()
+
+
+def test_a_script_sets_and_saves_without_argparse(board, tmp_path):
+    """``opened`` is what the command runs on, over the link and on a board folder."""
+    from tools.field import param, parameters
+    e, folder = board
+    with param.opened(e.url) as p:
+        p.set(parameters.find(p.rows(), "medium_ma"), 777)
+        p.save()
+    assert saved(folder)["medium_ma"] == 777
+    Params().save(UserBlock(tmp_path / "userblock.bin"))
+    with param.opened(board_dir=tmp_path) as p:
+        p.set(parameters.find(p.rows(), "medium_ma"), 333)
+        assert saved(tmp_path)["medium_ma"] == 400       # set, not saved yet: as on a board
+        p.save()
+    assert saved(tmp_path)["medium_ma"] == 333

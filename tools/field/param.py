@@ -62,12 +62,21 @@ def register(sub):
 
 
 @contextmanager
-def board(args):
-    if args.board_dir:
-        yield parameters.FolderParams(args.board_dir)
+def opened(port_url: str | None = None, board_dir: str | Path | None = None,
+           timeout_s: float = port.SHORT["timeout_s"], retries: int = port.SHORT["retries"]):
+    """The parameters of a board at ``port_url`` (in app mode: ``BoardParams``) or in a
+    board folder's user block (``FolderParams``); a failing link is one line. From a
+    script: ``with opened(url) as p: p.set(parameters.find(p.rows(), "sky_gain"), 800)``."""
+    if board_dir:
+        yield parameters.FolderParams(board_dir)
         return
-    with port.client(args) as client:
+    with port.connected(port_url, timeout_s, retries) as client:
         yield parameters.BoardParams(client)
+
+
+def board(args):
+    """``opened`` on the command's --port or --board-dir."""
+    return opened(args.port, args.board_dir, *port.of(args))
 
 
 def _offline(source):

@@ -73,7 +73,8 @@ def table_rows(values):
 
 
 class FolderParams:
-    """The parameters saved in a board folder's user block; changes are saved at once."""
+    """The parameters saved in a board folder's user block: ``set`` changes them here,
+    ``save`` writes the block (both copies), as PARAM_SET and PARAM_SAVE on a board."""
 
     def __init__(self, folder):
         path = Path(folder) / "userblock.bin"
