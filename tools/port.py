@@ -69,6 +69,17 @@ def connected(url, timeout_s, retries):
         raise UserError(str(e)) from None
 
 
+@contextmanager
+def reached(port_url, board_dir, offline, online, timeout_s, retries):
+    """What a command works on: ``offline(board_dir)`` for a board folder, else
+    ``online(client)`` on a link to ``port_url`` (``connected``)."""
+    if board_dir:
+        yield offline(board_dir)
+        return
+    with connected(port_url, timeout_s, retries) as client:
+        yield online(client)
+
+
 def client(args, baud=C.DEFAULT_BAUD):
     """``connected`` to ``--port`` with the command's patience."""
     return connected(args.port, *of(args, baud))

@@ -15,7 +15,6 @@ and saves; one unknown name or out-of-range value refuses the whole file.
 """
 import json
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 from firmware.params import BY_NAME
@@ -61,17 +60,13 @@ def register(sub):
     q.set_defaults(run=import_)
 
 
-@contextmanager
 def opened(port_url: str | None = None, board_dir: str | Path | None = None,
            timeout_s: float = port.SHORT["timeout_s"], retries: int = port.SHORT["retries"]):
     """The parameters of a board at ``port_url`` (in app mode: ``BoardParams``) or in a
     board folder's user block (``FolderParams``); a failing link is one line. From a
     script: ``with opened(url) as p: p.set(parameters.find(p.rows(), "sky_gain"), 800)``."""
-    if board_dir:
-        yield parameters.FolderParams(board_dir)
-        return
-    with port.connected(port_url, timeout_s, retries) as client:
-        yield parameters.BoardParams(client)
+    return port.reached(port_url, board_dir, parameters.FolderParams, parameters.BoardParams,
+                        timeout_s, retries)
 
 
 def board(args):

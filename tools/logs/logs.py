@@ -22,9 +22,8 @@ rest of the rides' interface (``tools.logs.rides``).
 """
 import json
 import sys
-from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Iterator, Sequence
+from typing import ContextManager, Sequence
 from pathlib import Path
 
 from protocol import commands as C
@@ -116,16 +115,12 @@ class Interrupted(KeyboardInterrupt):
         self.ride, self.part, self.kept = ride, part, kept
 
 
-@contextmanager
 def opened(port_url: str | None = None, board_dir: str | Path | None = None, baud: int = C.DEFAULT_BAUD,
-           timeout_s: float | None = None, retries: int = port.RETRIES) -> Iterator[rides.DumpRides | rides.BoardRides]:
+           timeout_s: float | None = None, retries: int = port.RETRIES) -> ContextManager[rides.DumpRides | rides.BoardRides]:
     """The rides of a board at ``port_url`` (in app mode) or of a board folder's
     ``dataflash.bin``; link failures become one line (UserError)."""
-    if board_dir:
-        yield rides.DumpRides(board_dir)
-        return
-    with port.connected(port_url, timeout_s or port.timeout_for(baud), retries) as client:
-        yield rides.BoardRides(client)
+    return port.reached(port_url, board_dir, rides.DumpRides, rides.BoardRides,
+                        timeout_s or port.timeout_for(baud), retries)
 
 
 def list_rides(port_url: str | None = None, board_dir: str | Path | None = None,
