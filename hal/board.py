@@ -8,7 +8,7 @@ from typing import NamedTuple
 PERCLK_HZ = 29_491_200            # RCM3000 main oscillator, 29.4912 MHz
 WATCHDOG_TIMEOUTS_S = (0.25, 0.5, 1.0, 2.0)   # hardware watchdog settings
 NVM_SIZE = 4096                   # the flash "user block" the firmware uses (bytes)
-UART_BAUD = 115200                # serial port A after a reset (docs/protocol.md §1)
+UART_BAUD = 115200                # the link's rate after a reset (docs/protocol.md §1; serial port C, docs/porting.md)
 
 # --- accelerometer sites and ADC channels (ADS8345 single-ended inputs) -------------------
 # 4 MEMSIC two-axis sensors, vertical (Z) and longitudinal (X) axes of the frame.
