@@ -75,3 +75,22 @@ def test_the_checks_find_what_they_look_for():
     assert LINK.findall("[a](pages/x.md#y) [b](https://e.org) [c](#here)") == \
         [("pages/x.md", "y"), ("https://e.org", ""), ("", "here")]
     assert slug("§6 HIL agent (mode 2): the HAL") == "6-hil-agent-mode-2-the-hal"
+
+
+def test_the_tuning_pages_table_is_the_firmwares():
+    """docs/tuning.md's table of parameters: every row of firmware.params, in order, with
+    its id, unit, bounds and default as mrs param shows them."""
+    from firmware.params import Params
+    from tools.field import parameters
+
+    rows = parameters.table_rows(Params().values)
+    doc = re.findall(r"^\| (\d+) \| `(\w+)` \| ([^|]+) \| ([^|]+) \| ([^|]+) \|", (ROOT / "docs" / "tuning.md").read_text(),
+                     re.M)
+    assert [(int(i), name) for i, name, *_ in doc] == [(r.id, r.name) for r in rows]
+    for (_, name, unit, bounds, default), r in zip(doc, rows):
+        shown = [r.show(v).replace("-", "−") if r.name not in parameters.ENUMS else str(v)
+                 for v in (r.min, r.max)]
+        assert bounds.strip().startswith(f"{shown[0]} … {shown[1]}"), (name, bounds)
+        assert unit.strip() == (r.unit or "–"), (name, unit)
+        shown = r.show(r.default).replace("-", "−")
+        assert default.strip() in (shown, f"`{shown}` ({r.default})"), (name, default)
