@@ -8,6 +8,10 @@ from protocol.transport import Client
 from tests.emulators import Emulator
 from tests.tools.test_logs_cli import mrs
 
+# the link's patience for an emulator that shares two busy cores with the rest of the
+# suite (the default's 5 × 0.25 s once ran out there); what is tested is the reset
+PATIENT = ("--timeout", "1", "--retries", "10")
+
 
 def test_reset_into_the_bootloader_and_back_and_the_stable_link(tmp_path):
     folder = tmp_path / "board"
@@ -17,19 +21,19 @@ def test_reset_into_the_bootloader_and_back_and_the_stable_link(tmp_path):
         assert os.path.realpath(link) == os.path.realpath(e.url)
         with Client(str(link)) as client:                   # the same path at every start
             assert client.call(Cmd.PING, b"by link") == b"by link"
-        p = mrs("reset", "--port", link, "--bootloader")
+        p = mrs("reset", "--port", link, "--bootloader", *PATIENT)
         assert p.returncode == 0 and "runs its bootloader, 1.0.0" in p.stdout, p.stderr
-        p = mrs("reset", "--port", link, "--bootloader")    # there already: it stays
+        p = mrs("reset", "--port", link, "--bootloader", *PATIENT)    # there already: it stays
         assert p.returncode == 0 and "runs its bootloader, 1.0.0" in p.stdout, p.stderr
         p = mrs("logs", "list", "--port", link)             # the way out is said
         assert p.returncode == 2 and f"mrs reset --port {link} boots its application" in p.stderr, p.stderr
-        p = mrs("reset", "--port", e.url)
+        p = mrs("reset", "--port", e.url, *PATIENT)
         assert p.returncode == 0 and "runs its application" in p.stdout, p.stderr
         with Client(e.url) as client:
             for _ in range(100):
                 client.call(Cmd.PING, b"count me")
             before = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))["rx_frames"]
-        p = mrs("reset", "--port", e.url)                   # from the application, back into it
+        p = mrs("reset", "--port", e.url, *PATIENT)         # from the application, back into it
         assert p.returncode == 0 and "runs its application" in p.stdout, p.stderr
         with Client(e.url) as client:                       # a new boot counts from 0
             after = C.LINK_STATS.unpack(client.call(Cmd.LINK_STATS))["rx_frames"]
