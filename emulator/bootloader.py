@@ -35,17 +35,20 @@ import zlib
 
 import hal
 from emulator import image_modules, slots
+from emulator.updates import PROGRAM_SLICE, Updates
 from emulator.chips.sst39sf040 import SST39SF040
 from protocol import commands as C
 from protocol import mcuboot
 from protocol.commands import Cmd, Mode, Status
 from protocol.device import Port
+from protocol import smp_os
+from protocol.smp_image import ImageGroup
+from protocol.smp_server import SmpServer
 
 VERSION = (1, 0, 0)
 NAME = "MTB MRS boot"
 EARLY_MAX = 32                  # stream chunks held while an earlier one is missing (2 windows)
 PROGRAM_BACKLOG = 8192          # inflated bytes waiting for the flash before BL_DATA waits
-PROGRAM_SLICE = 71              # bytes programmed per pass: 71 × 14 µs, just under a 1 ms tick
 BOOT_WATCHDOG = 3               # index of hal.WATCHDOG_TIMEOUTS_S: 2 s
 STAY = 1                        # board.boot_target: the next reset stays in the bootloader
 
@@ -99,13 +102,13 @@ def factory_program(board, image):
 
 
 class _Transfer:
-    def __init__(self, slot, size, compressed, allow_downgrade):
+    def __init__(self, slot, size, compressed, allow_downgrade, start):
         self.slot, self.size, self.allow_downgrade = slot, size, allow_downgrade
         self.inflater = zlib.decompressobj() if compressed else None
         self.next_offset = 0            # stream bytes taken so far
         self.early = {}                 # offset → chunk that arrived ahead
         self.queue = bytearray()        # image bytes waiting for the flash
-        self.written = 0
+        self.written = start            # image bytes programmed (a resumed transfer's start)
         self.error = None
 
     def take(self, data):
@@ -150,6 +153,7 @@ class _Running:
     def __init__(self, board, slot, testing, bootloader):
         self._board, self._slot, self._testing = board, slot, testing
         self._bootloader = bootloader
+        self._updates = Updates(bootloader, running=slot)
 
     def running(self):
         return self._slot.index, self._bootloader.slot_entries()
@@ -166,6 +170,29 @@ class _Running:
         self._board.boot_target = STAY if target == C.RESET_BOOTLOADER else 0
         return True
 
+    def images(self):
+        return self._updates.images()
+
+    def upload(self, size, sha):
+        return self._updates.upload(size, sha)
+
+    def write(self, offset, data):
+        return self._updates.write(offset, data)
+
+    def finish(self):
+        return self._updates.finish()
+
+    def select(self, sha256, permanent):
+        if permanent and sha256 == self._slot_hash():
+            self.confirm()
+        return self._updates.select(sha256, permanent)
+
+    def erase(self, slot):
+        return self._updates.erase(slot)
+
+    def _slot_hash(self):
+        return next((i.hash for i in self.images() if i.active), None)
+
 
 class Bootloader:
     def __init__(self, board, trusted_keys):
@@ -173,6 +200,7 @@ class Bootloader:
         self.keys = list(trusted_keys)
         flash = flash_of(board)
         self.slots = [slots.Slot(flash, i, board.bus_time) for i in range(2)]
+        self.updates = Updates(self)
         self.transfer = None
         self.downgrade_allowed = None   # the slot whose BL_BEGIN allowed a lower security counter
         self.port = None
@@ -271,11 +299,45 @@ class Bootloader:
 
     # --- the service ---------------------------------------------------------------------
     def serve(self):
+        major, minor, patch = VERSION
+        revision = self.board.revision
+        info = {"s": "MTB MRS", "n": f"rev{revision}", "r": f"{major}.{minor}.{patch}", "v": "boot",
+                "m": "RCM3000", "p": "Rabbit 3000", "i": f"MTB MRS rev {revision}", "o": NAME}
+        smp = SmpServer({**smp_os.handlers(info, self._smp_reset), **ImageGroup(self).handlers()})
         self.port = Port(self.board.uart, {
             Cmd.INFO: self._info, Cmd.RESET: self._reset, Cmd.BL_STATUS: self._status,
             Cmd.BL_BEGIN: self._begin, Cmd.BL_DATA: self._data, Cmd.BL_END: self._end,
-            Cmd.BL_ACTIVATE: self._activate})
+            Cmd.BL_ACTIVATE: self._activate, Cmd.BL_ERASE: self._erase_slot}, smp=smp)
         return self.main_loop
+
+    # hal.Image's update services, for the bootloader's own SMP server (nothing runs)
+    def images(self):
+        return self.updates.images()
+
+    def upload(self, size, sha):
+        self.transfer = None
+        return self.updates.upload(size, sha)
+
+    def write(self, offset, data):
+        return self.updates.write(offset, data)
+
+    def finish(self):
+        return self.updates.finish()
+
+    def select(self, sha256, permanent):
+        return self.updates.select(sha256, permanent)
+
+    def erase(self, slot):
+        self.transfer = None
+        return self.updates.erase(slot)
+
+    def confirm(self):
+        raise hal.Refused("no-image", "nothing runs in the bootloader to confirm: name the image's hash")
+
+    def _smp_reset(self, boot_mode):
+        self.board.boot_target = STAY if boot_mode == 1 else 0
+        self.leaving = True
+        return True
 
     def main_loop(self):
         board = self.board
@@ -283,7 +345,7 @@ class Bootloader:
         t = self.transfer
         if t is not None and t.queue:
             n = min(PROGRAM_SLICE, len(t.queue))
-            t.slot.program(t.written, bytes(t.queue[:n]))
+            self.updates.program(bytes(t.queue[:n]))
             t.written += n
             del t.queue[:n]
         if self.leaving and not self.port.out and not board.uart.tx:
@@ -344,8 +406,9 @@ class Bootloader:
         req = C.BL_BEGIN.unpack(payload)
         index, size, compression, flags = req["slot"], req["size"], req["compression"], req["flags"]
         if index not in (0, 1) or compression not in (C.COMPRESSION_NONE, C.COMPRESSION_ZLIB) \
-                or len(flags) > 1:
+                or len(flags) not in (0, 1, 33):
             return Status.BAD_ARGUMENT, b""
+        sha = bytes(flags[1:]) or None
         if not 0 < size <= slots.IMAGE_MAX:
             return Status.OUT_OF_RANGE, b""
         slot, other = self.slots[index], self.slots[1 - index]
@@ -355,13 +418,23 @@ class Bootloader:
         allow = bool(flags and flags[0] & C.BEGIN_ALLOW_DOWNGRADE)
         self.transfer = None
         self.downgrade_allowed = None
-        return self._erase(slot, size, compression == C.COMPRESSION_ZLIB, allow)
+        return self._opened(slot, size, sha, compression == C.COMPRESSION_ZLIB, allow)
 
-    def _erase(self, slot, size, compressed, allow):
-        for address in slot.sectors(size):
-            slot.erase(address)
-            yield
-        self.transfer = _Transfer(slot, size, compressed, allow)
+    def _opened(self, slot, size, sha, compressed, allow):
+        start = yield from self.updates.upload(size, sha, slot)
+        self.transfer = _Transfer(slot, size, compressed, allow, start)
+        return Status.OK, C.BL_BEGUN.pack(start=start) if sha is not None else b""
+
+    def _erase_slot(self, payload):
+        index = C.BL_ERASE.unpack(payload)["slot"]
+        self.transfer = None
+        return self._erased(index)
+
+    def _erased(self, index):
+        try:
+            yield from self.updates.erase(index)
+        except hal.Refused as e:
+            return (Status.BAD_ARGUMENT if e.kind == "slot" else Status.NOT_ALLOWED), b""
         return Status.OK, b""
 
     def _data(self, payload):
@@ -421,9 +494,13 @@ class Bootloader:
             return status, why
         if status != Status.OK:
             return status, b""
+        self.activate(slot, permanent=mode == C.ACTIVATE_PERMANENT)
+        return Status.OK, b""
+
+    def activate(self, slot, permanent):
+        """The next reset boots ``slot``: its trailer (afresh) above every other's order."""
         trailer = slot.trailer()
         if trailer != slots.Trailer(slots.UNSET_ORDER, False, False, False, False):
-            slot.erase(slot.trailer_at)             # start its trailer afresh
+            slot.erase(slot.trailer_at)
         orders = [s.trailer().order for s in self.slots if s.trailer().activated]
-        slot.activate(order=max(orders, default=0) + 1, permanent=mode == C.ACTIVATE_PERMANENT)
-        return Status.OK, b""
+        slot.activate(order=max(orders, default=0) + 1, permanent=permanent)

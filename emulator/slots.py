@@ -15,6 +15,12 @@ set or not, never torn, and nothing is erased but by a new transfer:
     +20  permanent    image_ok: confirmed (BL_ACTIVATE permanent, or CONFIRM)
     +21  tried        copy_done's role here: the bootloader is starting it on test
     +22  bad          reverted, or it failed its checks at boot
+    +64  sha[32]      the upload writing the slot: its file's SHA-256 …
+    +96  size u32     … and size (programmed once its sectors are erased)
+    +128 done[56]     one flag a 4 KB image sector, set once it is programmed whole
+
+The upload record lets an upload cut by a lost link or a power cut go on where the slot's
+flash says it stopped: the sectors before the first one not done hold what was sent.
 """
 import struct
 from dataclasses import dataclass
@@ -30,6 +36,7 @@ NAMES = ("A", "B")
 # MCUboot's boot magic (bootutil: BOOT_MAGIC for an 8-byte max alignment)
 BOOT_MAGIC = bytes.fromhex("77c295f360d2ef7f3552500f2cb67980")
 ORDER, MAGIC, PERMANENT, TRIED, BAD = 0, 4, 20, 21, 22
+UPLOAD_SHA, UPLOAD_SIZE, DONE = 64, 96, 128
 SET = 0x01
 UNSET_ORDER = 0xFFFFFFFF
 
@@ -76,7 +83,28 @@ class Slot:
         data = self.stored()
         return data[:mcuboot.length(data)]
 
+    def upload_record(self):
+        """(sha, size) of the upload that wrote the slot, or None."""
+        raw = self.flash.read(self.trailer_at + UPLOAD_SHA, 36)
+        if raw == b"\xff" * 36:
+            return None
+        return raw[:32], struct.unpack_from("<I", raw, 32)[0]
+
+    def done_sectors(self):
+        """How many image sectors from the slot's start were programmed whole."""
+        flags = self.flash.read(self.trailer_at + DONE, IMAGE_MAX // SECTOR)
+        return next((i for i, f in enumerate(flags) if f != SET), len(flags))
+
+    def blank(self, address):
+        return self.flash.read(address, SECTOR) == b"\xff" * SECTOR
+
     # --- writing -------------------------------------------------------------------------
+    def record_upload(self, sha, size):
+        self.busy(self.flash.program(self.trailer_at + UPLOAD_SHA, sha + struct.pack("<I", size)))
+
+    def sector_done(self, index):
+        self.busy(self.flash.program(self.trailer_at + DONE + index, bytes((SET,))))
+
     def sectors(self, size):
         """Addresses of the sectors a transfer of ``size`` bytes erases: the trailer's
         first (the slot stops being activated before its image is touched), then the

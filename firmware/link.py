@@ -11,6 +11,10 @@ its response has gone, the 2 s fallback on tick time). The common commands:
   watchdog to its shortest timeout (0.25 s) and stops kicking it, so the CPU resets
   once the response has gone out. Target 2 (agent) answers NOT_ALLOWED: that is not an image's to start.
 
+SMP (mcumgr's management protocol, docs/protocol.md §8) is answered on the same line:
+its OS group (echo, reset, parameters, info) and image group (state, upload, erase) onto
+``hal.Image``'s update service — the bootloader's rules, while the application runs.
+
 Services register their handlers with ``serve`` (the ride logger's LOG_*); a handler
 that works over several passes (a generator, ``protocol.device``) gets one slice of
 work per pass. Commands nobody serves answer UNKNOWN_COMMAND.
@@ -19,7 +23,10 @@ import hal
 from firmware import version
 from protocol import commands as C
 from protocol.commands import Cmd, Mode, Status
+from protocol import smp_os
 from protocol.device import Port
+from protocol.smp_image import ImageGroup
+from protocol.smp_server import SmpServer
 
 QUEUE_LIMIT = Port.QUEUE_LIMIT
 
@@ -36,7 +43,11 @@ class Link(Port):
     """``poll(now_ms)`` once a main-loop pass, on the firmware's time (its ticks in ms)."""
 
     def __init__(self, uart, image, watchdog, revision=1):
-        super().__init__(uart)
+        about = {"s": "MTB MRS", "n": f"rev{revision}", "r": f"{version.MAJOR}.{version.MINOR}.{version.PATCH}",
+                 "v": "app", "m": "RCM3000", "p": "Rabbit 3000", "i": f"MTB MRS rev {revision}",
+                 "o": version.NAME}
+        super().__init__(uart, smp=SmpServer({**smp_os.handlers(about, self._smp_reset),
+                                              **ImageGroup(image).handlers()}))
         self.image, self.watchdog, self.revision = image, watchdog, revision
         self.serve({Cmd.INFO: self._info, Cmd.RESET: self._reset})
         self.resetting = False
@@ -47,8 +58,17 @@ class Link(Port):
 
     def _reset(self, payload):
         target = C.RESET.unpack(payload)["target"]
-        if target == C.RESET_AGENT or not self.image.next_boot(target):
+        if target == C.RESET_AGENT or not self.resets_into(target):
             return Status.NOT_ALLOWED, b""
+        return Status.OK, b""
+
+    def _smp_reset(self, boot_mode):
+        return self.resets_into(C.RESET_BOOTLOADER if boot_mode == 1 else C.RESET_BOOT)
+
+    def resets_into(self, target):
+        """Reset into ``target`` once the answer has gone out; False when the board cannot."""
+        if not self.image.next_boot(target):
+            return False
         self.resetting = True
         self.watchdog.start(0)
-        return Status.OK, b""
+        return True

@@ -4,7 +4,7 @@ Units are those of the chips: ADC codes, DAC codes, bytes, nanoseconds. No backe
 (SPI framing, serial frames) shows through: the emulated board drives its chip models over
 SPI, the serial backend maps the same calls onto agent commands.
 """
-from typing import Callable, Protocol, Sequence
+from typing import Callable, NamedTuple, Protocol, Sequence
 
 
 class HalError(Exception):
@@ -111,9 +111,42 @@ class Uart(Protocol):
         """Change the rate after the bytes already queued have been sent."""
 
 
+class SlotImage(NamedTuple):
+    """An image in a slot as the bootloader judges it (mcumgr's image state)."""
+    slot: int                   # 0 = A, 1 = B
+    version: tuple              # (major, minor, patch, build)
+    hash: bytes                 # the image's SHA-256 (its hash TLV)
+    size: int
+    bootable: bool              # whole, signed by a trusted key, not reverted
+    pending: bool               # the next reset starts it (on test, or for good: permanent)
+    confirmed: bool             # activated for good
+    active: bool                # running now
+    permanent: bool             # pending for good: no test boot
+
+
+class Refused(Exception):
+    """An update the bootloader's rules refuse. ``kind`` names the rule (one of
+    REFUSALS), the message says why in a line."""
+
+    def __init__(self, kind, why):
+        super().__init__(why)
+        self.kind = kind
+
+
+REFUSALS = ("no-bootloader", "not-image", "too-large", "overrun", "no-upload", "hash",
+            "corrupt", "key", "signature", "downgrade", "in-use", "no-image", "active", "slot")
+
+
 class Image(Protocol):
     """The bootloader's services to the image it started (MCUboot's
-    ``boot_set_confirmed``; MicroPython's ``machine.reset``/``machine.bootloader``)."""
+    ``boot_set_confirmed`` and bootutil's slot writes; MicroPython's
+    ``machine.reset``/``machine.bootloader``).
+
+    An update goes to the slot not running: ``upload`` opens it (or resumes the upload of
+    the same image the slot holds part of), ``write`` programs it in order, ``finish``
+    checks it by the bootloader's rules, ``select`` activates an image. The ones that
+    take flash time are generators (a slice of work each pass of the main loop) that
+    return their result; a broken rule raises ``Refused``."""
 
     def testing(self) -> bool:
         """The running image boots on test: the next reset reverts it unless confirmed."""
@@ -129,11 +162,31 @@ class Image(Protocol):
         """(the slot running, each slot as (state, major, minor, patch, size, sha256)) as
         the bootloader sees them (MCUboot's shared boot data); None without a bootloader."""
 
+    def images(self) -> Sequence[SlotImage]:
+        """The slots that hold an image."""
+
+    def upload(self, size: int, sha: bytes):
+        """Open the free slot for an image of ``size`` bytes whose file has SHA-256
+        ``sha`` (a generator: erasing); returns the offset the upload goes on from (0, or
+        what the slot kept of an earlier upload of the same image)."""
+
+    def write(self, offset: int, data: bytes):
+        """Program ``data`` at ``offset`` of the open upload (a generator)."""
+
+    def finish(self):
+        """Check the uploaded image (a generator); returns its SlotImage."""
+
+    def select(self, sha256: bytes, permanent: bool) -> SlotImage:
+        """Boot the image of hash ``sha256`` at the next reset: on test, or for good."""
+
+    def erase(self, slot: int):
+        """Erase ``slot`` (a generator): never the one running or the only bootable one."""
+
 
 class Direct:
     """``Image`` of a board whose firmware was put there without a bootloader (the
-    bench's boards, the host's firmware over the agent link): nothing to confirm, and a
-    reset starts the same firmware."""
+    bench's boards, the host's firmware over the agent link): nothing to confirm, a
+    reset starts the same firmware, and there are no slots to update."""
 
     def testing(self):
         return False
@@ -146,6 +199,14 @@ class Direct:
 
     def running(self):
         return None
+
+    def images(self):
+        return []
+
+    def _none(self, *_):
+        raise Refused("no-bootloader", "this board has no bootloader: no slots to update")
+
+    upload = write = finish = select = erase = _none
 
 
 class Board(Protocol):

@@ -63,6 +63,7 @@ class Cmd(IntEnum):
     BL_DATA = 0x42
     BL_END = 0x43
     BL_ACTIVATE = 0x44
+    BL_ERASE = 0x45
     CONFIRM = 0x48
     AG_START = 0x50
     AG_STEP = 0x51
@@ -207,6 +208,10 @@ BL_SLOT = Layout(("state", "B"), ("major", "B"), ("minor", "B"), ("patch", "H"),
                  ("sha256", "32s"))
 BL_STATUS = Layout(("active", "B"), tail="slots")          # then 2 × BL_SLOT
 BL_BEGIN = Layout(("slot", "B"), ("size", "I"), ("compression", "B"), tail="flags")
+# BL_BEGIN's tail: nothing, a flags byte, or a flags byte and the file's SHA-256 — then the
+# board keeps what a cut transfer of that image left and answers where the stream starts
+BL_BEGUN = Layout(("start", "I"))
+BL_ERASE = Layout(("slot", "B"))
 BL_DATA = Layout(("offset", "I"), tail="data")
 BL_ENDED = Layout(("sha256", "32s"))
 BL_ACTIVATE = Layout(("slot", "B"), ("mode", "B"))
@@ -235,7 +240,7 @@ RESPONSES = {
     Cmd.AG_STEP: AG_STEPPED, Cmd.AG_LCD: EMPTY, Cmd.AG_FLASH: AG_FLASHED, Cmd.SIM_RIDE: EMPTY,
     Cmd.SIM_RESULT: SIM_RESULTED, Cmd.SIM_PRESS: EMPTY, Cmd.SIM_LCD: SIM_LCD,
     Cmd.BL_STATUS: BL_STATUS, Cmd.BL_BEGIN: EMPTY, Cmd.BL_DATA: EMPTY, Cmd.BL_END: BL_ENDED,
-    Cmd.BL_ACTIVATE: EMPTY, Cmd.CONFIRM: EMPTY,
+    Cmd.BL_ACTIVATE: EMPTY, Cmd.BL_ERASE: EMPTY, Cmd.CONFIRM: EMPTY,
 }
 
 
@@ -265,6 +270,8 @@ def plausible(cmd, request, status, payload):
         return len(payload) in (0, BL_REFUSED.size)
     if status != Status.OK:
         return not payload
+    if cmd == Cmd.BL_BEGIN:                 # BL_BEGUN when the request named its image
+        return len(payload) in (0, BL_BEGUN.size)
     if cmd == Cmd.PING:
         return len(payload) == len(request)
     layout = RESPONSES.get(cmd)

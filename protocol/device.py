@@ -31,7 +31,9 @@ enough to spoil every frame for a few seconds is not taken for a host gone (a de
 a bad line lives through such spells): only HOST_GONE_MS without one valid frame is.
 
 ``Port`` is the responder on a board's UART (a ``hal.Uart``): the application's link
-and the bootloader's both run one from their main loops.
+and the bootloader's both run one from their main loops, with mcumgr's SMP served on
+the same line (``protocol.shared_line`` tells the two apart, ``protocol.smp_server``
+answers SMP).
 
 Time is an integer count of milliseconds passed in by the owner (no floats: the
 firmware runs this too).
@@ -41,6 +43,7 @@ from collections import OrderedDict, deque
 from protocol import commands as C
 from protocol.commands import Cmd, Kind, LayoutError, Status
 from protocol.frame import Decoder, Frame, encode
+from protocol.shared_line import SharedLine
 
 # With the host's sliding window of 8 seqs, between a request's first execution and the
 # arrival of its last retry (the line keeps order) the board can execute at most 14 other
@@ -199,11 +202,13 @@ class Port:
     """
     QUEUE_LIMIT = 4096      # bytes of responses waiting for the FIFO; beyond, new ones wait
 
-    def __init__(self, uart, handlers=None):
+    def __init__(self, uart, handlers=None, smp=None):
         self.uart = uart
         self.responder = Responder(handlers, baud=uart.baud)
         self.out = bytearray()
         self.baud = self.responder.baud
+        self.smp = smp                  # an SmpServer beside the project's protocol (§8)
+        self.line = SharedLine() if smp is not None else None
 
     def serve(self, handlers):
         """Answer these commands ({cmd: handler}) from now on."""
@@ -213,7 +218,13 @@ class Port:
         responder, out = self.responder, self.out
         data = self.uart.read() if len(out) < self.QUEUE_LIMIT else b""
         if data:
+            if self.line is not None:
+                data, lines = self.line.feed(data)
+                if lines:
+                    out += self.smp.receive(lines)
             out += responder.receive(data, now_ms)
+        if self.smp is not None and self.smp.running is not None and len(out) < self.QUEUE_LIMIT:
+            out += self.smp.work()
         # ``busy`` and ``away`` written out: a main-loop pass runs this every tick, and a
         # property costs a call
         if responder.running is not None and len(out) < self.QUEUE_LIMIT:

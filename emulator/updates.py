@@ -1,0 +1,183 @@
+"""The bootloader's update service: ``hal.Image``'s images, upload, write, finish, select
+and erase over the two slots (docs/image.md), by the rules BL_* deploys follow.
+
+One ``Updates`` serves the bootloader's own SMP server (nothing running) and one serves
+the application it started (``running``: the slot it runs from). An upload goes to the
+free slot: the one not running — in the bootloader, the one the next reset would not
+boot. It never touches the running image, nor the only bootable one; and while the
+running image is on test it is refused (the other slot holds what a revert comes back
+to).
+
+Resumption: ``upload`` writes the upload record (its file's SHA-256 and size) into the
+slot's trailer once the trailer is erased, and ``write`` sets a sector's done flag once
+it is programmed whole. An upload of the same image goes on from the first sector not
+done, after erasing those after it that hold anything (a cut may have left a sector
+half programmed); a slot already holding the whole image is not written at all.
+"""
+import hashlib
+
+import hal
+from emulator import slots
+from emulator.chips.sst39sf040 import SECTOR
+from protocol import commands as C
+from protocol import mcuboot
+from protocol.commands import Status
+
+PROGRAM_SLICE = 71              # bytes programmed per pass: 71 × 14 µs, just under a 1 ms tick
+REFUSED_KIND = {C.REFUSED_KEY: "key", C.REFUSED_SIGNATURE: "signature", C.REFUSED_DOWNGRADE: "downgrade"}
+
+
+class Upload:
+    def __init__(self, slot, size, sha, written):
+        self.slot, self.size, self.sha, self.written = slot, size, sha, written
+
+
+class Updates:
+    def __init__(self, bootloader, running=None):
+        self.bootloader, self.running = bootloader, running
+        self.open = None
+
+    # --- state ---------------------------------------------------------------------------
+    def images(self):
+        boot = self.bootloader
+        choice = boot.choose(write=False)
+        next_slot = choice[0] if choice is not None else None
+        out = []
+        for slot in boot.slots:
+            if slot.erased():
+                continue
+            try:
+                image = mcuboot.parse(slot.image_bytes())
+            except mcuboot.ImageError:
+                continue
+            trailer = slot.trailer()
+            active = slot is self.running
+            if self.running is not None:        # the next reset starts another image
+                pending = slot is next_slot and not active
+            else:                               # a test activation not yet tried
+                pending = slot is next_slot and trailer.activated and not trailer.tried \
+                    and not trailer.permanent
+            out.append(hal.SlotImage(slot.index, image.version, image.sha256, image.size,
+                                     bootable=boot.bootable(slot), pending=pending,
+                                     confirmed=trailer.activated and trailer.permanent and not trailer.bad,
+                                     active=active, permanent=pending and trailer.permanent))
+        return out
+
+    def free_slot(self):
+        boot = self.bootloader
+        if self.running is not None:
+            if not self.running.trailer().permanent:
+                raise hal.Refused("in-use", "the running image is on test: confirm it (or reset to "
+                                            "revert) before writing over the other slot")
+            return boot.slots[1 - self.running.index]
+        choice = boot.choose(write=False)
+        return boot.slots[0] if choice is None else boot.slots[1 - choice[0].index]
+
+    # --- writing -------------------------------------------------------------------------
+    def upload(self, size, sha, slot=None):
+        """hal.Image.upload (``slot``: the bootloader's BL_BEGIN names its own)."""
+        if not 0 < size <= slots.IMAGE_MAX:
+            raise hal.Refused("too-large", f"{size} bytes: a slot holds {slots.IMAGE_MAX}")
+        slot = slot if slot is not None else self.free_slot()
+        self.open = None
+        if sha is not None and hashlib.sha256(slot.stored(size)).digest() == sha:
+            start = size                                # the slot holds it already
+        elif sha is not None and slot.upload_record() == (sha, size) and not slot.trailer().activated:
+            start = min(slot.done_sectors() * SECTOR, size)
+            for address in range(slot.base + start, slot.base + size, SECTOR):
+                if not slot.blank(address):
+                    slot.erase(address)
+                    yield
+        else:
+            start = 0
+            for address in slot.sectors(size):
+                slot.erase(address)
+                if address == slot.trailer_at and sha is not None:
+                    slot.record_upload(sha, size)
+                yield
+        self.open = Upload(slot, size, sha, start)
+        return start
+
+    def program(self, data):
+        """Program ``data`` where the open upload stands, in one go (the caller slices),
+        setting the done flag of each sector it completes."""
+        u = self.open
+        u.slot.program(u.written, data)
+        before = u.written // SECTOR
+        u.written += len(data)
+        after = u.written // SECTOR if u.written < u.size else (u.size + SECTOR - 1) // SECTOR
+        for index in range(before, after):
+            u.slot.sector_done(index)
+
+    def write(self, offset, data):
+        """hal.Image.write: returns the offset the upload stands at after it (a chunk not
+        at that offset is not written: the caller is told where to go on)."""
+        u = self.open
+        if u is None:
+            raise hal.Refused("no-upload", "no upload is open: its first chunk (offset 0) opens it")
+        if offset != u.written:
+            return u.written
+        if offset + len(data) > u.size:
+            raise hal.Refused("overrun", f"{offset + len(data)} bytes is more than the {u.size} announced")
+        for i in range(0, len(data), PROGRAM_SLICE):
+            self.program(data[i:i + PROGRAM_SLICE])
+            yield
+        return u.written
+
+    def finish(self):
+        """hal.Image.finish: the stored bytes against the upload's SHA-256, then the
+        bootloader's checks (signature by a trusted key, hash, security counter)."""
+        u = self.open
+        if u is None or u.written != u.size:
+            raise hal.Refused("no-upload", "the upload is not complete")
+        yield
+        self.open = None
+        if u.sha is not None and hashlib.sha256(u.slot.stored(u.size)).digest() != u.sha:
+            raise hal.Refused("hash", "the stored bytes do not hash to the upload's SHA-256")
+        return self.checked(u.slot)
+
+    def checked(self, slot, allow_downgrade=False):
+        """The slot's SlotImage if it passes the bootloader's checks, else Refused."""
+        status, why = self.bootloader.check(slot, allow_downgrade)
+        if status == Status.VERIFY_FAILED:
+            raise hal.Refused("corrupt", f"not a whole image ({why})")
+        if status == Status.AUTH_FAILED:
+            refused = C.BL_REFUSED.unpack(why)
+            kind = REFUSED_KIND[refused["reason"]]
+            raise hal.Refused(kind, {
+                "key": "no key this board trusts signed it",
+                "signature": "its signature does not verify: it changed after signing",
+                "downgrade": f"a downgrade: security counter {refused['counter']} is below the "
+                             f"confirmed image's {refused['floor']}"}[kind])
+        return next(i for i in self.images() if i.slot == slot.index)
+
+    def select(self, sha256, permanent):
+        boot = self.bootloader
+        found = [i for i in self.images() if i.hash == sha256]
+        if not found:
+            raise hal.Refused("no-image", "no slot holds an image of that hash")
+        slot = boot.slots[found[0].slot]
+        if slot is self.running:
+            if not permanent:
+                raise hal.Refused("active", "that image runs already: it can be confirmed, not tested")
+            if not slot.trailer().permanent:
+                slot.mark(slots.PERMANENT)
+            return self.images()
+        self.checked(slot)
+        boot.activate(slot, permanent)
+        return self.images()
+
+    def erase(self, index):
+        boot = self.bootloader
+        if index not in (0, 1):
+            raise hal.Refused("slot", f"slot {index}: the board has slots 0 and 1")
+        slot = boot.slots[index]
+        choice = boot.choose(write=False)
+        if slot is self.running or (choice is not None and choice[0] is slot
+                                    and not boot.bootable(boot.slots[1 - index])):
+            raise hal.Refused("in-use", f"slot {'AB'[index]} holds the running or the only bootable image")
+        self.open = None
+        for address in [slot.trailer_at] + [slot.base + i for i in range(0, slots.IMAGE_MAX, SECTOR)]:
+            if not slot.blank(address):
+                slot.erase(address)
+                yield
