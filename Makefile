@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed-stamp
 $(STAMP): pyproject.toml setup.py $(wildcard board/*.[ch] board/host/*)
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV)/bin/python -m pip install --quiet -e '.[test,cluster,parquet]'
+	$(VENV)/bin/python -m pip install --quiet -e '.[test,cluster,parquet,smp]'
 	touch $(STAMP)
 
 bench: $(STAMP)

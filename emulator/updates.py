@@ -67,7 +67,7 @@ class Updates:
         boot = self.bootloader
         if self.running is not None:
             if not self.running.trailer().permanent:
-                raise hal.Refused("in-use", "the running image is on test: confirm it (or reset to "
+                raise hal.Refused("pending", "the running image is on test: confirm it (or reset to "
                                             "revert) before writing over the other slot")
             return boot.slots[1 - self.running.index]
         choice = boot.choose(write=False)

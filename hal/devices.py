@@ -134,7 +134,8 @@ class Refused(Exception):
 
 
 REFUSALS = ("no-bootloader", "not-image", "too-large", "overrun", "no-upload", "hash",
-            "corrupt", "key", "signature", "downgrade", "in-use", "no-image", "active", "slot")
+            "corrupt", "key", "signature", "downgrade", "pending", "in-use", "no-image", "active",
+            "slot")
 
 
 class Image(Protocol):

@@ -3,17 +3,23 @@ read and write, upload with resumption, erase — onto ``hal.Image``'s update se
 an SMP upload is held to the bootloader's rules as a BL_* deploy is.
 
 Slots are the board's own: 0 is A, 1 is B (mcumgr's "slot" field); the board has one
-image (mcumgr's "image" 0). A refusal (``hal.Refused``) answers the image group's error
-mcumgr documents for it (IMG_MGMT_ERR, translated for SMP v1 as Zephyr does), or an SMP
-error where no group error says it, with the reason in ``rsn``:
+image (mcumgr's "image" 0). A refusal (``hal.Refused``) answers the image group's error (IMG_MGMT_ERR, which SMP v1
+gets translated as Zephyr's img_mgmt_translate_error_code does, with the reason in
+``rsn``). mcumgr's img_mgmt checks no signature (MCUboot does, at boot): the board checks
+it at the upload's end and answers a signature that fails — no key it trusts, or one
+that does not verify — as an invalid TLV, as it does a hash TLV that does not match:
 
-    not-image   INVALID_IMAGE_HEADER_MAGIC (23)     too-large   INVALID_IMAGE_TOO_LARGE (30)
-    overrun     INVALID_IMAGE_DATA_OVERRUN (31)     hash        INVALID_HASH (24)
-    corrupt     INVALID_TLV (5)                     downgrade   CURRENT_VERSION_IS_NEWER (27)
+    not-image   INVALID_IMAGE_HEADER_MAGIC (23)     header      INVALID_IMAGE_HEADER (22)
+    length      INVALID_LENGTH (21)                 no-upload   INVALID_OFFSET (20)
+    too-large   INVALID_IMAGE_TOO_LARGE (30)        overrun     INVALID_IMAGE_DATA_OVERRUN (31)
+    hash        INVALID_HASH (24): the stored bytes against the upload's "sha"
+    key, signature, corrupt   INVALID_TLV (5)
+    downgrade   CURRENT_VERSION_IS_NEWER (27): below the confirmed image's security counter
+    pending     IMAGE_ALREADY_PENDING (28): the running image is on test
     no-image    HASH_NOT_FOUND (8)                  active      IMAGE_SETTING_TEST_TO_ACTIVE_DENIED (33)
-    slot        INVALID_SLOT (14)                   no-upload   INVALID_OFFSET (20)
-    key, signature   MGMT_ERR.EACCESSDENIED (11)    in-use      MGMT_ERR.EBADSTATE (6)
-    no-bootloader    MGMT_ERR.ENOTSUP (8)
+    slot        INVALID_SLOT (14)
+    in-use      MGMT_ERR.EBADSTATE (6): an erase of the running or only bootable image
+    no-bootloader   MGMT_ERR.ENOTSUP (8)
 
 A chunk at another offset than the one the board stands at is not written, and is
 answered with the offset it expects (mcumgr's rule: the client goes on from there).
@@ -22,17 +28,17 @@ import struct
 
 import hal
 from protocol import mcuboot, smp
-from protocol.smp_server import EACCESSDENIED, EBADSTATE, EINVAL, ENOTSUP, EUNKNOWN, SmpError
+from protocol.smp_server import EBADSTATE, EINVAL, ENOTSUP, EUNKNOWN, SmpError
 
 GROUP = 1
 STATE, UPLOAD, ERASE = 0, 1, 5
 # IMG_MGMT_ERR, and the MGMT_ERR Zephyr's img_mgmt_translate_error_code gives it for v1
-GROUP_ERRORS = {"not-image": (23, EUNKNOWN), "too-large": (30, EUNKNOWN), "overrun": (31, EUNKNOWN),
-                "hash": (24, EINVAL), "corrupt": (5, EUNKNOWN), "downgrade": (27, EBADSTATE),
-                "no-image": (8, EUNKNOWN), "active": (33, EUNKNOWN), "slot": (14, EINVAL),
-                "no-upload": (20, EINVAL), "header": (22, EINVAL), "length": (21, EINVAL)}
-SMP_ERRORS = {"key": EACCESSDENIED, "signature": EACCESSDENIED, "in-use": EBADSTATE,
-              "no-bootloader": ENOTSUP}
+GROUP_ERRORS = {"not-image": (23, EUNKNOWN), "header": (22, EINVAL), "length": (21, EINVAL),
+                "no-upload": (20, EINVAL), "too-large": (30, EUNKNOWN), "overrun": (31, EUNKNOWN),
+                "hash": (24, EINVAL), "key": (5, EUNKNOWN), "signature": (5, EUNKNOWN),
+                "corrupt": (5, EUNKNOWN), "downgrade": (27, EBADSTATE), "pending": (28, EBADSTATE),
+                "no-image": (8, EUNKNOWN), "active": (33, EUNKNOWN), "slot": (14, EINVAL)}
+SMP_ERRORS = {"in-use": EBADSTATE, "no-bootloader": ENOTSUP}
 
 
 def refusal(kind, why):
@@ -134,13 +140,23 @@ def refused(call):
     """``call()``, a refusal answered as SMP's error."""
     try:
         return call()
-    except hal.Refused as e:
-        raise refusal(e.kind, str(e)) from None
+    except Exception as e:
+        raise as_smp(e) from None
 
 
 def refused_steps(steps):
     """A hal.Image generator run to its value, a refusal answered as SMP's error."""
     try:
         return (yield from steps)
-    except hal.Refused as e:
-        raise refusal(e.kind, str(e)) from None
+    except Exception as e:
+        raise as_smp(e) from None
+
+
+def as_smp(e):
+    """The SmpError for a refusal; anything else as it is. A refusal is known by its
+    shape, not its class: the image runs its own copy of ``hal`` (emulator.image_modules),
+    and the bootloader raises its own ``hal.Refused`` — two programs, as on the board."""
+    kind = getattr(e, "kind", None)
+    if kind in hal.REFUSALS or kind in GROUP_ERRORS:
+        return refusal(kind, str(e))
+    return e

@@ -10,7 +10,8 @@ returns it. A handler raises ``SmpError`` to answer an error:
   Zephyr's ``mg_translate_error`` does;
 - an SMP error (MGMT_ERR, ``group`` None): ``{"rc": rc}`` in either version.
 
-``rsn`` says why in words (mcumgr's verbose error responses). A request nobody serves
+``rsn`` says why in words (mcumgr's verbose error responses), where the body has an
+``rc``: SMP v2's err map takes no other field. A request nobody serves
 answers MGMT_ERR.ENOTSUP; a body that is not a CBOR map, or a header whose length
 disagrees, is dropped and counted; a handler that fails answers MGMT_ERR.EUNKNOWN and
 is kept in ``internal_errors`` — a board answers, it does not crash.
@@ -118,7 +119,7 @@ class SmpServer:
             body = {"err": {"group": e.group, "rc": e.rc}}
         else:
             body = {"rc": e.v1}
-        if e.rsn:
+        if e.rsn and "rc" in body:      # v2's err map has no room for it (smp's ErrorV2)
             body["rsn"] = e.rsn
         return body
 
