@@ -1,0 +1,87 @@
+"""Power cuts at random instants of SMP uploads to the running application, in process
+over the board's UART model (the fault campaign's way: the board object dropped, a new
+one powered up on the same folder): the board always boots a signed image, the running
+one; and the upload of the same image, started again, goes on from what the slot's
+flash kept and finishes."""
+import hashlib
+import random
+
+from protocol import mcuboot, smp
+from tests.firmware.test_logger import drain
+from tests.test_bootloader import images, new_board, running  # noqa: F401 — the images fixture
+
+LINE = 128
+CHUNK = 700
+
+
+class SmpHost:
+    """An SMP client a frame at a time against an in-process board."""
+
+    def __init__(self, board):
+        self.board, self.packets, self.seq, self.buffer = board, smp.Packets(1 << 16), 0, b""
+
+    def call(self, op, group, command, body):
+        """A generator, a board frame a step: the response's body."""
+        self.seq = (self.seq + 1) & 0xFF
+        self.board.uart.host_send(b"".join(smp.lines(smp.packet(op, group, command, body, self.seq), LINE)))
+        for _ in range(30_000):
+            self.board.frame()
+            self.buffer += self.board.uart.host_receive()
+            while b"\n" in self.buffer:
+                line, self.buffer = self.buffer.split(b"\n", 1)
+                data = self.packets.feed(line + b"\n")
+                if data is not None:
+                    return smp.parse(data).body
+            yield
+        raise AssertionError("no SMP answer")
+
+
+def upload(host, data):
+    """A generator: the whole upload; returns the offsets the board answered."""
+    offsets, off = [], 0
+    sha = hashlib.sha256(data).digest()
+    while True:
+        body = {"off": off, "data": data[off:off + CHUNK]}
+        if off == 0:
+            body.update(image=0, len=len(data), sha=sha)
+        reply = yield from host.call(smp.WRITE, 1, 1, body)
+        assert "off" in reply, reply
+        offsets.append(reply["off"])
+        off = reply["off"]
+        if off == len(data):
+            return offsets
+
+
+def settle(board, frames=400):
+    for _ in range(frames):
+        board.frame()
+
+
+def test_power_cuts_in_smp_uploads_always_boot_and_resume(tmp_path, images):
+    rng = random.Random(30)
+    measured = new_board(tmp_path / "measured", images["factory"])
+    settle(measured)
+    new = images["new"]
+    whole = sum(1 for _ in upload(SmpHost(measured), new))     # frames of a whole upload
+    folder = tmp_path / "board"
+    board = new_board(folder, images["factory"])
+    factory = mcuboot.parse(images["factory"]).sha256
+    resumed = []
+    for trial in range(12):
+        settle(board)
+        flow = upload(SmpHost(board), new)
+        for _ in range(rng.randrange(whole)):
+            next(flow)
+        del board, flow                                         # power lost mid-upload
+        board = new_board(folder)
+        settle(board)
+        version, sha, _ = running(board)
+        assert sha == factory, trial                            # the running image, never the new
+        offsets = drain(upload(SmpHost(board), new))
+        resumed.append(offsets[0])
+        state = drain(SmpHost(board).call(smp.READ, 1, 0, {}))
+        slot_b = [i for i in state["images"] if i["slot"] == 1]
+        assert slot_b and slot_b[0]["hash"] == mcuboot.parse(new).sha256 and slot_b[0].get("bootable")
+        erase = drain(SmpHost(board).call(smp.WRITE, 1, 5, {"slot": 1}))
+        assert erase == {}
+    assert sum(1 for r in resumed if 0 < r < len(new)) >= 6, resumed     # went on, not from 0
