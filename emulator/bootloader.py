@@ -140,8 +140,8 @@ class _Transfer:
         """Why the stream is not a whole image of ``size`` bytes, or None."""
         if self.error is not None:
             return self.error
-        if self.inflater is not None and not self.inflater.eof:
-            return "the zlib stream is not complete"
+        if self.inflater is not None and not self.inflater.eof and self.next_offset:
+            return "the zlib stream is not complete"        # (none at all: a resume with nothing left)
         if self.written != self.size:
             return f"{self.written} of {self.size} bytes arrived"
         return None

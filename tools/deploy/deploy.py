@@ -1,13 +1,16 @@
 """``mrs deploy``: a signed firmware image onto a board over its serial link, as esptool
 writes an ESP32's flash (docs/protocol.md §7, docs/image.md).
 
-    mrs deploy --port URL FW.img [--test | --permanent] [--baud B] [--allow-downgrade]
-               [--timeout S] [--retries N]
-    mrs deploy --port URL --status
+    mrs deploy --port URL FW.img [--test | --permanent | --no-reset] [--baud B]
+               [--allow-downgrade] [--json] [--timeout S] [--retries N]
+    mrs deploy --port URL --status | --erase-slot
 
 The flow: connect; a board in app mode is reset into its bootloader (RESET target 1);
 BL_STATUS picks the slot the board does not boot from; the link switches to ``--baud``
-(default 921600); BL_BEGIN erases the slot; BL_DATA carries the image zlib-compressed,
+(default 921600); BL_BEGIN names the image by its SHA-256, and the board answers where
+the stream starts: 0 after erasing the slot, further on when the slot kept part of the
+same image from a transfer that was cut (the sectors it verified), the whole size when
+it holds the image already (nothing is sent: "already in slot B"); BL_DATA carries the image zlib-compressed,
 8 requests in flight, with a progress bar; BL_END's SHA-256 of what the board stored
 must be the file's ("Hash of data verified"); BL_ACTIVATE; the link comes back to
 115200 and RESET boots the new image; the tool waits for the application, checks that
@@ -18,14 +21,22 @@ good, no test boot). A refused image (AUTH_FAILED: not signed by a key the board
 trusts, or a lower security counter than the confirmed image's without
 ``--allow-downgrade``; VERIFY_FAILED: corrupt or cut) leaves the old image running.
 
-``--status`` shows both slots as the running application reports them (BL_STATUS in app
-mode: no reset, so an image on test stays on test); a firmware that does not answer it
-is taken into its bootloader and back.
+``--no-reset`` writes and activates the image but leaves the board in its bootloader (the
+next reset — ``mrs reset`` — boots it), as esptool's ``--after no_reset``. ``--erase-slot``
+erases the slot the board does not boot from. ``--json`` prints a line of JSON a chunk
+(``{"event": "progress", "sent": …, "total": …}``) and one at the end, for scripts.
+
+``--status`` shows both slots as ``smpmgr image state-read`` does — version, hash and the
+bootable, pending, confirmed, active and permanent flags — asked over SMP on the same
+port (docs/protocol.md §8); a firmware without SMP is asked BL_STATUS (in app mode: no
+reset, so an image on test stays on test), or taken into its bootloader and back.
 
 From a script: ``deploy_file(port_url, "fw.img")`` (or ``deploy`` on an open link, and
 ``status``), a ``Deployed`` back, a UserError for a refusal.
 """
+import dataclasses
 import hashlib
+import json
 import sys
 import time
 import zlib
@@ -35,11 +46,13 @@ from pathlib import Path
 from tqdm import tqdm
 
 from protocol import commands as C
+from protocol import smp, smp_image
 from protocol.commands import Cmd, Mode, Status
 from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import LinkError, StatusError
 from tools import chunks, port
 from tools.deploy import image as images
+from tools.deploy import smp_client
 from tools.errors import UserError
 
 DEPLOY_BAUD = 921600
@@ -65,23 +78,78 @@ def register(sub):
                    help=f"rate for the transfer (default {DEPLOY_BAUD})")
     p.add_argument("--allow-downgrade", action="store_true",
                    help="accept a lower security counter than the confirmed image's")
+    how.add_argument("--no-reset", action="store_true",
+                     help="write and activate it, leave the board in its bootloader")
+    p.add_argument("--json", action="store_true", help="progress and result as JSON lines")
     p.add_argument("--status", action="store_true", help="show both slots, write nothing")
+    p.add_argument("--erase-slot", action="store_true",
+                   help="erase the slot the board does not boot from")
     port.add_patience(p)
     p.set_defaults(run=run)
 
 
 def run(args):
-    if args.status == (args.image is not None):
-        raise UserError("give FW.img to deploy, or --status")
+    if (args.status or args.erase_slot) == (args.image is not None) or args.status and args.erase_slot:
+        raise UserError("give FW.img to deploy, or one of --status and --erase-slot")
     if args.baud not in SUPPORTED_BAUDS:
         raise UserError(f"--baud {args.baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
-    data, image = (None, None) if args.status else images.read_image(args.image)
+    data, image = (None, None) if args.image is None else images.read_image(args.image)
+    if args.status and smp_status(args):
+        return 0
     with port.client(args, args.baud) as client:
         if args.status:
             return status(client)
+        if args.erase_slot:
+            return erase_slot(client)
+        report = json_lines if args.json else None
         done = deploy(client, data, image, args.image, test=args.test, permanent=args.permanent,
-                      allow_downgrade=args.allow_downgrade, baud=args.baud, progress=sys.stderr.isatty())
-    print(said(done, args.image, image))
+                      allow_downgrade=args.allow_downgrade, baud=args.baud, reset=not args.no_reset,
+                      progress=sys.stderr.isatty() and not args.json, report=report)
+    if args.json:
+        json_lines({"event": "done", **dataclasses.asdict(done)})
+    else:
+        print(said(done, args.image, image))
+    return 0
+
+
+def json_lines(event):
+    print(json.dumps(event), flush=True)
+
+
+def smp_status(args):
+    """Both slots as ``smpmgr image state-read`` shows them, asked over SMP; False when the
+    board does not answer SMP (a firmware without it)."""
+    try:
+        found = smp_client.request(args.port, smp.READ, smp_image.GROUP, smp_image.STATE, {},
+                                   timeout_s=min(args.timeout or 1.0, 2.0))
+    except smp_client.NoAnswer:
+        return False
+    print(f"{'slot':<5} {'version':<9} {'flags':<40} hash")
+    for entry in found.get("images", []):
+        flags = " ".join(f for f in ("bootable", "pending", "confirmed", "active", "permanent") if entry.get(f))
+        print(f"{'AB'[entry['slot']]:<5} {entry['version']:<9} {flags:<40} {entry['hash'].hex()}")
+    if not found.get("images"):
+        print("no image in either slot")
+    return True
+
+
+def erase_slot(client):
+    """BL_ERASE of the slot the board does not boot from, in the bootloader, and back."""
+    reported = running_slots(client) if C.INFO.unpack(client.call(Cmd.INFO))["mode"] == Mode.APP else None
+    if reported is not None and reported[0] != 0xFF and reported[1][reported[0]]["state"] == C.SLOT_TEST:
+        raise UserError(f"{client.url}: the running image is on test: the bootloader would revert it; "
+                        "let it confirm itself (or mrs deploy again) before erasing the other slot")
+    was_app = into_bootloader(client)
+    active, _ = slots(client)
+    slot = 1 if active == 0xFF else 1 - active
+    try:
+        client.call(Cmd.BL_ERASE, C.BL_ERASE.pack(slot=slot))
+        print(f"slot {'AB'[slot]} erased")
+    except StatusError as e:
+        raise UserError(f"the board did not erase slot {'AB'[slot]}: {Status(e.status).name}") from None
+    finally:
+        if was_app or active != 0xFF:
+            boot_application(client)
     return 0
 
 
@@ -226,6 +294,7 @@ class Deployed:
     slot: int
     how: str                    # "confirmed", "permanent" or "on test: ..."
     size: int                   # the image's bytes
+    start: int                  # where the transfer began: what the slot kept of an earlier one
     sent: int                   # the zlib stream's bytes
     erase_s: float              # BL_BEGIN's erase
     write_s: float              # BL_BEGIN to BL_END's answer
@@ -245,17 +314,21 @@ def deploy_file(port_url: str, path: str | Path, *, test: bool = False, permanen
 
 
 def deploy(client, data: bytes, image, name: str, *, test: bool = False, permanent: bool = False,
-           allow_downgrade: bool = False, baud: int = DEPLOY_BAUD, progress: bool = False) -> Deployed:
+           allow_downgrade: bool = False, baud: int = DEPLOY_BAUD, reset: bool = True,
+           progress: bool = False, report=None) -> Deployed:
     """The flow of the module's docstring on an open link, for the image ``data`` (parsed:
-    ``image``; ``name`` for the messages)."""
+    ``image``; ``name`` for the messages); ``report(event)`` gets the progress as dicts."""
     started = time.monotonic()
-    stream = zlib.compress(data, 9)
+    if already_running(client, image) and not (test or permanent or not reset):
+        return Deployed(running_slot(client), "running already (the same hash, confirmed): nothing sent",
+                        len(data), len(data), 0, 0.0, 0.0, time.monotonic() - started, baud)
     into_bootloader(client)
     try:
         active, _ = slots(client)
         slot = 0 if active == 0xFF else 1 - active
-        erased, sent = write(client, slot, data, stream, baud=baud, permanent=permanent,
-                             allow_downgrade=allow_downgrade, progress=progress)
+        erased, sent, start, stream = write(client, slot, data, baud=baud, permanent=permanent,
+                                            allow_downgrade=allow_downgrade, progress=progress,
+                                            report=report)
     except BaseException as e:
         try:
             boot_application(client)        # whatever went wrong, the old image runs again
@@ -268,6 +341,10 @@ def deploy(client, data: bytes, image, name: str, *, test: bool = False, permane
         if isinstance(e, (UserError, LinkError)):
             raise UserError(f"{e}{still}") from None
         raise
+    if not reset:
+        how = "activated; the board stays in its bootloader (mrs reset boots it)"
+        return Deployed(slot, how, len(data), start, len(stream), erased, sent,
+                        time.monotonic() - started, baud)
     info = boot_application(client)
     running = (info["fw_major"], info["fw_minor"], info["fw_patch"])
     reported = running_slots(client)
@@ -282,42 +359,71 @@ def deploy(client, data: bytes, image, name: str, *, test: bool = False, permane
     if not (test or permanent):
         client.call(Cmd.CONFIRM)
     how = "permanent" if permanent else ("on test: the firmware confirms itself" if test else "confirmed")
-    return Deployed(slot, how, len(data), len(stream), erased, sent, time.monotonic() - started, baud)
+    return Deployed(slot, how, len(data), start, len(stream), erased, sent, time.monotonic() - started, baud)
+
+
+def already_running(client, image):
+    """The application runs this very image, confirmed."""
+    if C.INFO.unpack(client.call(Cmd.INFO))["mode"] != Mode.APP:
+        return False
+    reported = running_slots(client)
+    if reported is None or reported[0] == 0xFF:
+        return False
+    entry = reported[1][reported[0]]
+    return entry["sha256"] == image.sha256 and entry["state"] == C.SLOT_CONFIRMED
+
+
+def running_slot(client):
+    return running_slots(client)[0]
 
 
 def said(d: Deployed, name, image):
     """The command's line for a deploy."""
-    return (f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
-            f"{d.size} bytes ({d.sent} compressed, {d.size / d.sent:.2f}:1) "
+    head = f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
+    if d.start == d.size:
+        held = "" if d.how.startswith("running") else "The slot held this image already: nothing sent, verified; "
+        return head + f"{held}deploy {d.total_s:.2f} s"
+    kept = f"resumed at {d.start} of {d.size} bytes (the slot kept the rest of a cut transfer): " \
+        if d.start else ""
+    rate = f"{d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective" if d.write_s > d.erase_s else "-"
+    return (head + kept + f"{d.size - d.start} bytes ({d.sent} compressed, {(d.size - d.start) / d.sent:.2f}:1) "
             f"erased in {d.erase_s:.2f} s, written and verified in {d.write_s:.2f} s "
-            f"({d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective at {d.baud} baud); "
-            f"deploy {d.total_s:.2f} s")
+            f"({rate} at {d.baud} baud); deploy {d.total_s:.2f} s")
 
 
-def write(client, slot, data, stream, *, baud, permanent, allow_downgrade, progress):
-    """BL_BEGIN, BL_DATA, BL_END (its SHA-256 checked) and BL_ACTIVATE at ``baud``;
-    (seconds erasing, seconds from BL_BEGIN to BL_END's answer)."""
-    flags = bytes((C.BEGIN_ALLOW_DOWNGRADE,)) if allow_downgrade else b""
+def write(client, slot, data, *, baud, permanent, allow_downgrade, progress, report=None):
+    """BL_BEGIN (naming the image: the board says where the stream starts), BL_DATA,
+    BL_END (its SHA-256 checked) and BL_ACTIVATE at ``baud``; (seconds erasing, seconds
+    from BL_BEGIN to BL_END's answer, the image offset the stream began at, the stream)."""
+    sha = hashlib.sha256(data).digest()
+    flags = bytes((C.BEGIN_ALLOW_DOWNGRADE if allow_downgrade else 0,)) + sha
     with client.faster(baud):
         sent_at = time.monotonic()
-        client.call(Cmd.BL_BEGIN, C.BL_BEGIN.pack(slot=slot, size=len(data),
-                                                  compression=C.COMPRESSION_ZLIB, flags=flags))
+        begun = client.call(Cmd.BL_BEGIN, C.BL_BEGIN.pack(slot=slot, size=len(data),
+                                                          compression=C.COMPRESSION_ZLIB, flags=flags))
+        start = C.BL_BEGUN.unpack(begun)["start"] if begun else 0
         erased = time.monotonic() - sent_at
-        transfer(client, stream, progress)
+        stream = zlib.compress(data[start:], 9) if start < len(data) else b""
+        if start and not report:
+            print(f"Resuming at {start} of {len(data)} bytes: the slot kept the rest of a cut transfer."
+                  if start < len(data) else f"Slot {'AB'[slot]} holds this image already: nothing to send.")
+        transfer(client, stream, progress, report)
         stored = C.BL_ENDED.unpack(client.call(Cmd.BL_END))["sha256"]
         sent = time.monotonic() - sent_at
-        if stored != hashlib.sha256(data).digest():
+        if stored != sha:
             raise UserError(f"the board stored an image with SHA-256 {stored.hex()[:16]}, "
                             "not the file's: not activated")
-        print("Hash of data verified.")
+        if not report:
+            print("Hash of data verified.")
         mode = C.ACTIVATE_PERMANENT if permanent else C.ACTIVATE_TEST
         client.call(Cmd.BL_ACTIVATE, C.BL_ACTIVATE.pack(slot=slot, mode=mode))
-    return erased, sent
+    return erased, sent, start, stream
 
 
-def transfer(client, stream, progress):
+def transfer(client, stream, progress, report=None):
     """BL_DATA over the whole stream, 8 in flight, request sizes adapting to the line
     (``tools.chunks``; the board takes repeats, and chunks that overtake a lost one)."""
+    sent = [0]
     with tqdm(total=len(stream), unit="B", unit_scale=True, unit_divisor=1024, desc="writing",
               disable=not progress, leave=False) as bar:
         def request(offset, n):
@@ -325,5 +431,8 @@ def transfer(client, stream, progress):
 
         def answered(offset, n, payload):
             bar.update(n)
+            sent[0] += n
+            if report is not None:
+                report({"event": "progress", "sent": sent[0], "total": len(stream)})
             return n
         chunks.transfer(client, 0, len(stream), request, answered, C.BL_DATA_MAX, MIN_CHUNK)
