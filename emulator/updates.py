@@ -58,7 +58,8 @@ class Updates:
                 pending = slot is next_slot and trailer.activated and not trailer.tried \
                     and not trailer.permanent
             out.append(hal.SlotImage(slot.index, image.version, image.sha256, image.size,
-                                     bootable=boot.bootable(slot), pending=pending,
+                                     bootable=boot.bootable(slot) and boot.slot_state(slot)[0] != C.SLOT_BAD,
+                                     pending=pending,
                                      confirmed=trailer.activated and trailer.permanent and not trailer.bad,
                                      active=active, permanent=pending and trailer.permanent))
         return out

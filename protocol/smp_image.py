@@ -27,11 +27,14 @@ answered with the offset it expects (mcumgr's rule: the client goes on from ther
 import struct
 
 import hal
-from protocol import mcuboot, smp
+from protocol import smp
 from protocol.smp_server import EBADSTATE, EINVAL, ENOTSUP, EUNKNOWN, SmpError
 
 GROUP = 1
 STATE, UPLOAD, ERASE = 0, 1, 5
+# an MCUboot image's header: its magic, and its size (docs/image.md; protocol.mcuboot parses
+# images, with the signature checks the firmware does not carry)
+IMAGE_MAGIC, IMAGE_HEADER = 0x96F3B83D, 32
 # IMG_MGMT_ERR, and the MGMT_ERR Zephyr's img_mgmt_translate_error_code gives it for v1
 GROUP_ERRORS = {"not-image": (23, EUNKNOWN), "header": (22, EINVAL), "length": (21, EINVAL),
                 "no-upload": (20, EINVAL), "too-large": (30, EUNKNOWN), "overrun": (31, EUNKNOWN),
@@ -122,9 +125,9 @@ class ImageGroup:
         sha = body.get("sha")
         if not isinstance(body.get("len"), int):
             raise refusal("length", "the first chunk carries the image's length 'len'")
-        if len(data) < mcuboot.HEADER.size:
+        if len(data) < IMAGE_HEADER:
             raise refusal("header", "the first chunk holds less than an image header")
-        if struct.unpack_from("<I", data)[0] != mcuboot.IMAGE_MAGIC:
+        if struct.unpack_from("<I", data)[0] != IMAGE_MAGIC:
             raise refusal("not-image", "not an MCUboot image (its header magic)")
         if sha is not None and (not isinstance(sha, bytes) or len(sha) > 32):
             raise refusal("hash", "'sha' is at most 32 bytes")

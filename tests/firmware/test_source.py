@@ -1,9 +1,9 @@
 """The firmware's source obeys docs/architecture.md: integers only, and only hal, protocol's pure
 codec and the standard library underneath it — checked on every file the firmware
 reaches through its imports (the image's payload, ``tools.deploy.image.sources``), not only on
-``firmware/``. The pure codec's two third-party codecs (``cobs``, ``crcmod``: COBS and the
-CRC-16 of docs/protocol.md §2, pure functions) are what the firmware may depend on beyond
-the standard library; a board in C carries its own."""
+``firmware/``. The pure codec's third-party codecs (``cobs``, ``crcmod``: COBS and the
+CRC-16 of docs/protocol.md §2; ``cbor2``: SMP's CBOR bodies, §8; pure functions) are what
+the firmware may depend on beyond the standard library; a board in C carries its own."""
 import ast
 import sys
 from pathlib import Path
@@ -18,7 +18,7 @@ FORBIDDEN_MODULES = {"math", "numpy", "scipy", "time", "random", "decimal", "fra
                      "statistics", "cmath"}
 PROJECT = {"hal", "firmware", "protocol", "emulator", "tools"}
 ALLOWED_PROJECT = {"hal", "firmware", "protocol"}
-CODECS = {"cobs", "crcmod"}
+CODECS = {"cobs", "crcmod", "cbor2"}
 SOURCES = [ROOT / name for name in image.sources(ROOT)]
 
 

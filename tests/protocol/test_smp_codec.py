@@ -18,6 +18,11 @@ smp_packet = pytest.importorskip("smp.packet", reason="the [smp] extra is not in
 from smp import header as smp_header  # noqa: E402
 
 
+def test_the_image_header_the_first_chunk_is_checked_against_is_mcuboots():
+    from protocol import mcuboot, smp_image
+    assert (smp_image.IMAGE_MAGIC, smp_image.IMAGE_HEADER) == (mcuboot.IMAGE_MAGIC, mcuboot.HEADER.size)
+
+
 def test_crc16_xmodem_check_value():
     assert smp.crc16_xmodem(b"123456789") == 0x31C3       # CRC-16/XMODEM's catalogue check
 

@@ -75,13 +75,14 @@ def test_deploy_runs_the_new_image_and_a_test_boot_reverts(tmp_path, images):
         p = mrs("deploy", "--port", e.url, "--status")
         assert p.returncode == 0, p.stderr
         lines = p.stdout.splitlines()
-        assert "(* runs)" in lines[0]
-        assert lines[1].split()[:3] == ["A", "confirmed", "0.7.0"]
-        assert lines[2].split()[:3] == ["*B", "confirmed", "0.9.0"]
+        assert lines[0].split() == ["slot", "version", "flags", "hash"]     # as smpmgr's state read
+        assert lines[1].split()[:4] == ["A", "0.7.0", "bootable", "confirmed"]
+        assert lines[2].split()[:5] == ["B", "0.9.0", "bootable", "confirmed", "active"]
         p = mrs("deploy", "--port", e.url, images["next"], "--test")
         assert p.returncode == 0 and "on test" in p.stdout, p.stderr
         p = mrs("deploy", "--port", e.url, "--status")       # no reset: it stays on test
-        assert p.stdout.splitlines()[1].split()[:3] == ["*A", "test", "0.9.5"], p.stdout
+        row = p.stdout.splitlines()[1].split()
+        assert row[:2] == ["A", "0.9.5"] and "active" in row and "confirmed" not in row, p.stdout
         assert running(e.url) == (0, 9, 5)
         with Client(e.url) as client:                   # reset before it confirms itself
             client.call(Cmd.RESET, C.RESET.pack(target=C.RESET_BOOT))
@@ -155,7 +156,7 @@ def test_an_agent_board_is_not_deployed_to(tmp_path, images):
     assert p.returncode == 2 and "no such key file" in p.stderr and len(p.stderr.splitlines()) == 1
 
 
-def test_a_board_that_stored_other_bytes_is_not_activated(tmp_path, images):
+def test_a_board_that_stored_other_bytes_is_not_activated(tmp_path, images, monkeypatch):
     """BL_END answers the SHA-256 of what the board stored; the host compares it with its
     file's. Here the host sends one image while holding another of the same size (the
     bytes a bad cable or a broken board would have swapped under good frames): the
@@ -169,9 +170,12 @@ def test_a_board_that_stored_other_bytes_is_not_activated(tmp_path, images):
         with Client(e.url, timeout_s=port.timeout_for(115200), retries=port.RETRIES) as client:
             deploy.into_bootloader(client)
             active, _ = deploy.slots(client)
+            compress = zlib.compress                    # the stream carries ``sent``, the host holds ``held``
+            monkeypatch.setattr(deploy.zlib, "compress", lambda data, level: compress(sent, level))
             with pytest.raises(UserError, match="not the file's: not activated"):
-                deploy.write(client, 1 - active, bytes(held), zlib.compress(sent, 9), baud=115200,
+                deploy.write(client, 1 - active, bytes(held), baud=115200,
                              permanent=False, allow_downgrade=False, progress=False)
+            monkeypatch.undo()
             deploy.boot_application(client)
         assert running(e.url) == (0, 9, 0)
     finally:
@@ -191,8 +195,8 @@ def test_a_refused_downgrade_is_not_listed_as_valid(tmp_path, images):
         assert p.returncode == 0, p.stderr
         (refused,) = [line for line in p.stdout.splitlines() if " 0.6.0 " in line]
         (running_row,) = [line for line in p.stdout.splitlines() if " 0.9.0 " in line]
-        assert " bad " in refused and "valid" not in refused, p.stdout
-        assert running_row.startswith("*") and " confirmed " in running_row, p.stdout
+        assert "bootable" not in refused and "pending" not in refused, p.stdout
+        assert " confirmed active " in running_row, p.stdout
     finally:
         e.stop()
 

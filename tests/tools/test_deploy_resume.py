@@ -1,12 +1,13 @@
 """``mrs deploy`` as a flasher: a transfer cut at half goes on where the slot stopped
-(fewer bytes on the wire, the same image booted), an image already running is not sent
-again, ``--no-reset`` leaves the board in its bootloader with the image activated,
+(fewer bytes on the wire, the same image booted), an image the slot holds whole is not
+sent again, ``--no-reset`` leaves the board in its bootloader with the image activated,
 ``--erase-slot`` empties the free slot and ``--json`` speaks in lines a script reads."""
 import json
 import time
 
 import pytest
 
+from protocol import commands as C
 from protocol import mcuboot
 from protocol.transport import LinkError
 from tests.emulators import Emulator
@@ -38,8 +39,16 @@ def test_a_cut_transfer_resumes_and_an_image_running_is_not_sent(tmp_path, image
         size = images["new"].stat().st_size
         assert 0 < done.start < size and done.sent < 0.75 * whole, (done, whole)
         assert running(e.url) == (0, 9, 0)
-        again = deploy_module.deploy_file(e.url, images["new"])
-        assert again.sent == 0 and again.how.startswith("running already")
+
+        def cut_after(payload):                     # BL_END answered, then the cable is pulled
+            raise LinkError("the cable came out")
+        monkeypatch.setattr(C.BL_ENDED, "unpack", cut_after)
+        with pytest.raises(UserError, match="the cable came out"):
+            deploy_module.deploy_file(e.url, images["next"])
+        monkeypatch.undo()
+        again = deploy_module.deploy_file(e.url, images["next"])
+        assert again.sent == 0 and again.start == images["next"].stat().st_size, again
+        assert running(e.url) == (0, 9, 5)
     finally:
         e.stop()
 

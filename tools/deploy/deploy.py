@@ -10,7 +10,7 @@ BL_STATUS picks the slot the board does not boot from; the link switches to ``--
 (default 921600); BL_BEGIN names the image by its SHA-256, and the board answers where
 the stream starts: 0 after erasing the slot, further on when the slot kept part of the
 same image from a transfer that was cut (the sectors it verified), the whole size when
-it holds the image already (nothing is sent: "already in slot B"); BL_DATA carries the image zlib-compressed,
+it holds the image already (nothing is sent: "Slot B holds this image already"); BL_DATA carries the image zlib-compressed,
 8 requests in flight, with a progress bar; BL_END's SHA-256 of what the board stored
 must be the file's ("Hash of data verified"); BL_ACTIVATE; the link comes back to
 115200 and RESET boots the new image; the tool waits for the application, checks that
@@ -319,9 +319,6 @@ def deploy(client, data: bytes, image, name: str, *, test: bool = False, permane
     """The flow of the module's docstring on an open link, for the image ``data`` (parsed:
     ``image``; ``name`` for the messages); ``report(event)`` gets the progress as dicts."""
     started = time.monotonic()
-    if already_running(client, image) and not (test or permanent or not reset):
-        return Deployed(running_slot(client), "running already (the same hash, confirmed): nothing sent",
-                        len(data), len(data), 0, 0.0, 0.0, time.monotonic() - started, baud)
     into_bootloader(client)
     try:
         active, _ = slots(client)
@@ -362,27 +359,11 @@ def deploy(client, data: bytes, image, name: str, *, test: bool = False, permane
     return Deployed(slot, how, len(data), start, len(stream), erased, sent, time.monotonic() - started, baud)
 
 
-def already_running(client, image):
-    """The application runs this very image, confirmed."""
-    if C.INFO.unpack(client.call(Cmd.INFO))["mode"] != Mode.APP:
-        return False
-    reported = running_slots(client)
-    if reported is None or reported[0] == 0xFF:
-        return False
-    entry = reported[1][reported[0]]
-    return entry["sha256"] == image.sha256 and entry["state"] == C.SLOT_CONFIRMED
-
-
-def running_slot(client):
-    return running_slots(client)[0]
-
-
 def said(d: Deployed, name, image):
     """The command's line for a deploy."""
     head = f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
     if d.start == d.size:
-        held = "" if d.how.startswith("running") else "The slot held this image already: nothing sent, verified; "
-        return head + f"{held}deploy {d.total_s:.2f} s"
+        return head + f"The slot held this image already: nothing sent, verified; deploy {d.total_s:.2f} s"
     kept = f"resumed at {d.start} of {d.size} bytes (the slot kept the rest of a cut transfer): " \
         if d.start else ""
     rate = f"{d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective" if d.write_s > d.erase_s else "-"
