@@ -10,7 +10,12 @@ a pseudo-terminal:
    time of the compressed image (its bytes at 10 bits each) and against the program
    flash's own busy time for it (SST39SF040: the sectors' erase and the bytes' program,
    which the board cannot go below), with each phase's median;
-3. the board's time from a reset to the application's first tick, in simulated time
+3. SMP beside it: seconds for ``smpclient``'s upload of the same images (what smpmgr
+   runs) to the running application at 921600 baud — the board's UART started at that
+   rate (``mrs emulator --baud``), the image base64-encoded in 128-byte lines, one request
+   in flight — the median of N, against its own wire time (the lines' bytes at 10 bits
+   each), the flash's busy time and ``mrs deploy``'s transfer phase;
+4. the board's time from a reset to the application's first tick, in simulated time
    (the bootloader's checks and the firmware's set-up as the board accounts them) and
    in host time for the first boot of an image (its modules compiled) and a later one.
 """
@@ -70,10 +75,7 @@ def timed_phases():
 
 def deploys(rounds, images):
     with tempfile.TemporaryDirectory() as folder:
-        proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "emulator", "--mode", "app",
-                                 "--board-dir", folder], cwd=ROOT, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True)
-        url = proc.stdout.readline().split(" on ")[1].strip()
+        proc, url = emulator(folder)
         totals, phases = [], []
         try:
             for i in range(rounds):
@@ -88,6 +90,49 @@ def deploys(rounds, images):
             proc.terminate()
             proc.wait(timeout=20)
     return totals, phases
+
+
+def emulator(folder, *args):
+    proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "emulator", "--mode", "app",
+                             "--board-dir", folder, *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    return proc, proc.stdout.readline().split(" on ")[1].strip()
+
+
+def smp_uploads(rounds, images):
+    """(seconds of each smpclient upload, alternating the two images into the free slot;
+    the bytes its lines took on the wire, counted as they were written)."""
+    import asyncio
+
+    from smpclient import SMPClient
+    from smpclient.transport.serial import SMPSerialTransport
+    written = []
+
+    async def upload(url, data):
+        client = SMPClient(SMPSerialTransport(baudrate=BAUD), url, timeout_s=10)
+        await client.connect()
+        conn, count = client._transport._conn, [0]
+        write = conn.write
+
+        def counted(b):
+            count[0] += len(b)
+            return write(b)
+        conn.write = counted
+        try:
+            t0 = time.perf_counter()
+            async for _ in client.upload(data):
+                pass
+            written.append(count[0])
+            return time.perf_counter() - t0
+        finally:
+            await client.disconnect()
+    with tempfile.TemporaryDirectory() as folder:
+        proc, url = emulator(folder, "--baud", str(BAUD))
+        try:
+            return [asyncio.run(upload(url, images[i % 2])) for i in range(rounds)], written
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
 
 
 def first_tick(data, keys):
@@ -114,6 +159,8 @@ def main():
     sectors = len(slots.Slot(None, 0, None).sectors(size))
     floor_s = sectors * flash.SECTOR_ERASE_S + size * flash.BYTE_PROGRAM_S
     totals, phases = deploys(args.rounds, images)
+    smp_s, smp_written = smp_uploads(args.rounds, images)
+    smp_wire_s = statistics.median(smp_written) * 10 / BAUD
     keys = serve.trusted_keys([])
     image_modules._loaded.clear()
     cold = first_tick(images[0], keys)
@@ -128,6 +175,11 @@ def main():
     print("  phases (medians): " + ", ".join(f"{n} {v:.2f} s" for n, v in phase.items())
           + f", the rest (BL_STATUS, SET_BAUD, BL_BEGIN..BL_ACTIVATE minus the data, CONFIRM) "
           f"{total - sum(phase.values()):.2f} s")
+    smp = statistics.median(smp_s)
+    print(f"SMP upload (smpclient) to the running application at {BAUD} baud, median of {args.rounds}: "
+          f"{smp:.2f} s; its lines' wire time {smp_wire_s:.2f} s: {smp / smp_wire_s:.2f}x; the flash's "
+          f"busy time: {smp / floor_s:.2f}x; mrs deploy's transfer phase {phase['transfer']:.2f} s: "
+          f"{smp / phase['transfer']:.2f}x")
     print(f"reset to the first tick: {cold[0] * 1e3:.2f} ms of board time; host time "
           f"{cold[1] * 1e3:.1f} ms the first boot of an image (its modules compiled), "
           f"{warm[1] * 1e3:.1f} ms after")
@@ -136,6 +188,7 @@ def main():
                           "deploy_s": total, "deploy_runs_s": totals, "wire_s": wire_s,
                           "deploy_to_wire": total / wire_s, "flash_busy_s": floor_s,
                           "deploy_to_flash_busy": total / floor_s, "phases_s": phase,
+                          "smp_upload_s": smp, "smp_upload_runs_s": smp_s, "smp_wire_s": smp_wire_s,
                           "first_tick_board_s": cold[0], "first_tick_host_cold_s": cold[1],
                           "first_tick_host_warm_s": warm[1]}))
 

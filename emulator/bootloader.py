@@ -20,15 +20,17 @@ image is started with the watchdog running (2 s), so a firmware that dies before
 sets up its own is reset all the same — and a test image reverted.
 
 The service: BL_STATUS; BL_BEGIN erases the slot (its trailer, then the image's sectors,
-one per pass) and refuses the slot the board boots from while the other holds no good
-image; BL_DATA takes the stream in order (chunks that arrive ahead of a lost one wait,
+one per pass) — or, named by the file's SHA-256, goes on from what the slot kept of a cut
+transfer of that image (``emulator.updates``) — and refuses the slot the board boots from
+while the other holds no good image; BL_ERASE empties a slot; BL_DATA takes the stream in order (chunks that arrive ahead of a lost one wait,
 up to EARLY_MAX), inflates it when compressed and programs it in slices from the main
 loop, holding its answer while PROGRAM_BACKLOG bytes wait (the host's window slows
 down); BL_END waits for the last byte, reads the image back and checks it — VERIFY_FAILED
 (size, stream, header, hash) or AUTH_FAILED (signature, or a security counter lower
 than a confirmed image's unless BL_BEGIN allowed it) — and answers the stored bytes'
 SHA-256; BL_ACTIVATE checks again and writes the trailer. RESET target 0 resets once the
-response has left the UART.
+response has left the UART. SMP (mcumgr, docs/protocol.md §8) is answered on the same
+line, its image group onto the same slots and rules.
 """
 import hashlib
 import zlib

@@ -5,8 +5,8 @@ One ``Updates`` serves the bootloader's own SMP server (nothing running) and one
 the application it started (``running``: the slot it runs from). An upload goes to the
 free slot: the one not running — in the bootloader, the one the next reset would not
 boot. It never touches the running image, nor the only bootable one; and while the
-running image is on test it is refused (the other slot holds what a revert comes back
-to).
+running image is on test — or, in the bootloader, the next reset starts one on test — it
+is refused (the other slot holds what a revert comes back to).
 
 Resumption: ``upload`` writes the upload record (its file's SHA-256 and size) into the
 slot's trailer once the trailer is erased, and ``write`` sets a sector's done flag once
@@ -25,6 +25,12 @@ from protocol.commands import Status
 
 PROGRAM_SLICE = 71              # bytes programmed per pass: 71 × 14 µs, just under a 1 ms tick
 REFUSED_KIND = {C.REFUSED_KEY: "key", C.REFUSED_SIGNATURE: "signature", C.REFUSED_DOWNGRADE: "downgrade"}
+
+
+def on_test(slot):
+    """The slot's image was activated on test, started and not confirmed."""
+    t = slot.trailer()
+    return t.activated and t.tried and not t.permanent
 
 
 class Upload:
@@ -57,8 +63,9 @@ class Updates:
             else:                               # a test activation not yet tried
                 pending = slot is next_slot and trailer.activated and not trailer.tried \
                     and not trailer.permanent
+            bootable = active or boot.bootable(slot) and boot.slot_state(slot)[0] != C.SLOT_BAD
             out.append(hal.SlotImage(slot.index, image.version, image.sha256, image.size,
-                                     bootable=boot.bootable(slot) and boot.slot_state(slot)[0] != C.SLOT_BAD,
+                                     bootable=bootable,
                                      pending=pending,
                                      confirmed=trailer.activated and trailer.permanent and not trailer.bad,
                                      active=active, permanent=pending and trailer.permanent))
@@ -67,11 +74,14 @@ class Updates:
     def free_slot(self):
         boot = self.bootloader
         if self.running is not None:
-            if not self.running.trailer().permanent:
+            if on_test(self.running):
                 raise hal.Refused("pending", "the running image is on test: confirm it (or reset to "
                                             "revert) before writing over the other slot")
             return boot.slots[1 - self.running.index]
         choice = boot.choose(write=False)
+        if choice is not None and choice[1]:
+            raise hal.Refused("pending", f"slot {choice[0].name} boots next on test: the other slot is "
+                                         "what a revert comes back to")
         return boot.slots[0] if choice is None else boot.slots[1 - choice[0].index]
 
     # --- writing -------------------------------------------------------------------------
@@ -81,23 +91,27 @@ class Updates:
             raise hal.Refused("too-large", f"{size} bytes: a slot holds {slots.IMAGE_MAX}")
         slot = slot if slot is not None else self.free_slot()
         self.open = None
+        sha = sha if sha is not None and len(sha) == 32 else None   # mcumgr's shorter tags name no file
+        kept = 0
         if sha is not None and hashlib.sha256(slot.stored(size)).digest() == sha:
-            start = size                                # the slot holds it already
+            kept = size                                 # the slot holds it already
         elif sha is not None and slot.upload_record() == (sha, size) and not slot.trailer().activated:
-            start = min(slot.done_sectors() * SECTOR, size)
-            for address in range(slot.base + start, slot.base + size, SECTOR):
+            kept = min(slot.done_sectors() * SECTOR, size)
+            if kept == size:                            # all of it programmed, yet not this file: anew
+                kept = 0
+        if 0 < kept < size:
+            for address in range(slot.base + kept, slot.base + size, SECTOR):
                 if not slot.blank(address):
                     slot.erase(address)
                     yield
-        else:
-            start = 0
+        elif kept == 0:
             for address in slot.sectors(size):
                 slot.erase(address)
                 if address == slot.trailer_at and sha is not None:
                     slot.record_upload(sha, size)
                 yield
-        self.open = Upload(slot, size, sha, start)
-        return start
+        self.open = Upload(slot, size, sha, kept)
+        return kept
 
     def program(self, data):
         """Program ``data`` where the open upload stands, in one go (the caller slices),
@@ -177,6 +191,9 @@ class Updates:
         if slot is self.running or (choice is not None and choice[0] is slot
                                     and not boot.bootable(boot.slots[1 - index])):
             raise hal.Refused("in-use", f"slot {'AB'[index]} holds the running or the only bootable image")
+        if choice is not None and choice[1] and choice[0] is not slot or \
+                self.running is not None and on_test(self.running):
+            raise hal.Refused("in-use", f"slot {'AB'[index]} is what the image on test reverts to")
         self.open = None
         for address in [slot.trailer_at] + [slot.base + i for i in range(0, slots.IMAGE_MAX, SECTOR)]:
             if not slot.blank(address):

@@ -104,18 +104,18 @@ class ImageGroup:
             self._check_first(body, data)
             self.size = None
             size = body["len"]
-            start = yield from refused_steps(self.image.upload(size, body.get("sha")))
+            start = yield from refused_steps(lambda: self.image.upload(size, body.get("sha")))
             self.size = size
             if start == size:           # the slot holds this image already: checked, not sent
-                yield from refused_steps(self.image.finish())
+                yield from refused_steps(self.image.finish)
                 self.size = None
                 return {"off": size}
         if self.size is None:
             raise refusal("no-upload", "no upload is open: its first chunk (offset 0) opens it")
-        written = yield from refused_steps(self.image.write(off, data))
+        written = yield from refused_steps(lambda: self.image.write(off, data))
         if written == self.size and off + len(data) == written:
             self.size = None
-            yield from refused_steps(self.image.finish())
+            yield from refused_steps(self.image.finish)
         return {"off": written}
 
     @staticmethod
@@ -123,8 +123,8 @@ class ImageGroup:
         if body.get("image", 0) != 0:
             raise refusal("slot", "the board has one image, number 0")
         sha = body.get("sha")
-        if not isinstance(body.get("len"), int):
-            raise refusal("length", "the first chunk carries the image's length 'len'")
+        if not isinstance(body.get("len"), int) or body["len"] <= 0:
+            raise refusal("length", "the first chunk carries the image's length 'len' (> 0)")
         if len(data) < IMAGE_HEADER:
             raise refusal("header", "the first chunk holds less than an image header")
         if struct.unpack_from("<I", data)[0] != IMAGE_MAGIC:
@@ -135,7 +135,7 @@ class ImageGroup:
     def erase(self, body):
         slot = body.get("slot", 1)
         self.size = None
-        yield from refused_steps(self.image.erase(slot))
+        yield from refused_steps(lambda: self.image.erase(slot))
         return {}
 
 
@@ -147,10 +147,11 @@ def refused(call):
         raise as_smp(e) from None
 
 
-def refused_steps(steps):
-    """A hal.Image generator run to its value, a refusal answered as SMP's error."""
+def refused_steps(start):
+    """The hal.Image generator ``start()`` gives, run to its value; a refusal (from the
+    call or any step) answered as SMP's error."""
     try:
-        return (yield from steps)
+        return (yield from start())
     except Exception as e:
         raise as_smp(e) from None
 

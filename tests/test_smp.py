@@ -1,8 +1,11 @@
 """SMP with mcumgr's own client: ``smpclient`` (what smpmgr is built on) and ``smpmgr``
 as a user types it, on a pseudo-terminal against ``mrs emulator --mode app``: the OS
 group, state read, uploads at several line lengths, test boot then confirm, revert on a
-reset without confirm, erase; and every refusal the image group documents, the running
-image unchanged and the project's protocol still answering on the same port."""
+reset without confirm, erase; and the refusals of a stranger's key, a flipped bit, a
+lower security counter, an image bigger than a slot, offsets that skip or overlap, a
+line with a bad CRC and a truncated one — the running image unchanged and the project's
+protocol still answering on the same port. (The other image-group errors are checked
+without a board, tests/protocol/test_smp_server.py.)"""
 import asyncio
 import hashlib
 import subprocess
@@ -31,11 +34,14 @@ from smpclient.transport.serial.encoded import BufferParams  # noqa: E402
 pytestmark = pytest.mark.timeout(600)
 
 
+BAUD = 921600                   # the board's UART starts there (mrs emulator --baud), as smpclient's
+
+
 def run(url, steps, line_length=None):
     """``steps(client)`` (a coroutine function) on a connected smpclient."""
     async def session():
-        transport = SMPSerialTransport() if line_length is None else \
-            SMPSerialTransport(fragmentation_strategy=BufferParams(line_length=line_length, line_buffers=8))
+        transport = SMPSerialTransport(baudrate=BAUD) if line_length is None else SMPSerialTransport(
+            baudrate=BAUD, fragmentation_strategy=BufferParams(line_length=line_length, line_buffers=8))
         client = SMPClient(transport, url, timeout_s=10)
         await client.connect()
         try:
@@ -68,7 +74,7 @@ def hash_of(data):
 
 @pytest.fixture
 def board(tmp_path):
-    emulator = Emulator(tmp_path)
+    emulator = Emulator(tmp_path, "--baud", str(BAUD))
     yield emulator
     emulator.stop()
 
@@ -79,9 +85,8 @@ def test_os_group_state_read_and_unknown_groups(board, images):
         params = await client.request(MCUMgrParametersRead())
         info = await client.request(OSApplicationInfoRead(format="a"))
         slots = await states(client)
-        unknown = await client.request(ImageStatesRead(), timeout_s=5)
-        return echo, params, info, slots, unknown
-    echo, params, info, slots, _ = run(board.url, steps)
+        return echo, params, info, slots
+    echo, params, info, slots = run(board.url, steps)
     assert echo.r == "over SMP"
     assert (params.buf_size, params.buf_count) == (1024, 2)
     assert "MTB MRS" in info.output and "app" in info.output
@@ -142,7 +147,7 @@ def test_upload_test_boot_revert_then_confirm_and_erase(board, images, line_leng
 def test_smpmgr_upgrade_confirm_as_a_user_types_it(board, images, tmp_path):
     path = tmp_path / "fw.img"
     path.write_bytes(images["new"])
-    smpmgr = [sys.executable, "-m", "smpmgr", "--port", board.url, "--timeout", "10"]
+    smpmgr = [sys.executable, "-m", "smpmgr", "--port", board.url, "--baudrate", str(BAUD), "--timeout", "10"]
     p = subprocess.run([*smpmgr, "upgrade", str(path), "--confirm"], cwd=ROOT, capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 0 and "Upgrade complete" in p.stdout, p.stdout + p.stderr
@@ -195,7 +200,7 @@ def test_refusals_leave_the_running_image_and_the_project_protocol(board, images
         out["slots"] = await states(client)
         return out
     out = run(board.url, steps)
-    for name in ("foreign", "unsigned", "flipped"):     # IMG_MGMT_ERR.INVALID_TLV, the reason said
+    for name in ("foreign", "unsigned", "flipped"):     # IMG_MGMT_ERR.INVALID_TLV
         assert (out[name].err.group, out[name].err.rc) == (1, 5), (name, out[name])
     assert error(out["big"]) and out["big"].err.rc == 30
     first, skip, overlap = out["offsets"]

@@ -6,6 +6,7 @@ flash kept and finishes."""
 import hashlib
 import random
 
+from emulator.chips.sst39sf040 import SECTOR
 from protocol import mcuboot, smp
 from tests.firmware.test_logger import drain
 from tests.test_bootloader import images, new_board, running  # noqa: F401 — the images fixture
@@ -76,7 +77,7 @@ def test_power_cuts_in_smp_uploads_always_boot_and_resume(tmp_path, images):
         board = new_board(folder)
         settle(board)
         version, sha, _ = running(board)
-        assert sha == factory, trial                            # the running image, never the new
+        assert sha == factory, trial                            # the running image, slot A
         offsets = drain(upload(SmpHost(board), new))
         resumed.append(offsets[0])
         state = drain(SmpHost(board).call(smp.READ, 1, 0, {}))
@@ -84,4 +85,5 @@ def test_power_cuts_in_smp_uploads_always_boot_and_resume(tmp_path, images):
         assert slot_b and slot_b[0]["hash"] == mcuboot.parse(new).sha256 and slot_b[0].get("bootable")
         erase = drain(SmpHost(board).call(smp.WRITE, 1, 5, {"slot": 1}))
         assert erase == {}
-    assert sum(1 for r in resumed if 0 < r < len(new)) >= 6, resumed     # went on, not from 0
+    # went on from a sector the slot kept (a fresh start answers its first chunk's 700)
+    assert sum(1 for r in resumed if 0 < r < len(new) and r % SECTOR == 0) >= 6, resumed

@@ -122,9 +122,12 @@ def test_under_line_impairments_neither_is_taken_for_the_other(units, seed, impa
     always a unit that was sent as that protocol — never a frame made of SMP bytes nor
     an SMP packet made of a frame's."""
     rng = random.Random(seed)
-    stream = bytearray(b"".join(u if isinstance(u, bytes) else b"".join(smp.lines(*u)) for u in units))
+    wire = [u if isinstance(u, bytes) else b"".join(smp.lines(*u)) for u in units]
+    stream = bytearray(b"".join(wire))
+    first = len(stream)
     for _ in range(rng.randint(1, 6)):
         at = rng.randrange(len(stream))
+        first = min(first, at)
         kind = impairment if impairment != "all" else rng.choice(["drop", "corrupt", "insert"])
         if kind == "drop":
             del stream[at]
@@ -136,6 +139,13 @@ def test_under_line_impairments_neither_is_taken_for_the_other(units, seed, impa
     sent_frames = {u for u in units if isinstance(u, bytes)}
     sent_smp = {u[0] for u in units if not isinstance(u, bytes)}
     assert set(frames) <= sent_frames and set(found) <= sent_smp
+    whole, end = [], 0                      # the units wholly before the first impairment: all found
+    for u, w in zip(units, wire):
+        end += len(w)
+        if end <= first:
+            whole.append(u)
+    assert frames[:sum(isinstance(u, bytes) for u in whole)] == [u for u in whole if isinstance(u, bytes)]
+    assert found[:sum(not isinstance(u, bytes) for u in whole)] == [u[0] for u in whole if not isinstance(u, bytes)]
 
 
 def test_a_noise_byte_that_opens_a_frame_leaves_smp_deaf_for_one_frame_length_at_most():

@@ -19,7 +19,7 @@ from tools.errors import UserError
 pytestmark = pytest.mark.timeout(600)
 
 
-def test_a_cut_transfer_resumes_and_an_image_running_is_not_sent(tmp_path, images, monkeypatch):
+def test_a_cut_transfer_resumes_and_an_image_the_slot_holds_is_not_sent(tmp_path, images, monkeypatch):
     e = Emulator(tmp_path / "board", "--mode", "app")
     try:
         real = deploy_module.chunks.transfer

@@ -148,7 +148,7 @@ def erase_slot(client):
     except StatusError as e:
         raise UserError(f"the board did not erase slot {'AB'[slot]}: {Status(e.status).name}") from None
     finally:
-        if was_app or active != 0xFF:
+        if was_app:
             boot_application(client)
     return 0
 
