@@ -184,6 +184,9 @@ class _Running:
     def finish(self):
         return self._updates.finish()
 
+    def pump(self):
+        self._updates.pump()
+
     def select(self, sha256, permanent):
         if permanent and sha256 == self._slot_hash():
             self.confirm()
@@ -305,7 +308,8 @@ class Bootloader:
         revision = self.board.revision
         info = {"s": "MTB MRS", "n": f"rev{revision}", "r": f"{major}.{minor}.{patch}", "v": "boot",
                 "m": "RCM3000", "p": "Rabbit 3000", "i": f"MTB MRS rev {revision}", "o": NAME}
-        smp = SmpServer({**smp_os.handlers(info, self._smp_reset), **ImageGroup(self).handlers()})
+        smp = SmpServer({**smp_os.handlers(info, self._smp_reset), **ImageGroup(self).handlers()},
+                        background=[self.pump])
         self.port = Port(self.board.uart, {
             Cmd.INFO: self._info, Cmd.RESET: self._reset, Cmd.BL_STATUS: self._status,
             Cmd.BL_BEGIN: self._begin, Cmd.BL_DATA: self._data, Cmd.BL_END: self._end,
@@ -325,6 +329,9 @@ class Bootloader:
 
     def finish(self):
         return self.updates.finish()
+
+    def pump(self):
+        self.updates.pump()
 
     def select(self, sha256, permanent):
         return self.updates.select(sha256, permanent)

@@ -24,6 +24,8 @@ from protocol import mcuboot
 from protocol.commands import Status
 
 PROGRAM_SLICE = 71              # bytes programmed per pass: 71 × 14 µs, just under a 1 ms tick
+APP_SLICE = 48                  # … beside a running application: 0.67 ms, what its passes leave (56 makes ticks late)
+BACKLOG = 2048                  # bytes taken but not programmed before an upload's answer waits
 REFUSED_KIND = {C.REFUSED_KEY: "key", C.REFUSED_SIGNATURE: "signature", C.REFUSED_DOWNGRADE: "downgrade"}
 
 
@@ -36,12 +38,15 @@ def on_test(slot):
 class Upload:
     def __init__(self, slot, size, sha, written):
         self.slot, self.size, self.sha, self.written = slot, size, sha, written
+        self.queue = bytearray()        # taken, not yet programmed (``pump`` programs it)
+        self.taken = written            # the offset the next chunk is expected at
 
 
 class Updates:
     def __init__(self, bootloader, running=None):
         self.bootloader, self.running = bootloader, running
         self.open = None
+        self.slice = PROGRAM_SLICE if running is None else APP_SLICE
 
     # --- state ---------------------------------------------------------------------------
     def images(self):
@@ -126,25 +131,38 @@ class Updates:
 
     def write(self, offset, data):
         """hal.Image.write: returns the offset the upload stands at after it (a chunk not
-        at that offset is not written: the caller is told where to go on)."""
+        at that offset is not written: the caller is told where to go on). The chunk is
+        taken into RAM and programmed by ``pump`` while the next one is on the wire; the
+        answer waits only while more than BACKLOG bytes wait for the flash."""
         u = self.open
         if u is None:
             raise hal.Refused("no-upload", "no upload is open: its first chunk (offset 0) opens it")
-        if offset != u.written:
-            return u.written
+        if offset != u.taken:
+            return u.taken
         if offset + len(data) > u.size:
             raise hal.Refused("overrun", f"{offset + len(data)} bytes is more than the {u.size} announced")
-        for i in range(0, len(data), PROGRAM_SLICE):
-            self.program(data[i:i + PROGRAM_SLICE])
+        u.queue += data
+        u.taken += len(data)
+        while len(u.queue) > BACKLOG:
             yield
-        return u.written
+        return u.taken
+
+    def pump(self):
+        """hal.Image.pump: one slice of the taken bytes into the flash (each main-loop pass)."""
+        u = self.open
+        if u is not None and u.queue:
+            n = min(self.slice, len(u.queue))
+            self.program(bytes(u.queue[:n]))
+            del u.queue[:n]
 
     def finish(self):
         """hal.Image.finish: the stored bytes against the upload's SHA-256, then the
         bootloader's checks (signature by a trusted key, hash, security counter)."""
         u = self.open
-        if u is None or u.written != u.size:
+        if u is None or u.taken != u.size:
             raise hal.Refused("no-upload", "the upload is not complete")
+        while u.queue:
+            yield
         yield
         self.open = None
         if u.sha is not None and hashlib.sha256(u.slot.stored(u.size)).digest() != u.sha:

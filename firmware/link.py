@@ -47,7 +47,7 @@ class Link(Port):
                  "v": "app", "m": "RCM3000", "p": "Rabbit 3000", "i": f"MTB MRS rev {revision}",
                  "o": version.NAME}
         super().__init__(uart, smp=SmpServer({**smp_os.handlers(about, self._smp_reset),
-                                              **ImageGroup(image).handlers()}))
+                                              **ImageGroup(image).handlers()}, background=[image.pump]))
         self.image, self.watchdog, self.revision = image, watchdog, revision
         self.serve({Cmd.INFO: self._info, Cmd.RESET: self._reset})
         self.resetting = False

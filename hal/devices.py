@@ -172,7 +172,11 @@ class Image(Protocol):
         what the slot kept of an earlier upload of the same image)."""
 
     def write(self, offset: int, data: bytes):
-        """Program ``data`` at ``offset`` of the open upload (a generator)."""
+        """Take ``data`` at ``offset`` of the open upload (a generator: it waits while the
+        flash is behind); returns the offset the next chunk goes at."""
+
+    def pump(self) -> None:
+        """Program a slice of what the upload took (once a main-loop pass)."""
 
     def finish(self):
         """Check the uploaded image (a generator); returns its SlotImage."""
@@ -208,6 +212,9 @@ class Direct:
         raise Refused("no-bootloader", "this board has no bootloader: no slots to update")
 
     upload = write = finish = select = erase = _none
+
+    def pump(self):
+        pass
 
 
 class Board(Protocol):

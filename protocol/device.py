@@ -223,8 +223,10 @@ class Port:
                 if lines:
                     out += self.smp.receive(lines)
             out += responder.receive(data, now_ms)
-        if self.smp is not None and self.smp.running is not None and len(out) < self.QUEUE_LIMIT:
-            out += self.smp.work()
+        if self.smp is not None:
+            self.smp.background()
+            if self.smp.running is not None and len(out) < self.QUEUE_LIMIT:
+                out += self.smp.work()
         # ``busy`` and ``away`` written out: a main-loop pass runs this every tick, and a
         # property costs a call
         if responder.running is not None and len(out) < self.QUEUE_LIMIT:

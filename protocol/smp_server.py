@@ -16,6 +16,9 @@ answers MGMT_ERR.ENOTSUP; a body that is not a CBOR map, or a header whose lengt
 disagrees, is dropped and counted; a handler that fails answers MGMT_ERR.EUNKNOWN and
 is kept in ``internal_errors`` — a board answers, it does not crash.
 
+``background`` runs once a main-loop pass, whatever arrives: an upload's chunk is
+answered once taken, and programmed there while the next is on the wire.
+
 Requests run one at a time in the order they came; while one runs, BUFFERS - 1 more
 wait in their buffers and later ones are dropped (``overflow``): mcumgr's clients send
 one request and wait for its answer.
@@ -39,8 +42,9 @@ class SmpError(Exception):
 
 
 class SmpServer:
-    def __init__(self, handlers=None, line=smp.LINE):
+    def __init__(self, handlers=None, line=smp.LINE, background=()):
         self.handlers = dict(handlers or {})
+        self.background_work = list(background)     # called every pass: an upload's flash writes
         self.line = line
         self.packets = smp.Packets(BUFFER)
         self.waiting = deque()
@@ -74,6 +78,11 @@ class SmpServer:
     @property
     def busy(self):
         return self.running is not None
+
+    def background(self):
+        """The work of a main-loop pass that answers no request (an upload's flash writes)."""
+        for work in self.background_work:
+            work()
 
     def work(self):
         """One slice of the request in progress; the response bytes it completed."""

@@ -1,15 +1,16 @@
-"""Power cuts at random instants of SMP uploads to the running application, in process
-over the board's UART model (the fault campaign's way: the board object dropped, a new
-one powered up on the same folder): the board always boots a signed image, the running
-one; and the upload of the same image, started again, goes on from what the slot's
-flash kept and finishes."""
+"""SMP uploads to the running application in process, over the board's UART model: the
+control law keeps its ticks while the flash is written (late only in the sector erases,
+which hold the CPU), at the line's full 921600 baud; and power cuts at random instants
+of uploads (the fault campaign's way: the board object dropped, a new one powered up on
+the same folder) always leave the running image booting, and the upload of the same
+image, started again, goes on from what the slot's flash kept and finishes."""
 import hashlib
 import random
 
 from emulator.chips.sst39sf040 import SECTOR
 from protocol import mcuboot, smp
 from tests.firmware.test_logger import drain
-from tests.test_bootloader import images, new_board, running  # noqa: F401 — the images fixture
+from tests.test_bootloader import DEV_PUBLIC, images, new_board, running  # noqa: F401 — the images fixture
 
 LINE = 128
 CHUNK = 700
@@ -56,6 +57,24 @@ def upload(host, data):
 def settle(board, frames=400):
     for _ in range(frames):
         board.frame()
+
+
+def test_an_upload_at_full_speed_leaves_the_ticks_on_time_but_for_the_erases(tmp_path, images):
+    from emulator import bootloader
+    from emulator.board import EmulatedBoard
+    from emulator.chips.sst39sf040 import SECTOR_ERASE_S
+    board = EmulatedBoard(tmp_path)
+    board.uart_baud = 921600
+    bootloader.factory_program(board, images["factory"])
+    board.boot(bootloader.rom([DEV_PUBLIC]))
+    settle(board)
+    app, started = board.main_loop.__self__, board.now()
+    offsets = drain(upload(SmpHost(board), images["new"]))
+    sectors = -(-len(images["new"]) // SECTOR) + 1                 # the image's and the trailer's
+    assert offsets[-1] == len(images["new"]) and board.watchdog_resets == 0
+    assert app.overruns <= sectors * round(SECTOR_ERASE_S * 1000), app.overruns
+    from emulator.updates import APP_SLICE                     # a slice a 1 ms pass, the erases, the wire
+    assert board.now() - started < len(images["new"]) / APP_SLICE * 1e-3 + sectors * SECTOR_ERASE_S + 1.0
 
 
 def test_power_cuts_in_smp_uploads_always_boot_and_resume(tmp_path, images):
