@@ -6,7 +6,8 @@ a pseudo-terminal:
 1. the image: its size, the zlib stream's size and the compression ratio;
 2. seconds for a deploy at 921600 baud (``tools.deploy.deploy`` from connecting to the
    confirmed image: reset into the bootloader, erase, transfer, verify, activate, boot,
-   INFO, CONFIRM), the median of N alternating between two images, against the wire
+   INFO, CONFIRM), the median of N images of other versions (the slot never holds the one
+   sent, so none is skipped or resumed), against the wire
    time of the compressed image (its bytes at 10 bits each) and against the program
    flash's own busy time for it (SST39SF040: the sectors' erase and the bytes' program,
    which the board cannot go below), with each phase's median;
@@ -79,11 +80,11 @@ def deploys(rounds, images):
         totals, phases = [], []
         try:
             for i in range(rounds):
-                data = images[i % 2]
+                data = images[i]
                 with Client(url, timeout_s=0.25, retries=50) as client, timed_phases() as spent:
                     t0 = time.perf_counter()
                     with contextlib.redirect_stdout(io.StringIO()):
-                        deploy.deploy(client, data, mcuboot.parse(data), f"image-{i % 2}", baud=BAUD)
+                        deploy.deploy(client, data, mcuboot.parse(data), f"image-{i}", baud=BAUD)
                     totals.append(time.perf_counter() - t0)
                 phases.append(spent)
         finally:
@@ -100,7 +101,7 @@ def emulator(folder, *args):
 
 
 def smp_uploads(rounds, images):
-    """(seconds of each smpclient upload, alternating the two images into the free slot;
+    """(seconds of each smpclient upload, an image of another version each into the free slot;
     the bytes its lines took on the wire, counted as they were written)."""
     import asyncio
 
@@ -129,7 +130,7 @@ def smp_uploads(rounds, images):
     with tempfile.TemporaryDirectory() as folder:
         proc, url = emulator(folder, "--baud", str(BAUD))
         try:
-            return [asyncio.run(upload(url, images[i % 2])) for i in range(rounds)], written
+            return [asyncio.run(upload(url, images[i])) for i in range(rounds)], written
         finally:
             proc.terminate()
             proc.wait(timeout=20)
@@ -149,11 +150,11 @@ def first_tick(data, keys):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=6, help="deploys, alternating two images")
+    ap.add_argument("--rounds", type=int, default=6, help="deploys and SMP uploads, an image each")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     key = imgtool_keys.load(str(image.DEV_KEY))
-    images = [image.build(key, "0.9.0"), image.build(key, "0.9.1")]
+    images = [image.build(key, f"0.9.{i}") for i in range(args.rounds)]
     size, stream = len(images[0]), len(zlib.compress(images[0], 9))
     wire_s = stream * 10 / BAUD
     sectors = len(slots.Slot(None, 0, None).sectors(size))

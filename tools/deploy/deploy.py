@@ -364,7 +364,7 @@ def said(d: Deployed, name, image):
     head = f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
     if d.start == d.size:
         return head + f"The slot held this image already: nothing sent, verified; deploy {d.total_s:.2f} s"
-    kept = f"resumed at {d.start} of {d.size} bytes (the slot kept the rest of a cut transfer): " \
+    kept = f"resumed at {d.start} of {d.size} bytes (the slot kept them from a cut transfer): " \
         if d.start else ""
     rate = f"{d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective" if d.write_s > d.erase_s else "-"
     return (head + kept + f"{d.size - d.start} bytes ({d.sent} compressed, {(d.size - d.start) / d.sent:.2f}:1) "
@@ -386,7 +386,7 @@ def write(client, slot, data, *, baud, permanent, allow_downgrade, progress, rep
         erased = time.monotonic() - sent_at
         stream = zlib.compress(data[start:], 9) if start < len(data) else b""
         if start and not report:
-            print(f"Resuming at {start} of {len(data)} bytes: the slot kept the rest of a cut transfer."
+            print(f"Resuming at {start} of {len(data)} bytes: the slot kept them from a cut transfer."
                   if start < len(data) else f"Slot {'AB'[slot]} holds this image already: nothing to send.")
         transfer(client, stream, progress, report)
         stored = C.BL_ENDED.unpack(client.call(Cmd.BL_END))["sha256"]
