@@ -104,8 +104,9 @@ def factory_program(board, image):
 
 
 class _Transfer:
-    def __init__(self, slot, size, compressed, allow_downgrade, start):
+    def __init__(self, slot, size, compressed, allow_downgrade, start, upload):
         self.slot, self.size, self.allow_downgrade = slot, size, allow_downgrade
+        self.upload = upload            # the update service's upload it programs (an SMP one ends it)
         self.inflater = zlib.decompressobj() if compressed else None
         self.next_offset = 0            # stream bytes taken so far
         self.early = {}                 # offset → chunk that arrived ahead
@@ -149,13 +150,14 @@ class _Transfer:
         return None
 
 
-class _Running:
-    """``hal.Image`` of the image the bootloader started."""
+class _Running(Updates):
+    """``hal.Image`` of the image the bootloader started: its update services are the
+    bootloader's (``Updates``), for the slot it runs from."""
 
     def __init__(self, board, slot, testing, bootloader):
+        super().__init__(bootloader, running=slot)
         self._board, self._slot, self._testing = board, slot, testing
         self._bootloader = bootloader
-        self._updates = Updates(bootloader, running=slot)
 
     def running(self):
         return self._slot.index, self._bootloader.slot_entries()
@@ -164,39 +166,12 @@ class _Running:
         return self._testing
 
     def confirm(self):
-        if self._testing:
-            self._slot.mark(slots.PERMANENT)
-            self._testing = False
+        super().confirm()
+        self._testing = False
 
     def next_boot(self, target):
         self._board.boot_target = STAY if target == C.RESET_BOOTLOADER else 0
         return True
-
-    def images(self):
-        return self._updates.images()
-
-    def upload(self, size, sha):
-        return self._updates.upload(size, sha)
-
-    def write(self, offset, data):
-        return self._updates.write(offset, data)
-
-    def finish(self):
-        return self._updates.finish()
-
-    def pump(self):
-        self._updates.pump()
-
-    def select(self, sha256, permanent):
-        if permanent and sha256 == self._slot_hash():
-            self.confirm()
-        return self._updates.select(sha256, permanent)
-
-    def erase(self, slot):
-        return self._updates.erase(slot)
-
-    def _slot_hash(self):
-        return next((i.hash for i in self.images() if i.active), None)
 
 
 class Bootloader:
@@ -308,40 +283,13 @@ class Bootloader:
         revision = self.board.revision
         info = {"s": "MTB MRS", "n": f"rev{revision}", "r": f"{major}.{minor}.{patch}", "v": "boot",
                 "m": "RCM3000", "p": "Rabbit 3000", "i": f"MTB MRS rev {revision}", "o": NAME}
-        smp = SmpServer({**smp_os.handlers(info, self._smp_reset), **ImageGroup(self).handlers()},
-                        background=[self.pump])
+        smp = SmpServer({**smp_os.handlers(info, self._smp_reset), **ImageGroup(self.updates).handlers()},
+                        background=[self.updates.pump])
         self.port = Port(self.board.uart, {
             Cmd.INFO: self._info, Cmd.RESET: self._reset, Cmd.BL_STATUS: self._status,
             Cmd.BL_BEGIN: self._begin, Cmd.BL_DATA: self._data, Cmd.BL_END: self._end,
             Cmd.BL_ACTIVATE: self._activate, Cmd.BL_ERASE: self._erase_slot}, smp=smp)
         return self.main_loop
-
-    # hal.Image's update services, for the bootloader's own SMP server (nothing runs)
-    def images(self):
-        return self.updates.images()
-
-    def upload(self, size, sha):
-        self.transfer = None
-        return self.updates.upload(size, sha)
-
-    def write(self, offset, data):
-        return self.updates.write(offset, data)
-
-    def finish(self):
-        return self.updates.finish()
-
-    def pump(self):
-        self.updates.pump()
-
-    def select(self, sha256, permanent):
-        return self.updates.select(sha256, permanent)
-
-    def erase(self, slot):
-        self.transfer = None
-        return self.updates.erase(slot)
-
-    def confirm(self):
-        raise hal.Refused("no-image", "nothing runs in the bootloader to confirm: name the image's hash")
 
     def _smp_reset(self, boot_mode):
         self.board.boot_target = STAY if boot_mode == 1 else 0
@@ -352,6 +300,8 @@ class Bootloader:
         board = self.board
         self.port.poll(int(board.now() * 1000))
         t = self.transfer
+        if t is not None and self.updates.open is not t.upload:
+            t = self.transfer = None        # an SMP upload or erase took the slots over
         if t is not None and t.queue:
             n = min(PROGRAM_SLICE, len(t.queue))
             self.updates.program(bytes(t.queue[:n]))
@@ -431,7 +381,7 @@ class Bootloader:
 
     def _opened(self, slot, size, sha, compressed, allow):
         start = yield from self.updates.upload(size, sha, slot)
-        self.transfer = _Transfer(slot, size, compressed, allow, start)
+        self.transfer = _Transfer(slot, size, compressed, allow, start, self.updates.open)
         return Status.OK, C.BL_BEGUN.pack(start=start) if sha is not None else b""
 
     def _erase_slot(self, payload):

@@ -44,7 +44,7 @@ class Upload:
 
 class Updates:
     def __init__(self, bootloader, running=None):
-        self.bootloader, self.running = bootloader, running
+        self.bootloader, self.running_slot = bootloader, running
         self.open = None
         self.slice = PROGRAM_SLICE if running is None else APP_SLICE
 
@@ -62,8 +62,8 @@ class Updates:
             except mcuboot.ImageError:
                 continue
             trailer = slot.trailer()
-            active = slot is self.running
-            if self.running is not None:        # the next reset starts another image
+            active = slot is self.running_slot
+            if self.running_slot is not None:        # the next reset starts another image
                 pending = slot is next_slot and not active
             else:                               # a test activation not yet tried
                 pending = slot is next_slot and trailer.activated and not trailer.tried \
@@ -78,11 +78,11 @@ class Updates:
 
     def free_slot(self):
         boot = self.bootloader
-        if self.running is not None:
-            if on_test(self.running):
+        if self.running_slot is not None:
+            if on_test(self.running_slot):
                 raise hal.Refused("pending", "the running image is on test: confirm it (or reset to "
                                             "revert) before writing over the other slot")
-            return boot.slots[1 - self.running.index]
+            return boot.slots[1 - self.running_slot.index]
         choice = boot.choose(write=False)
         if choice is not None and choice[1]:
             raise hal.Refused("pending", f"slot {choice[0].name} boots next on test: the other slot is "
@@ -190,15 +190,21 @@ class Updates:
         if not found:
             raise hal.Refused("no-image", "no slot holds an image of that hash")
         slot = boot.slots[found[0].slot]
-        if slot is self.running:
+        if slot is self.running_slot:
             if not permanent:
                 raise hal.Refused("active", "that image runs already: it can be confirmed, not tested")
-            if not slot.trailer().permanent:
-                slot.mark(slots.PERMANENT)
+            self.confirm()
             return self.images()
         self.checked(slot)
         boot.activate(slot, permanent)
         return self.images()
+
+    def confirm(self):
+        """hal.Image.confirm: the running image marked good."""
+        if self.running_slot is None:
+            raise hal.Refused("no-image", "nothing runs in the bootloader to confirm: name the image's hash")
+        if not self.running_slot.trailer().permanent:
+            self.running_slot.mark(slots.PERMANENT)
 
     def erase(self, index):
         boot = self.bootloader
@@ -206,11 +212,11 @@ class Updates:
             raise hal.Refused("slot", f"slot {index}: the board has slots 0 and 1")
         slot = boot.slots[index]
         choice = boot.choose(write=False)
-        if slot is self.running or (choice is not None and choice[0] is slot
+        if slot is self.running_slot or (choice is not None and choice[0] is slot
                                     and not boot.bootable(boot.slots[1 - index])):
             raise hal.Refused("in-use", f"slot {'AB'[index]} holds the running or the only bootable image")
         if choice is not None and choice[1] and choice[0] is not slot or \
-                self.running is not None and on_test(self.running):
+                self.running_slot is not None and on_test(self.running_slot):
             raise hal.Refused("in-use", f"slot {'AB'[index]} is what the image on test reverts to")
         self.open = None
         for address in [slot.trailer_at] + [slot.base + i for i in range(0, slots.IMAGE_MAX, SECTOR)]:
