@@ -3,9 +3,9 @@ read and write, upload with resumption, erase — onto ``hal.Image``'s update se
 an SMP upload is held to the bootloader's rules as a BL_* deploy is.
 
 Slots are the board's own: 0 is A, 1 is B (mcumgr's "slot" field); the board has one
-image (mcumgr's "image" 0). A refusal (``hal.Refused``) answers the image group's error (IMG_MGMT_ERR, which SMP v1
-gets translated as Zephyr's img_mgmt_translate_error_code does, with the reason in
-``rsn``). mcumgr's img_mgmt checks no signature (MCUboot does, at boot): the board checks
+image (mcumgr's "image" 0). A refusal (``hal.Refused``) answers the image group's error
+(IMG_MGMT_ERR, which SMP v1 gets translated as Zephyr's img_mgmt_translate_error_code
+does, with the reason in ``rsn``). mcumgr's img_mgmt checks no signature (MCUboot does, at boot): the board checks
 it at the upload's end and answers a signature that fails — no key it trusts, or one
 that does not verify — as an invalid TLV, as it does a hash TLV that does not match:
 
@@ -15,10 +15,12 @@ that does not verify — as an invalid TLV, as it does a hash TLV that does not 
     hash        INVALID_HASH (24): the stored bytes against the upload's "sha"
     key, signature, corrupt   INVALID_TLV (5)
     downgrade   CURRENT_VERSION_IS_NEWER (27): below the confirmed image's security counter
-    pending     IMAGE_ALREADY_PENDING (28): the running image is on test
+    pending     IMAGE_ALREADY_PENDING (28): the running image is on test, or the next
+                reset starts one on test (the other slot is what it reverts to)
     no-image    HASH_NOT_FOUND (8)                  active      IMAGE_SETTING_TEST_TO_ACTIVE_DENIED (33)
     slot        INVALID_SLOT (14)
-    in-use      MGMT_ERR.EBADSTATE (6): an erase of the running or only bootable image
+    in-use      MGMT_ERR.EBADSTATE (6): an erase of the running or only bootable image,
+                or of what an image on test reverts to
     no-bootloader   MGMT_ERR.ENOTSUP (8)
 
 A chunk at another offset than the one the board stands at is not written, and is

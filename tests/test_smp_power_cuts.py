@@ -106,3 +106,24 @@ def test_power_cuts_in_smp_uploads_always_boot_and_resume(tmp_path, images):
         assert erase == {}
     # went on from a sector the slot kept (a fresh start answers its first chunk's 700)
     assert sum(1 for r in resumed if 0 < r < len(new) and r % SECTOR == 0) >= 6, resumed
+
+
+def test_a_board_with_no_image_takes_one_over_smp_in_its_bootloader(tmp_path, images):
+    """MCUboot's serial recovery: an empty board stays in its bootloader, which answers
+    SMP too — upload, confirm by hash, reset — and then boots the image."""
+    board = new_board(tmp_path)                                 # nothing in either slot
+    settle(board)
+    host = SmpHost(board)
+    info = drain(host.call(smp.READ, 0, 7, {"format": "v"}))
+    assert info == {"output": "boot"}
+    assert drain(host.call(smp.READ, 1, 0, {})) == {"images": [], "splitStatus": 0}
+    assert drain(host.call(smp.WRITE, 1, 0, {"confirm": True}))["err"] == {"group": 1, "rc": 8}
+    offsets = drain(upload(host, images["new"]))
+    assert offsets[-1] == len(images["new"])
+    sha = mcuboot.parse(images["new"]).sha256
+    (slot,) = drain(host.call(smp.WRITE, 1, 0, {"hash": sha, "confirm": True}))["images"]
+    assert slot["slot"] == 0 and slot["bootable"] and slot["confirmed"]
+    assert drain(host.call(smp.WRITE, 0, 5, {})) == {}
+    settle(board, 600)
+    version, running_sha, _ = running(board)
+    assert running_sha == sha and version == (0, 9, 0)
