@@ -78,3 +78,9 @@ def test_no_reset_erase_slot_status_and_json(tmp_path, images):
         assert [line.split()[0] for line in p.stdout.splitlines()[1:]] == ["B"], p.stdout
     finally:
         e.stop()
+
+
+def test_a_wrong_port_is_one_line_for_every_new_option(tmp_path):
+    for args in (["--status"], ["--erase-slot"], [str(tmp_path / "fw.img"), "--json"]):
+        p = mrs("deploy", "--port", str(tmp_path / "no-such-port"), *args)
+        assert p.returncode == 2 and len(p.stderr.splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr

@@ -124,6 +124,8 @@ def smp_status(args):
                                    timeout_s=min(args.timeout or 1.0, 2.0))
     except smp_client.NoAnswer:
         return False
+    except LinkError as e:
+        raise UserError(str(e)) from None
     print(f"{'slot':<5} {'version':<9} {'flags':<40} hash")
     for entry in found.get("images", []):
         flags = " ".join(f for f in ("bootable", "pending", "confirmed", "active", "permanent") if entry.get(f))
