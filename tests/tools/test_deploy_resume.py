@@ -84,3 +84,17 @@ def test_a_wrong_port_is_one_line_for_every_new_option(tmp_path):
     for args in (["--status"], ["--erase-slot"], [str(tmp_path / "fw.img"), "--json"]):
         p = mrs("deploy", "--port", str(tmp_path / "no-such-port"), *args)
         assert p.returncode == 2 and len(p.stderr.splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
+
+
+def test_status_reads_alike_from_bl_status_when_smp_is_not_heard(tmp_path):
+    """A board whose UART runs at another rate than SMP is asked at: BL_STATUS (the link
+    searches the rates) gives the same rows as the SMP state read."""
+    e = Emulator(tmp_path / "board", "--mode", "app")
+    fast = Emulator(tmp_path / "fast", "--mode", "app", "--baud", "921600")
+    try:
+        rows = [mrs("deploy", "--port", board.url, "--status").stdout.splitlines() for board in (e, fast)]
+    finally:
+        e.stop()
+        fast.stop()
+    assert rows[0] == rows[1] and len(rows[0]) == 2, rows
+    assert rows[0][1].split()[:5] == ["A", "0.7.0", "bootable", "confirmed", "active"]

@@ -60,7 +60,6 @@ BOOT_WAIT_S = 10.0              # a board's reset and boot, at most
 MIN_CHUNK = 32                  # the smallest BL_DATA a bad line is tried with
 POLL_S = 0.02                   # INFO's patience while the board resets
 RESET_SETTLE_S = 0.6            # a RESET whose answer was lost: the app resets within 0.25 s
-STATES = ("empty", "valid", "test", "confirmed", "bad")
 
 
 def register(sub):
@@ -126,13 +125,36 @@ def smp_status(args):
         return False
     except LinkError as e:
         raise UserError(str(e)) from None
-    print(f"{'slot':<5} {'version':<9} {'flags':<40} hash")
-    for entry in found.get("images", []):
-        flags = " ".join(f for f in ("bootable", "pending", "confirmed", "active", "permanent") if entry.get(f))
-        print(f"{'AB'[entry['slot']]:<5} {entry['version']:<9} {flags:<40} {entry['hash'].hex()}")
-    if not found.get("images"):
-        print("no image in either slot")
+    print_slots(found.get("images", []))
     return True
+
+
+FLAGS = ("bootable", "pending", "confirmed", "active", "permanent")
+
+
+def print_slots(images):
+    """Slots as ``smpmgr image state-read`` reports them (its fields, a row a slot)."""
+    print(f"{'slot':<5} {'version':<9} {'flags':<40} hash")
+    for entry in images:
+        flags = " ".join(f for f in FLAGS if entry.get(f))
+        print(f"{'AB'[entry['slot']]:<5} {entry['version']:<9} {flags:<40} {entry['hash'].hex()}")
+    if not images:
+        print("no image in either slot")
+
+
+def as_smp_state(active, entries, running):
+    """BL_STATUS's slots in the SMP state read's terms: ``running`` when ``active`` is the
+    slot the application runs (else the one the next reset boots)."""
+    out = []
+    for i, e in enumerate(entries):
+        if e["state"] == C.SLOT_EMPTY or not e["size"]:
+            continue
+        state = e["state"]
+        out.append({"slot": i, "version": f"{e['major']}.{e['minor']}.{e['patch']}", "hash": e["sha256"],
+                    "bootable": state in (C.SLOT_VALID, C.SLOT_TEST, C.SLOT_CONFIRMED) or running and i == active,
+                    "confirmed": state == C.SLOT_CONFIRMED, "active": running and i == active,
+                    "pending": not running and i == active and state == C.SLOT_TEST})
+    return out
 
 
 def erase_slot(client):
@@ -248,17 +270,10 @@ def status(client):
     if reported is None:                # the bootloader's own view (and back)
         was_app = into_bootloader(client)
         active, entries = slots(client)
-        where = "boots next"
     else:
         was_app = False
         active, entries = reported
-        where = "runs"
-    print(f"{'slot':<5} {'state':<10} {'version':<9} {'size':>8}  sha256        (* {where})")
-    for i, e in enumerate(entries):
-        mark = "*" if i == active else " "
-        version = f"{e['major']}.{e['minor']}.{e['patch']}" if e["state"] != C.SLOT_EMPTY else "-"
-        print(f"{mark}{'AB'[i]:<4} {STATES[e['state']]:<10} {version:<9} {e['size']:>8}  "
-              f"{e['sha256'].hex()[:16] if e['size'] else '-'}")
+    print_slots(as_smp_state(active, entries, running=reported is not None))
     if active == 0xFF:
         print("no bootable image: the board stays in its bootloader")
     elif was_app:
