@@ -377,12 +377,16 @@ class Bootloader:
         allow = bool(flags and flags[0] & C.BEGIN_ALLOW_DOWNGRADE)
         self.transfer = None
         self.downgrade_allowed = None
+        held = self.updates.holder(sha, size) if sha is not None else None
+        if held is not None and held != index:      # the other slot has this very file: not opened
+            return Status.OK, C.BL_BEGUN.pack(start=0, held=held)
         return self._opened(slot, size, sha, compression == C.COMPRESSION_ZLIB, allow)
 
     def _opened(self, slot, size, sha, compressed, allow):
         start = yield from self.updates.upload(size, sha, slot)
         self.transfer = _Transfer(slot, size, compressed, allow, start, self.updates.open)
-        return Status.OK, C.BL_BEGUN.pack(start=start) if sha is not None else b""
+        held = slot.index if start == size else C.HELD_NONE
+        return Status.OK, C.BL_BEGUN.pack(start=start, held=held) if sha is not None else b""
 
     def _erase_slot(self, payload):
         index = C.BL_ERASE.unpack(payload)["slot"]

@@ -89,6 +89,11 @@ class Updates:
                                          "what a revert comes back to")
         return boot.slots[0] if choice is None else boot.slots[1 - choice[0].index]
 
+    def holder(self, sha, size):
+        """The slot whose first ``size`` bytes are the file of SHA-256 ``sha``, or None."""
+        return next((s.index for s in self.bootloader.slots
+                     if hashlib.sha256(s.stored(size)).digest() == sha), None)
+
     # --- writing -------------------------------------------------------------------------
     def upload(self, size, sha, slot=None):
         """hal.Image.upload (``slot``: the bootloader's BL_BEGIN names its own)."""

@@ -209,8 +209,10 @@ BL_SLOT = Layout(("state", "B"), ("major", "B"), ("minor", "B"), ("patch", "H"),
 BL_STATUS = Layout(("active", "B"), tail="slots")          # then 2 × BL_SLOT
 BL_BEGIN = Layout(("slot", "B"), ("size", "I"), ("compression", "B"), tail="flags")
 # BL_BEGIN's tail: nothing, a flags byte, or a flags byte and the file's SHA-256 — then the
-# board keeps what a cut transfer of that image left and answers where the stream starts
-BL_BEGUN = Layout(("start", "I"))
+# board keeps what a cut transfer of that image left and answers where the stream starts,
+# and which slot holds that very file whole already (0xFF: none)
+BL_BEGUN = Layout(("start", "I"), ("held", "B"))
+HELD_NONE = 0xFF
 BL_ERASE = Layout(("slot", "B"))
 BL_DATA = Layout(("offset", "I"), tail="data")
 BL_ENDED = Layout(("sha256", "32s"))

@@ -122,8 +122,8 @@ class ImageGroup:
 
     @staticmethod
     def _check_first(body, data):
-        if body.get("image", 0) != 0:
-            raise refusal("slot", "the board has one image, number 0")
+        if body.get("image", 0) not in (0, 1):      # smpmgr's --slot 1: the free slot too
+            raise refusal("slot", "the board has one image: 'image' 0 (or 1, the free slot)")
         sha = body.get("sha")
         if not isinstance(body.get("len"), int) or body["len"] <= 0:
             raise refusal("length", "the first chunk carries the image's length 'len' (> 0)")

@@ -159,6 +159,15 @@ def test_smpmgr_upgrade_confirm_as_a_user_types_it(board, images, tmp_path):
     assert slots[1].active and slots[1].confirmed and slots[1].hash == hash_of(images["new"])
     p = subprocess.run([*smpmgr, "image", "state-read"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and "0.9.0" in p.stdout, p.stdout + p.stderr
+    # a test upgrade: --slot 1 marks it for test, the reset boots it, unconfirmed until the
+    # firmware's health check (5 s) confirms it
+    path.write_bytes(images["next"])
+    p = subprocess.run([*smpmgr, "upgrade", str(path), "--slot", "1"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0 and "Upgrade complete" in p.stdout, p.stdout + p.stderr
+    slots = run(board.url, steps)
+    assert slots[0].active and not slots[0].confirmed and slots[0].hash == hash_of(images["next"])
+    assert slots[1].confirmed and slots[1].pending                 # what a revert comes back to
 
 
 def refused_upload(client, data, **first):

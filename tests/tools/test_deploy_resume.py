@@ -39,6 +39,10 @@ def test_a_cut_transfer_resumes_and_an_image_the_slot_holds_is_not_sent(tmp_path
         size = images["new"].stat().st_size
         assert 0 < done.start < size and done.sent < 0.75 * whole, (done, whole)
         assert running(e.url) == (0, 9, 0)
+        same = deploy_module.deploy_file(e.url, images["new"])     # the file it runs: slot A kept
+        assert same.sent == 0 and same.slot == 1 and "nothing written" in same.how, same
+        p = mrs("deploy", "--port", e.url, "--status")
+        assert [line.split()[1] for line in p.stdout.splitlines()[1:]] == ["0.7.0", "0.9.0"], p.stdout
 
         def cut_after(payload):                     # BL_END answered, then the cable is pulled
             raise LinkError("the cable came out")

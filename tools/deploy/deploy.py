@@ -305,6 +305,14 @@ def refusal(e, image):
     return REFUSED[e.status]
 
 
+class HeldAlready(Exception):
+    """The other slot — the one the board boots — holds this very file already."""
+
+    def __init__(self, slot):
+        super().__init__(slot)
+        self.slot = slot
+
+
 @dataclass
 class Deployed:
     """An image written, verified, booted and (unless on test or permanent) confirmed."""
@@ -343,6 +351,12 @@ def deploy(client, data: bytes, image, name: str, *, test: bool = False, permane
         erased, sent, start, stream = write(client, slot, data, baud=baud, permanent=permanent,
                                             allow_downgrade=allow_downgrade, progress=progress,
                                             report=report)
+    except HeldAlready as held:
+        if reset:
+            boot_application(client)
+        how = (f"the board holds this very file in slot {'AB'[held.slot]} already, the one it boots: "
+               f"nothing written (slot {'AB'[1 - held.slot]} keeps its image)")
+        return Deployed(held.slot, how, len(data), len(data), 0, 0.0, 0.0, time.monotonic() - started, baud)
     except BaseException as e:
         try:
             boot_application(client)        # whatever went wrong, the old image runs again
@@ -380,7 +394,8 @@ def said(d: Deployed, name, image):
     """The command's line for a deploy."""
     head = f"{name}: {image.version_text} in slot {'AB'[d.slot]}, {d.how}. "
     if d.start == d.size:
-        return head + f"The slot held this image already: nothing sent, verified; deploy {d.total_s:.2f} s"
+        held = "" if d.how.startswith("the board holds") else "The slot held this image already: nothing sent, verified; "
+        return head + f"{held}deploy {d.total_s:.2f} s"
     kept = f"resumed at {d.start} of {d.size} bytes (the slot kept them from a cut transfer): " \
         if d.start else ""
     rate = f"{d.sent / (d.write_s - d.erase_s) / 1024:.1f} KB/s effective" if d.write_s > d.erase_s else "-"
@@ -399,7 +414,10 @@ def write(client, slot, data, *, baud, permanent, allow_downgrade, progress, rep
         sent_at = time.monotonic()
         begun = client.call(Cmd.BL_BEGIN, C.BL_BEGIN.pack(slot=slot, size=len(data),
                                                           compression=C.COMPRESSION_ZLIB, flags=flags))
-        start = C.BL_BEGUN.unpack(begun)["start"] if begun else 0
+        answer = C.BL_BEGUN.unpack(begun) if begun else {"start": 0, "held": C.HELD_NONE}
+        if answer["held"] not in (C.HELD_NONE, slot):
+            raise HeldAlready(answer["held"])
+        start = answer["start"]
         erased = time.monotonic() - sent_at
         stream = zlib.compress(data[start:], 9) if start < len(data) else b""
         if start and not report:
