@@ -10,8 +10,10 @@ BL_STATUS picks the slot the board does not boot from; the link switches to ``--
 (default 921600); BL_BEGIN names the image by its SHA-256, and the board answers where
 the stream starts: 0 after erasing the slot, further on when the slot kept part of the
 same image from a transfer that was cut (the sectors it verified), the whole size when
-it holds the image already (nothing is sent: "Slot B holds this image already"); BL_DATA carries the image zlib-compressed,
-8 requests in flight, with a progress bar; BL_END's SHA-256 of what the board stored
+it holds the image already (nothing is sent: "Slot B holds this image already") — and
+when the other slot, the one it boots, holds this very file, nothing is written at all
+(the slot keeps the image a revert would come back to); BL_DATA carries the image
+zlib-compressed, 8 requests in flight, with a progress bar; BL_END's SHA-256 of what the board stored
 must be the file's ("Hash of data verified"); BL_ACTIVATE; the link comes back to
 115200 and RESET boots the new image; the tool waits for the application, checks that
 INFO reports the image's version, and confirms it with CONFIRM — unless ``--test``
