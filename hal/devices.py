@@ -144,8 +144,9 @@ class Image(Protocol):
     ``machine.reset``/``machine.bootloader``).
 
     An update goes to the slot not running: ``upload`` opens it (or resumes the upload of
-    the same image the slot holds part of), ``write`` programs it in order, ``finish``
-    checks it by the bootloader's rules, ``select`` activates an image. The ones that
+    the same image the slot holds part of), ``write`` takes it in order and ``pump``
+    programs it, ``finish`` checks it by the bootloader's rules, ``select`` activates an
+    image. The ones that
     take flash time are generators (a slice of work each pass of the main loop) that
     return their result; a broken rule raises ``Refused``."""
 
