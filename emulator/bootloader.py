@@ -22,10 +22,11 @@ sets up its own is reset all the same — and a test image reverted.
 The service: BL_STATUS; BL_BEGIN erases the slot (its trailer, then the image's sectors,
 one per pass) — or, named by the file's SHA-256, goes on from what the slot kept of a cut
 transfer of that image (``emulator.updates``) — and refuses the slot the board boots from
-while the other holds no good image; BL_ERASE empties a slot; BL_DATA takes the stream in order (chunks that arrive ahead of a lost one wait,
-up to EARLY_MAX), inflates it when compressed and programs it in slices from the main
-loop, holding its answer while PROGRAM_BACKLOG bytes wait (the host's window slows
-down); BL_END waits for the last byte, reads the image back and checks it — VERIFY_FAILED
+while the other holds no good image; BL_ERASE empties a slot; BL_DATA takes the stream
+in order (chunks that arrive ahead of a lost one wait, up to EARLY_MAX), inflates it when
+compressed and queues it for the update service, whose pump programs it a slice a
+main-loop pass, holding its answer while PROGRAM_BACKLOG bytes wait (the host's window
+slows down); BL_END waits for the last byte, reads the image back and checks it — VERIFY_FAILED
 (size, stream, header, hash) or AUTH_FAILED (signature, or a security counter lower
 than a confirmed image's unless BL_BEGIN allowed it) — and answers the stored bytes'
 SHA-256; BL_ACTIVATE checks again and writes the trailer. RESET target 0 resets once the
@@ -37,7 +38,7 @@ import zlib
 
 import hal
 from emulator import image_modules, slots
-from emulator.updates import PROGRAM_SLICE, Updates
+from emulator.updates import Updates
 from emulator.chips.sst39sf040 import SST39SF040
 from protocol import commands as C
 from protocol import mcuboot
@@ -106,13 +107,21 @@ def factory_program(board, image):
 class _Transfer:
     def __init__(self, slot, size, compressed, allow_downgrade, start, upload):
         self.slot, self.size, self.allow_downgrade = slot, size, allow_downgrade
-        self.upload = upload            # the update service's upload it programs (an SMP one ends it)
+        self.upload = upload            # the update service's upload: its queue, programmed by its pump
         self.inflater = zlib.decompressobj() if compressed else None
         self.next_offset = 0            # stream bytes taken so far
         self.early = {}                 # offset → chunk that arrived ahead
-        self.queue = bytearray()        # image bytes waiting for the flash
-        self.written = start            # image bytes programmed (a resumed transfer's start)
         self.error = None
+
+    @property
+    def queue(self):
+        """Image bytes waiting for the flash (the update service programs them)."""
+        return self.upload.queue
+
+    @property
+    def written(self):
+        """Image bytes programmed (from a resumed transfer's start)."""
+        return self.upload.written
 
     def take(self, data):
         if self.error is not None:
@@ -126,7 +135,7 @@ class _Transfer:
         if self.written + len(self.queue) + len(out) > self.size:
             self.error = "more image bytes than BL_BEGIN announced"
             return
-        self.queue += out
+        self.queue.extend(out)
 
     def take_early(self):
         """Chunks that waited for the one just taken, as far as they now join on."""
@@ -299,14 +308,8 @@ class Bootloader:
     def main_loop(self):
         board = self.board
         self.port.poll(int(board.now() * 1000))
-        t = self.transfer
-        if t is not None and self.updates.open is not t.upload:
-            t = self.transfer = None        # an SMP upload or erase took the slots over
-        if t is not None and t.queue:
-            n = min(PROGRAM_SLICE, len(t.queue))
-            self.updates.program(bytes(t.queue[:n]))
-            t.written += n
-            del t.queue[:n]
+        if self.transfer is not None and self.updates.open is not self.transfer.upload:
+            self.transfer = None            # an SMP upload or erase took the slots over
         if self.leaving and not self.port.out and not board.uart.tx:
             board.reset()
 

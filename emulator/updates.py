@@ -39,7 +39,11 @@ class Upload:
     def __init__(self, slot, size, sha, written):
         self.slot, self.size, self.sha, self.written = slot, size, sha, written
         self.queue = bytearray()        # taken, not yet programmed (``pump`` programs it)
-        self.taken = written            # the offset the next chunk is expected at
+
+    @property
+    def taken(self):
+        """The offset the next chunk is expected at."""
+        return self.written + len(self.queue)
 
 
 class Updates:
@@ -147,7 +151,6 @@ class Updates:
         if offset + len(data) > u.size:
             raise hal.Refused("overrun", f"{offset + len(data)} bytes is more than the {u.size} announced")
         u.queue += data
-        u.taken += len(data)
         while len(u.queue) > BACKLOG:
             yield
         return u.taken
