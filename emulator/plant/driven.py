@@ -15,7 +15,8 @@ model does not see). ``saddle`` runs N parameter rows over the same inputs and r
 the saddle's mean acceleration over every tick, as the board's sensors feel it
 (``emulator.sensors.memsic``), and the bars' (seed: "additional
 measurements of the accelerations z_1, z_4, z_r could be used as additional
-information").
+information"), and the shock's stroke at the tick's end, as a rev-2 board's
+potentiometer reads it.
 """
 import numba
 import numpy as np
@@ -75,16 +76,18 @@ def _saddle(S0, P, U, scale, cmd, sub, h, out):
             bicycle.site_velocities(s, P[j], after)
             out[j, k, 0] = (after[2] - before[2]) / (sub * h)
             out[j, k, 1] = (after[1] - before[1]) / (sub * h)
+            out[j, k, 2] = bicycle.rear_stroke(s, P[j])[0]
 
 
 def saddle(S0, P, U, cmd, substeps, h, scale=None):
-    """The saddle's and the bars' mean accelerations (N, T, 2) over each of T ticks for N bikes (rows of the
+    """The saddle's and the bars' mean accelerations over each of T ticks and the shock's
+    stroke at each tick's end, (N, T, 3), for N bikes (rows of the
     start states S0 and parameters P) on the inputs U (T·substeps + 1, NINPUT), sampled
     on the step grid, with the driver command cmd (T,) volts held over each tick. U's
     axle positions are deviations from each bike's start (S0's, where its tyres put
     them at rest), its velocities absolute; ``scale`` (N, 2) multiplies each bike's
     front and rear axle inputs (a sensor's gain taken out), 1 by default."""
-    out = np.empty((S0.shape[0], len(cmd), 2))
+    out = np.empty((S0.shape[0], len(cmd), 3))
     scale = np.ones((S0.shape[0], 2)) if scale is None else scale
     _saddle(np.ascontiguousarray(S0, dtype=float), np.ascontiguousarray(P, dtype=float),
             np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(scale, dtype=float),

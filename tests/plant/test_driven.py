@@ -1,6 +1,6 @@
 """The grey-box model's structure is the plant's: driven by the plant's own axle motion,
-the frame gives the plant's saddle and bars mean accelerations over each tick (only the
-linear interpolation of the axles within a tick differs)."""
+the frame gives the plant's saddle and bars mean accelerations over each tick and the shock's
+stroke at its end (only the linear interpolation of the axles within a tick differs)."""
 import numpy as np
 
 from emulator.plant import bicycle, driven, layout as L
@@ -39,6 +39,9 @@ def test_driven_by_the_plants_axles_the_frame_moves_as_the_plants():
         want = mean[:, site]
         assert np.std(out[0, :, k] - want) < 0.02 * np.std(want)     # VAF > 99.96 %
         assert np.std(out[1, :, k] - want) > 0.05 * np.std(want)   # it does depend on the row
+    stroke = obs[1:, 0, L.O_STROKE]                                     # the potentiometer's
+    assert np.std(out[0, :, 2] - stroke) < 0.02 * np.std(stroke)
+    assert np.std(out[1, :, 2] - stroke) > 0.05 * np.std(stroke)
 
 
 def test_the_scale_multiplies_each_axles_inputs():

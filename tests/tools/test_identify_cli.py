@@ -35,14 +35,14 @@ def rides(tmp_path_factory):
     still = here / "still"
     still.mkdir()
     block = recording.user_block(1, "passive-soft", log_hz=1000)
-    recording.ride(Still(), "passive-soft", 1, 10.0, block, folder=still)
+    recording.ride(Still(), "passive-soft", 1, 25.0, block, folder=still)
     for folder, out in ((board, here / "rides"), (still, here / "still-rides")):
         assert cli.main(["logs", "download", "--board-dir", str(folder), "--all", "--out", str(out)]) == 0
     return here
 
 
 class Still:
-    name, pedalling, duration_s = "still", False, 10.0
+    name, pedalling, duration_s = "still", False, 25.0
 
     def ride(self):
         return Ride(speed_ms=0.0)
@@ -80,7 +80,7 @@ def test_a_damper_parameter_writes_the_damper_file_beside_the_bike(rides, mrs_he
 @pytest.mark.parametrize("args, says", [
     (("still-rides/ride-0001.bin", "--free", "mass.sprung_kg,rear.wheel_rate_n_per_m"), "the data cannot identify"),
     (("rides/ride-0002.bin", "--free", "tyre.rate_n_per_m"), "the data cannot identify tyre.rate_n_per_m"),
-    (("rides/ride-0001.bin", "--free", "mass.sprung_kg"), "usable samples of"),
+    (("rides/ride-0001.bin", "--free", "mass.sprung_kg"), "identification needs at least 10 s"),
     (("rides/ride-0002.bin", "--free", "mass.sprung"), "--free mass.sprung: no such parameter"),
     (("rides/ride-0002.bin", "--free", "mass.sprung_kg", "--bound", "mass.sprung_kg=90:120"),
      "excludes its start value 85"),

@@ -55,8 +55,11 @@ from tools.logs import ridefile
 from tools.errors import UserError
 
 G = 9.80665                      # the sensor's g (the pipeline's 9807 mm/s²)
-SAT_G = 2.0                      # MEMSIC MXA2312A full scale
-SENSOR_HZ = 30.0
+# each part's full scale and first-order bandwidth, from their datasheets (docs/board.md):
+# the MEMSIC MXA2312A ±2 g at 30 Hz, the ADXL326 ±16 g at 500 Hz (its 0.01 µF)
+FULL_SCALE_G = {hal.MEMSIC_2G.name: 2.0, hal.ADXL326_16G.name: 16.0}
+BANDWIDTH_HZ = {hal.MEMSIC_2G.name: 30.0, hal.ADXL326_16G.name: 500.0}
+GAIN_TOLERANCE = {hal.MEMSIC_2G.name: 0.05, hal.ADXL326_16G.name: 0.10}
 GUARD_S = 0.05
 MIN_SEGMENT_S = 2.0
 SETTLE_S = 0.5
@@ -65,9 +68,10 @@ SCORE_HZ = 10.0
 SCORE_LOW_HZ = 1.0
 STEP_S = 5e-4                    # the plant's integration step
 IDENTIFIABLE = 0.25
-GAIN_SPAN = 0.1
 MIN_SCORED = 2000
-CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
+BLOCK_S = 1.0
+MIN_RIDE_S = 10.0
+MAX_FAULTED = 0.1
 
 
 @dataclass
@@ -81,6 +85,7 @@ class Segment:
     saddle: np.ndarray           # measured saddle acceleration, m/s² (gravity removed), scored form
     bars: np.ndarray             # the bars' likewise
     scored: np.ndarray           # (len − 1,) bool: records 1.. that count
+    stroke: np.ndarray = None    # the shock's stroke (m), scored form, on a board that has the sensor
 
 
 @dataclass
@@ -89,6 +94,12 @@ class Data:
     segments: list
     records: int
     saturated: int               # records with a sensor beyond full scale
+    revision: int = 1            # the board's (hal.BOARDS)
+
+    @property
+    def outputs(self):
+        """The measurements compared: saddle and bars, and the stroke where it was logged."""
+        return 3 if self.segments and self.segments[0].stroke is not None else 2
 
     @property
     def scored(self):
@@ -126,18 +137,77 @@ def _scoring(saddle, fs, axis=-1):
     return signal.sosfiltfilt(sos, saddle, axis=axis)
 
 
+def _revision(rides):
+    revisions = sorted({rf.revision for rf in rides})
+    if len(revisions) > 1:
+        raise UserError(f"rides of boards of revisions {' and '.join(map(str, revisions))}: the "
+                        "channels differ, identify each board's rides on their own")
+    return revisions[0]
+
+
+MODEL_CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
+FAULT_KINDS = ((0x200, "railed: its sensor disconnected or shorted"), (0x100, "stuck"),
+               (0x400, "implausible"), (0x800, "tick overruns"))
+
+
+def check(rides, names, board=None, channels=MODEL_CHANNELS):
+    """What a ride must hold to be identified from, each missing thing a one-line
+    UserError: the board revision a user claims (``board``, or None), records enough,
+    no sensor fault (the firmware then holds the coil at its fail-safe current, and the
+    faulty channel reads nothing), every one of ``channels`` alive (the model's by
+    default; a board's stroke sensor is one of them)."""
+    for rf, name in zip(rides, names):
+        if board is not None and rf.revision != board:
+            raise UserError(f"{name}: logged on a rev{rf.revision} board, not the rev{board} --board says")
+        if rf.duration_s < MIN_RIDE_S:
+            raise UserError(f"{name}: {rf.duration_s:.1f} s of records; identification needs at least "
+                            f"{MIN_RIDE_S:g} s of riding with the identify strategy")
+        faulted = rf.faults != 0
+        if faulted.mean() > MAX_FAULTED:
+            word = int(rf.faults[np.argmax(faulted)])
+            channels = [hal.channel_names(rf.revision)[ch] for ch in range(8) if word >> ch & 1]
+            kind = next((what for bit, what in FAULT_KINDS if word & bit), f"fault word {word:#06x}")
+            raise UserError(f"{name}: the coil was in fail-safe from {rf.t[np.argmax(faulted)]:.1f} s "
+                            f"({faulted.mean():.0%} of the ride): {', '.join(channels) or 'a channel'} "
+                            f"{kind}; mend it and ride again")
+        pot = hal.BOARDS[rf.revision].stroke_channel
+        for ch in tuple(channels) + ((pot,) if pot is not None and channels is MODEL_CHANNELS else ()):
+            codes = rf.codes[:, ch].astype(int)
+            railed = (np.abs(codes) >= hal.RAIL).mean()
+            if railed > MAX_FAULTED or codes.std() == 0:
+                what = f"at the ADC's rail for {railed:.0%} of the ride" if railed > MAX_FAULTED else \
+                    f"one code ({codes[0]}) the whole ride"
+                raise UserError(f"{name}: {hal.channel_names(rf.revision)[ch]} reads {what}: its sensor "
+                                "is disconnected, and the model needs it")
+
+
+def _undo_lag(y, alpha):
+    """The exact inverse at the log rate of a sensor's first-order response."""
+    true = np.empty_like(y)
+    true[0] = y[0]
+    true[1:] = (y[1:] - (1 - alpha) * y[:-1]) / alpha
+    return true
+
+
 def data_of(rides):
-    """The segments of ride files (``tools.logs.ridefile.RideFile``), all at one log rate."""
+    """The segments of ride files (``tools.logs.ridefile.RideFile``), all at one log rate
+    and of one board revision; on a board with a stroke sensor each segment holds the
+    shock's measured stroke too (``Segment.stroke``)."""
     fs = ridefile.record_hz(rides)
+    revision = _revision(rides)
+    parts = hal.BOARDS[revision].parts
+    pot = hal.BOARDS[revision].stroke_channel
+    full = np.array([FULL_SCALE_G[parts[ch].name] for ch in MODEL_CHANNELS])
     decimation = round(1e9 / rides[0].period_ns / fs)
-    alpha = 1.0 - np.exp(-2 * np.pi * SENSOR_HZ / fs)
     settle, guard = int(round(SETTLE_S * fs)), int(round(GUARD_S * fs))
     rest = np.array([1.0 if ch % 2 == 0 else 0.0 for ch in range(8)])
     segments, records, saturated = [], 0, 0
     for rf in rides:
         g = rf.g
         records += len(g)
-        sat = (np.abs(g[:, CHANNELS]) >= SAT_G).any(axis=1)
+        sat = (np.abs(g[:, MODEL_CHANNELS]) >= full).any(axis=1)
+        if pot is not None:
+            sat |= np.abs(rf.codes[:, pot].astype(int)) >= parts[pot].implausible
         saturated += int(sat.sum())
         # a clipped axle makes its integrals wrong until the high-pass forgets it, a
         # clipped saddle is no measurement: neither is scored for SETTLE_S after it
@@ -149,20 +219,19 @@ def data_of(rides):
             if b - a < MIN_SEGMENT_S * fs:
                 continue
             acc = (g[a:b] - rest) * G
-            axles = []
-            for ch in (hal.CH_FRONT_Z, hal.CH_REAR_Z):
-                y = acc[:, ch]
-                true = np.empty_like(y)
-                true[0] = y[0]
-                true[1:] = (y[1:] - (1 - alpha) * y[:-1]) / alpha
-                axles.append(_integrated(true, fs))
+
+            def axle(ch):
+                alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[parts[ch].name] / fs)
+                return _integrated(_undo_lag(acc[:, ch], alpha), fs)
+
             scored = ~unscored[a + 1:b]
             scored[:settle] = False
             volts = rf.dac[a:b] * hal.DAC_VREF_V / hal.DAC_FULL_SCALE
-            segments.append(Segment(float(rf.t[a]), axles[0], axles[1], volts,
+            stroke = None if pot is None else _scoring(rf.stroke_mm[a:b] * 1e-3, fs)
+            segments.append(Segment(float(rf.t[a]), axle(hal.CH_FRONT_Z), axle(hal.CH_REAR_Z), volts,
                                     _scoring(acc[:, hal.CH_SADDLE_Z], fs),
-                                    _scoring(acc[:, hal.CH_BARS_Z], fs), scored))
-    return Data(fs, segments, records, saturated)
+                                    _scoring(acc[:, hal.CH_BARS_Z], fs), scored, stroke))
+    return Data(fs, segments, records, saturated, revision)
 
 
 @dataclass
@@ -214,7 +283,7 @@ def simulate(rows, data, gains=None):
     fs = data.rate_hz
     sub = max(1, int(round(1 / fs / STEP_S)))
     h = 1 / fs / sub
-    alpha = 1.0 - np.exp(-2 * np.pi * SENSOR_HZ / fs)
+    alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[hal.BOARDS[data.revision].parts[hal.CH_SADDLE_Z].name] / fs)
     starts = np.array([equilibrium(p) for p in rows])
     out = []
     for seg in data.segments:
@@ -227,26 +296,31 @@ def simulate(rows, data, gains=None):
             U[:, vs] = np.interp(tg, t, v)
         a = driven.saddle(starts, rows, U, seg.volts[:-1], sub, h, 1.0 / gains[:, :2])
         a[:, :, 1] *= gains[:, 2:3]
-        out.append(_scoring(signal.lfilter([alpha], [1, -(1 - alpha)], a, axis=1), fs, axis=1))
+        a[:, :, :2] = signal.lfilter([alpha], [1, -(1 - alpha)], a[:, :, :2], axis=1)
+        out.append(_scoring(a[:, :, :data.outputs], fs, axis=1))
     return out
 
 
 def _measured(seg):
-    return np.stack((seg.saddle[1:], seg.bars[1:]), axis=-1)[seg.scored]
+    columns = (seg.saddle[1:], seg.bars[1:]) + (() if seg.stroke is None else (seg.stroke[1:],))
+    return np.stack(columns, axis=-1)[seg.scored]
 
 
 def residuals(rows, data, gains=None):
-    """(N, scored, 2) model minus measurement, saddle and bars, on the scored records."""
+    """(N, scored, outputs) model minus measurement — saddle, bars and (rev 2) stroke — on
+    the scored records, each output in units of its measured spread, so that the stroke
+    (metres) weighs as much as an acceleration."""
     sims = simulate(rows, data, gains)
-    return np.concatenate([sim[:, seg.scored] - _measured(seg) for sim, seg in zip(sims, data.segments)],
-                          axis=1)
+    measured = [_measured(seg) for seg in data.segments]
+    spread = np.concatenate(measured).std(axis=0)
+    return np.concatenate([(sim[:, seg.scored] - m) / spread
+                           for sim, seg, m in zip(sims, data.segments, measured)], axis=1)
 
 
 def vaf(rows, data, gains=None):
     """Variance accounted for (%) of the saddle's acceleration, per row."""
-    y = np.concatenate([seg.saddle[1:][seg.scored] for seg in data.segments])
     r = residuals(rows, data, gains)[:, :, 0]
-    return 100.0 * (1.0 - r.var(axis=1) / y.var())
+    return 100.0 * (1.0 - r.var(axis=1))
 
 
 @dataclass
@@ -261,6 +335,16 @@ class Fit:
     evaluations: int
     vaf_fit: float
     gains: np.ndarray          # front axle, rear axle, bars sensors against the saddle's
+    pinned: np.ndarray         # bool: identified; else kept at its start (its interval too wide)
+
+
+def gain_spans(revision):
+    """How far the front axle's, rear axle's and bars' sensitivities may lie from the
+    saddle's (relative): the sum of the two parts' tolerances (the MXA2312A ±5 %, the
+    ADXL326 ±10 %: 51-63 mV/g)."""
+    parts = hal.BOARDS[revision].parts
+    return tuple(GAIN_TOLERANCE[parts[ch].name] + GAIN_TOLERANCE[parts[hal.CH_SADDLE_Z].name]
+                 for ch in (hal.CH_FRONT_Z, hal.CH_REAR_Z, hal.CH_BARS_Z))
 
 
 def fit(model, data, bounds=None):
@@ -270,7 +354,7 @@ def fit(model, data, bounds=None):
     if data.scored < MIN_SCORED:
         raise UserError(f"{data.scored} usable samples of {data.records} (need {MIN_SCORED}): ride "
                         f"longer, or on a smoother road ({data.saturated} records had a sensor "
-                        f"beyond ±{SAT_G:g} g)")
+                        "beyond its full scale)")
     start = model.start()
     bounds = bounds or {}
     lo, hi = np.empty(len(start)), np.empty(len(start))
@@ -305,15 +389,16 @@ def fit(model, data, bounds=None):
 
     tlo, thi = lo / scale, hi / scale
     tlo, thi = np.minimum(tlo, thi), np.maximum(tlo, thi)
-    # the sensors' sensitivities relative to the saddle's, nuisance parameters: each part
-    # is within ±5 % (MXA2312A), so one relative to another within ±10 %
-    tlo = np.concatenate((tlo, [1 - GAIN_SPAN] * 3))
-    thi = np.concatenate((thi, [1 + GAIN_SPAN] * 3))
+    # the sensors' sensitivities relative to the saddle's, nuisance parameters: one part
+    # against another within the sum of their tolerances; a stroke potentiometer's is
+    # its track's, ±0.2 %
+    span = np.array(gain_spans(data.revision))
+    tlo = np.concatenate((tlo, 1 - span))
+    thi = np.concatenate((thi, 1 + span))
     res = optimize.least_squares(fun, np.ones(n_free + 3), jac=jac, bounds=(tlo, thi),
                                  method="trf", x_scale="jac", xtol=1e-8, ftol=1e-10)
     J = jac(res.x)
     m, n = J.shape
-    s2 = float(res.fun @ res.fun) / max(1, m - n)
     sv = np.linalg.svd(J, compute_uv=False)
     value = res.x[:n_free] * scale
     gains = res.x[n_free:]
@@ -321,21 +406,48 @@ def fit(model, data, bounds=None):
         raise UserError("the data cannot identify " + ", ".join(model.free) + ": the saddle's "
                         "acceleration does not depend on them independently (no excitation, "
                         "or a parameter the axle inputs hide)")
-    cov = s2 * np.linalg.inv(J.T @ J)
+    cov = block_covariance(J, res.fun, int(round(BLOCK_S * data.rate_hz)) * data.outputs)
     ci = 1.96 * np.sqrt(np.diag(cov))[:n_free] * np.abs(scale)
-    weak = [f"{name} (±{c / abs(v):.0%})" for name, v, c in zip(model.free, value, ci)
-            if c > IDENTIFIABLE * abs(v)]
-    if weak:
-        raise UserError(f"the data cannot identify {', '.join(weak)}: its 95 % interval is wider "
-                        f"than {IDENTIFIABLE:.0%} of the value (excite the suspension: ride, and "
-                        "the identify strategy on the coil)")
-    return Fit(list(model.free), start, value, ci, lo, hi, float(np.sqrt(res.fun @ res.fun / m)),
-               count[0], float(vaf(rows([res.x]), data, [gains])[0]), gains)
+    result = Fit(list(model.free), start, value, ci, lo, hi, float(np.sqrt(res.fun @ res.fun / m)),
+                 count[0], float(vaf(rows([res.x]), data, [gains])[0]), gains, np.ones(n_free, dtype=bool))
+    weak = ci > IDENTIFIABLE * np.abs(value)
+    if weak.all():
+        raise UserError("the data cannot identify " + ", ".join(
+            f"{name} (±{c / abs(v):.0%})" for name, v, c in zip(model.free, value, ci))
+            + f": each 95 % interval is wider than {IDENTIFIABLE:.0%} of the value (excite the "
+            "suspension: ride, and the identify strategy on the coil)")
+    if not weak.any():
+        return result
+    # what the rides cannot pin keeps its start value, and the rest is fitted again
+    # without it: left free, it would soak up the model's errors and bias the others
+    kept = [name for name, w in zip(model.free, weak) if not w]
+    rest = fit(dataclasses.replace(model, free=kept), data, {k: v for k, v in bounds.items() if k in kept})
+    at = {name: i for i, name in enumerate(rest.names)}
+    pick = [at.get(name) for name in model.free]
+    return Fit(list(model.free), start,
+               np.array([start[i] if k is None else rest.value[k] for i, k in enumerate(pick)]),
+               np.array([ci[i] if k is None else rest.ci95[k] for i, k in enumerate(pick)]),
+               lo, hi, rest.rms, count[0] + rest.evaluations, rest.vaf_fit, rest.gains,
+               np.array([k is not None and rest.pinned[k] for k in pick]))
+
+
+def block_covariance(J, r, rows):
+    """The parameters' covariance robust to coloured residuals: the sandwich
+    (JᵀJ)⁻¹·(Σ_b J_bᵀ r_b r_bᵀ J_b)·(JᵀJ)⁻¹ over blocks of ``rows`` consecutive residuals
+    (a cluster-robust estimate, blocks as clusters, scaled by G/(G − 1) for G blocks).
+    Within a block the residuals may correlate as they like; blocks far longer than the
+    residuals' correlation time are nearly independent."""
+    inv = np.linalg.inv(J.T @ J)
+    blocks = np.arange(len(r)) // rows
+    scores = np.zeros((blocks[-1] + 1, J.shape[1]))
+    np.add.at(scores, blocks, J * r[:, None])
+    g = len(scores)
+    return inv @ (scores.T @ scores) @ inv * g / max(1, g - 1)
 
 
 def at_bounds(fit):
     """The names of the parameters the fit left on a bound: the optimum lies beyond it,
     or the model cannot tell that parameter from another."""
     span = fit.upper - fit.lower
-    return [n for n, v, lo, hi, w in zip(fit.names, fit.value, fit.lower, fit.upper, span)
-            if min(v - lo, hi - v) <= 1e-3 * w]
+    return [n for n, v, lo, hi, w, p in zip(fit.names, fit.value, fit.lower, fit.upper, span, fit.pinned)
+            if p and min(v - lo, hi - v) <= 1e-3 * w]

@@ -37,7 +37,7 @@ import numpy as np
 
 import hal
 from emulator.plant.params import DAMPER_SCHEMA, bike_damper, load_bike
-from tools import bikes, figures
+from tools import bikes, boards, figures
 from tools.field import param_files
 from tools.identify import frf, grey_box
 from tools.logs import ridefile
@@ -59,6 +59,7 @@ def register(sub):
                    help="bounds of a free parameter (default: the file's min/max, else half to twice its start)")
     g.add_argument("--holdout", metavar="RIDE.bin", help="the ride that scores the fit")
     g.add_argument("--out", required=True, metavar="FILE.toml", help="the identified bike file")
+    add_board(g)
     g.set_defaults(run=grey)
     f = how.add_parser("frf", help="frequency response command → saddle and a fitted K(s) (seed §4.3)",
                        description="Frequency response from the coil command to the saddle's "
@@ -69,7 +70,14 @@ def register(sub):
     f.add_argument("--resolution", type=float, default=0.25, metavar="HZ",
                    help="spacing of the estimate's lines (default 0.25 Hz)")
     f.add_argument("--out", required=True, metavar="K.json")
+    add_board(f)
     f.set_defaults(run=frf_command)
+
+
+def add_board(p):
+    p.add_argument("--board", choices=boards.NAMES, metavar="|".join(boards.NAMES),
+                   help="the board revision the rides must come from (each log says its own: "
+                        "without it, any; the rides must agree)")
 
 
 def parse_bounds(texts):
@@ -109,6 +117,7 @@ def frf_command(args):
     if not args.resolution > 0:
         raise UserError(f"--resolution {args.resolution}: must be positive")
     rides = [ridefile.load(p) for p in args.rides]
+    grey_box.check(rides, [Path(p).name for p in args.rides], boards.NAMES.get(args.board), (hal.CH_SADDLE_Z,))
     fs = ridefile.record_hz(rides)
     if band[1] >= fs / 2:
         raise UserError(f"--band {args.band}: beyond half the log rate ({fs / 2:.0f} Hz)")
@@ -183,6 +192,8 @@ def grey(args):
     fitted = [ridefile.load(p) for p in args.rides]
     held = ridefile.load(args.holdout) if args.holdout else None
     names = [Path(p).name for p in args.rides]
+    grey_box.check(fitted + ([held] if held else []), names + ([Path(args.holdout).name] if held else []),
+                   boards.NAMES.get(args.board))
     if held is None and len(fitted) > 1:
         held, fitted = fitted[-1], fitted[:-1]
         held_name, names = names[-1], names[:-1]
@@ -196,14 +207,15 @@ def grey(args):
     source = f"identified from {', '.join(names)} (mrs identify grey)"
     written = write_files(out, bike, model, fit, source, bounds)
     report(out, fit, data, names, held_name, vaf_held, check, row)
-    for name, v, c in zip(fit.names, fit.value, fit.ci95):
-        print(f"{name:<28} {v:>12.6g} ± {c:.3g} (95 %)")
+    for name, v, c, pinned in zip(fit.names, fit.value, fit.ci95, fit.pinned):
+        print(f"{name:<28} {v:>12.6g} ± {c:.3g} (95 %)" if pinned else
+              f"{name:<28} {v:>12.6g} kept: the rides cannot pin it (± {c / abs(v):.0%} when free)")
     for name in grey_box.at_bounds(fit):
         print(f"mrs identify: warning: {name} ended on a bound: the optimum lies beyond it, or "
               "the data cannot tell it from another free parameter", file=sys.stderr)
     held_text = f", held-out {held_name}: VAF {vaf_held:.1f} %" if vaf_held is not None else ""
     print(f"fit: VAF {fit.vaf_fit:.1f} % on {data.scored} samples ({data.left_out} of "
-          f"{data.records} left out, {data.saturated} with a sensor beyond ±{grey_box.SAT_G:g} g)"
+          f"{data.records} left out, {data.saturated} with a sensor beyond its full scale)"
           f"{held_text}")
     print(f"written {', '.join(str(p) for p in written)}, {out.with_suffix('.md')}, {out.with_suffix('.png')}")
     return 0
@@ -212,7 +224,8 @@ def grey(args):
 def write_files(out, bike, model, fit, source, bounds):
     """The identified bike (and damper) files; a parameter the user bounded with --bound
     keeps those bounds as its min and max (else the file's own)."""
-    values = {n: (float(v), f"{source}, ±{c:.3g} (95 %)") for n, v, c in zip(fit.names, fit.value, fit.ci95)}
+    values = {n: (float(v), f"{source}, ±{c:.3g} (95 %)")
+              for n, v, c, pinned in zip(fit.names, fit.value, fit.ci95, fit.pinned) if pinned}
     damper_values = {n: v for n, v in values.items() if n in DAMPER_SCHEMA}
     bike_values = {n: v for n, v in values.items() if n not in DAMPER_SCHEMA}
     written = []
@@ -231,11 +244,13 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
     lines = ["# Grey-box identification", "",
              f"Rides fitted: {', '.join(names)}; held out: {held_name or 'none'}.", "",
              f"Samples scored: {data.scored} of {data.records} ({data.saturated} records with a sensor "
-             f"beyond ±{grey_box.SAT_G:g} g, left out with {grey_box.SETTLE_S:g} s after each); "
+             f"beyond its full scale, left out with {grey_box.SETTLE_S:g} s after each); "
              f"log rate {data.rate_hz:.1f} Hz; {fit.evaluations} model evaluations.", "",
              "| parameter | start | identified | 95 % interval | bounds |", "|---|---:|---:|---:|---:|"]
-    for n, s, v, c, lo, hi in zip(fit.names, fit.start, fit.value, fit.ci95, fit.lower, fit.upper):
-        lines.append(f"| {n} | {s:.6g} | {v:.6g} | ±{c:.3g} ({c / abs(v):.1%}) | {lo:.6g} .. {hi:.6g} |")
+    for n, s, v, c, lo, hi, pinned in zip(fit.names, fit.start, fit.value, fit.ci95, fit.lower, fit.upper,
+                                          fit.pinned):
+        got = f"{v:.6g}" if pinned else "not pinned: kept"
+        lines.append(f"| {n} | {s:.6g} | {got} | ±{c:.3g} ({c / abs(v):.1%}) | {lo:.6g} .. {hi:.6g} |")
     g = fit.gains
     lines += ["", f"Sensor sensitivities against the saddle's, fitted beside them (each MXA2312A is "
               f"within ±5 %): front axle {g[0]:.3f}, rear axle {g[1]:.3f}, bars {g[2]:.3f}."]
@@ -245,8 +260,11 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
     lines += ["", f"VAF of the saddle's acceleration (low-passed at {grey_box.SCORE_HZ:g} Hz): "
               f"{fit.vaf_fit:.2f} % on the fitted rides"
               + (f", {vaf_held:.2f} % on the held-out ride." if vaf_held is not None else "."), "",
-              "The intervals come from the Jacobian at the solution; the residuals are not white, "
-              "so they are lower bounds.", "", f"![measured and simulated]({out.with_suffix('.png').name})", ""]
+              f"The intervals are cluster-robust: the Jacobian's sandwich over blocks of "
+              f"{grey_box.BLOCK_S:g} s of residuals, which are not white. A parameter whose interval "
+              f"is wider than {grey_box.IDENTIFIABLE:.0%} of its value, or that ends on a bound, is not "
+              "pinned by these rides: it keeps its start value (its interval, free, is given) and the "
+              "rest is fitted again without it.", "", f"![measured and simulated]({out.with_suffix('.png').name})", ""]
     try:
         out.with_suffix(".md").write_text("\n".join(lines))
     except OSError as e:
