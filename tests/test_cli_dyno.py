@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from tools.cli import main
@@ -51,3 +52,32 @@ def test_console_script_reports_without_traceback():
     r = subprocess.run([sys.executable, "-m", "tools.cli", "dyno", "--damper", "nope", "--freq", "1",
                         "--amplitude", "0.01", "--volts", "1"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("mrs dyno: error: unknown damper")
+
+
+def test_beside_compares_two_dampers_stroked_alike(tmp_path, capsys):
+    """A damper whose α_b is 20 % higher beside the shipped one: at 0 V (u = 0) α_b does
+    nothing and the forces agree; at 2.5 V they differ, by what the forces' own RMS
+    difference over the last cycle says; the plot draws both."""
+    from emulator.plant import dyno
+    from emulator.plant.params import load_damper
+    from tools.field import param_files
+    shipped = load_damper("rd1005")
+    stiffer = param_files.write(shipped.path, tmp_path / "stiffer.toml",
+                                {"model.alpha_b": (shipped["model.alpha_b"] * 1.2, "test")})
+    out = tmp_path / "beside.png"
+    argv = ["dyno", "--damper", str(stiffer), "--beside", "rd1005", "--freq", "1.59", "--amplitude", "0.01",
+            "--volts", "0", "2.5"]
+    assert main(argv + ["--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["beside"]["damper"] == "rd1005"
+    a = dyno.run(load_damper(stiffer), 1.59, 0.01, [2.5])
+    b = dyno.run(shipped, 1.59, 0.01, [2.5])
+    fa, fb = a.force[a.last, 0], b.force[b.last, 0]
+    want = np.sqrt(np.mean((fa - fb) ** 2)) / np.sqrt(np.mean(fb ** 2))
+    assert doc["runs"][0]["rms_diff"] < 1e-6
+    assert doc["runs"][1]["rms_diff"] == pytest.approx(want, rel=1e-9) and want > 0.05
+    assert main(argv + ["--plot", str(out)]) == 0
+    assert "vs rd1005 (rms)" in capsys.readouterr().out and out.stat().st_size > 20_000
+    assert main(["dyno", "--damper", "rd1005", "--beside", "nope", "--freq", "1", "--amplitude", "0.01",
+                 "--volts", "1"]) == 2
+    assert "unknown damper 'nope'" in capsys.readouterr().err

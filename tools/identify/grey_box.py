@@ -70,6 +70,10 @@ STEP_S = 5e-4                    # the plant's integration step
 IDENTIFIABLE = 0.25
 MIN_SCORED = 2000
 BLOCK_S = 1.0
+# a parameter is wanted to far below its interval (of 1 % at best): steps of 1e-5 of the start
+# value end the search, and a fit still wandering after MAX_STEPS steps is taken where it is
+XTOL = 1e-5
+MAX_STEPS = 60
 MIN_RIDE_S = 10.0
 MAX_FAULTED = 0.1
 
@@ -396,7 +400,7 @@ def fit(model, data, bounds=None):
     tlo = np.concatenate((tlo, 1 - span))
     thi = np.concatenate((thi, 1 + span))
     res = optimize.least_squares(fun, np.ones(n_free + 3), jac=jac, bounds=(tlo, thi),
-                                 method="trf", x_scale="jac", xtol=1e-8, ftol=1e-10)
+                                 method="trf", x_scale="jac", xtol=XTOL, ftol=1e-8, max_nfev=MAX_STEPS)
     J = jac(res.x)
     m, n = J.shape
     sv = np.linalg.svd(J, compute_uv=False)
@@ -424,11 +428,25 @@ def fit(model, data, bounds=None):
     rest = fit(dataclasses.replace(model, free=kept), data, {k: v for k, v in bounds.items() if k in kept})
     at = {name: i for i, name in enumerate(rest.names)}
     pick = [at.get(name) for name in model.free]
-    return Fit(list(model.free), start,
-               np.array([start[i] if k is None else rest.value[k] for i, k in enumerate(pick)]),
-               np.array([ci[i] if k is None else rest.ci95[k] for i, k in enumerate(pick)]),
-               lo, hi, rest.rms, count[0] + rest.evaluations, rest.vaf_fit, rest.gains,
-               np.array([k is not None and rest.pinned[k] for k in pick]))
+    pinned = np.array([k is not None and rest.pinned[k] for k in pick])
+    theta = np.concatenate(([1.0 if k is None else rest.value[k] / scale[i] for i, k in enumerate(pick)],
+                            rest.gains))
+    # a kept parameter is only known to lie within its bounds: its spread there (a
+    # uniform's, (hi − lo)/√12) moves the pinned ones as the Jacobian says, and their
+    # intervals take that in beside the data's own scatter
+    J = jac(theta)
+    columns = np.concatenate((np.flatnonzero(pinned), np.arange(n_free, n_free + 3)))
+    off = np.flatnonzero(~pinned)
+    Jp, Jk = J[:, columns], J[:, off]
+    cov = block_covariance(Jp, fun(theta), int(round(BLOCK_S * data.rate_hz)) * data.outputs)
+    push = np.linalg.solve(Jp.T @ Jp, Jp.T @ Jk)
+    spread = (thi[off] - tlo[off]) / np.sqrt(12.0)
+    cov = cov + push @ np.diag(spread ** 2) @ push.T
+    ci_pinned = 1.96 * np.sqrt(np.diag(cov))[:pinned.sum()] * np.abs(scale[pinned])
+    ci_all = ci.copy()
+    ci_all[pinned] = ci_pinned
+    return Fit(list(model.free), start, theta[:n_free] * scale, ci_all, lo, hi, rest.rms,
+               count[0] + rest.evaluations, rest.vaf_fit, rest.gains, pinned)
 
 
 def block_covariance(J, r, rows):

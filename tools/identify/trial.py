@@ -11,7 +11,8 @@ board's folder and its calibration at rest, ``mrs param set`` sets the log to th
 rate and the ``identify`` strategy's current, and two rides on ``tarmac-4`` with the
 coil excited (fitted, held out) are downloaded with ``mrs logs download``. The fit is
 ``grey_box.fit`` from the shipped bike, every IDENTIFIED parameter free, the method
-``mrs identify grey`` runs.
+``mrs identify grey`` runs, with each one's bounds ±BOUND about the shipped value (as
+``--bound`` gives them: a user who knows the parts to ±25 %).
 
 ``benchmarks/identify.py`` runs many trials (the coverage of the 95 % intervals over
 seeded bikes); the suite runs a handful.
@@ -25,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from emulator.plant import dyno
 from emulator.plant.params import bike_damper, load_bike
 from tools import cli
 from tools.field import param_files
@@ -34,7 +36,11 @@ from tools.logs import ridefile
 IDENTIFIED = ("mass.sprung_kg", "mass.pitch_inertia_kgm2", "fork.rate_n_per_m", "rear.wheel_rate_n_per_m",
               "model.alpha_a", "model.alpha_b", "model.c0a", "model.c0b")
 HIDDEN = ("tyre.rate_n_per_m",)
+GRID_AMPLITUDE_M = 0.01
+GRID_VELOCITIES = (0.05, 0.10, 0.20)
+GRID_VOLTS = (0.0, 1.25, 2.5, 5.0)              # the W-Box's 0.4 A/V: 0, 0.5, 1, 2 A
 SPREAD = 0.2
+BOUND = 0.25                   # the fit's bounds about the shipped values, as a user gives them
 
 
 @dataclass
@@ -50,6 +56,8 @@ class Outcome:
     fit_s: float
     bike: Path                     # the true bike file
     fit: object
+    damper_error: float            # the identified damper against the true one on the dyno's grid
+    design: dict = None            # design_check's, where it was run
 
     @property
     def inside(self):
@@ -100,18 +108,66 @@ def ride(bike, revision, folder, seconds=(60.0, 30.0), seed=1, scenario="tarmac-
     return sorted((folder / "rides").glob("ride-*.bin"))[1:]
 
 
-def run(seed, revision, folder, seconds=(60.0, 30.0), free=IDENTIFIED):
-    """One trial: the bike of ``seed`` on a board of ``revision``, identified and scored."""
+def run(seed, revision, folder, seconds=(60.0, 30.0), free=IDENTIFIED, scenario="tarmac-4", current=(200, 200)):
+    """One trial: the bike of ``seed`` on a board of ``revision``, identified and scored.
+    ``current``: the identify strategy's mean and amplitude (mA)."""
     folder = Path(folder)
     bike, truth = make_bike(seed, folder)
-    fitted, held = ride(bike, revision, folder, seconds, seed=seed)
+    fitted, held = ride(bike, revision, folder, seconds, seed=seed, scenario=scenario,
+                        mean_ma=current[0], amp_ma=current[1])
     shipped = load_bike("g-zero")
     model = grey_box.Model(shipped, bike_damper(shipped), list(free))
+    start = model.start()
+    bounds = {n: (s * (1 - BOUND), s * (1 + BOUND)) for n, s in zip(free, start)}
     t0 = time.perf_counter()
     data = grey_box.data_of([ridefile.load(fitted)])
-    fit = grey_box.fit(model, data)
+    fit = grey_box.fit(model, data, bounds)
     fit_s = time.perf_counter() - t0
     check = grey_box.data_of([ridefile.load(held)])
     vaf_held = float(grey_box.vaf(np.array([model.row(fit.value)]), check, [fit.gains])[0])
+    identified = model.sets(fit.value)[1]
     return Outcome(seed, revision, list(free), np.array([truth[n] for n in free]), fit.value, fit.ci95,
-                   fit.pinned, vaf_held, fit_s, bike, fit)
+                   fit.pinned, vaf_held, fit_s, bike, fit, damper_error(identified, bike_damper(load_bike(bike))))
+
+
+def damper_error(identified, true):
+    """RMS of the identified damper's force minus the true one's over the dyno's grid —
+    a 10 mm stroke at the RD-1005-3 datasheet's 5, 10 and 20 cm/s peak velocities, at 0,
+    0.5, 1 and 2 A — relative to the true force's RMS there (the last of three cycles)."""
+    num = den = 0.0
+    for v in GRID_VELOCITIES:
+        f = v / (2 * np.pi * GRID_AMPLITUDE_M)
+        a = dyno.run(identified, f, GRID_AMPLITUDE_M, GRID_VOLTS)
+        b = dyno.run(true, f, GRID_AMPLITUDE_M, GRID_VOLTS)
+        num += float(np.sum((a.force[a.last] - b.force[b.last]) ** 2))
+        den += float(np.sum(b.force[b.last] ** 2))
+    return float(np.sqrt(num / den))
+
+
+DESIGN_SCENARIOS = ("iso-c-5", "iso-d-5")
+
+
+def design_check(outcome, folder, revision=2):
+    """``mrs design lqr`` on the identified bike and on the true one, each design ridden
+    on the bench on the true bike: {scenario: (Wk RMS ratio identified/true, bottom-outs
+    identified, bottom-outs true)}."""
+    from tools.identify.identify import write_files
+    folder = Path(folder)
+    shipped = load_bike("g-zero")
+    model = grey_box.Model(shipped, bike_damper(shipped), list(outcome.names))
+    identified = folder / "identified.toml"
+    write_files(identified, shipped, model, outcome.fit, "trial", {})
+    runs = {}
+    for name, bike in (("identified", identified), ("true", outcome.bike)):
+        params = folder / f"lqr-{name}.toml"
+        _mrs("design", "lqr", bike, "--out", params)
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            code = cli.main([str(a) for a in ("bench", "--bike", outcome.bike, "--board", f"rev{revision}",
+                                              "--scenario", *DESIGN_SCENARIOS, "--strategy", "clipped-optimal",
+                                              "--params", params, "--json")])
+        if code != 0:
+            raise RuntimeError(f"mrs bench on {params}: exit {code}")
+        runs[name] = {r["scenario"]: r["metrics"] for r in json.loads(out.getvalue())["results"]}
+    return {s: (runs["identified"][s]["wk_rms_saddle_ms2"] / runs["true"][s]["wk_rms_saddle_ms2"],
+                runs["identified"][s]["bottom_outs"], runs["true"][s]["bottom_outs"]) for s in DESIGN_SCENARIOS}
