@@ -5,16 +5,21 @@ the wheel-axle accelerations as inputs, the saddle's acceleration as the output,
 coil command as logged (each record's DAC code, held until the next). The chosen
 parameters are fitted by bounded nonlinear least squares — scipy's ``least_squares``,
 trust-region reflective — on the saddle's and the bars' accelerations (the seed's
-"additional measurements"), in units of their start values.
+"additional measurements") and, on a board with a stroke sensor (revision 2), the
+shock's stroke, each in units of its measured spread; the parameters in units of their
+start values. The board's revision is the log's, and each channel's part (hal.BOARDS)
+gives its full scale, bandwidth and tolerance (FULL_SCALE_G, BANDWIDTH_HZ,
+GAIN_TOLERANCE).
 
 From a log to the model's inputs:
 - a segment is a run of records without a gap (a corrupt page skipped) of at least
-  MIN_SEGMENT_S; a record is scored unless a vertical channel (front axle, saddle, rear
-  axle) reads beyond the MEMSIC's ±2 g full scale (SAT_G) or the fault word is set from
+  MIN_SEGMENT_S; a record is scored unless a vertical channel (front axle, bars, saddle,
+  rear axle) reads beyond its part's full scale, a stroke sensor beyond its track, or the
+  fault word is set, from
   GUARD_S before it to SETTLE_S after it (a clipped axle spoils its integrals until the
   high-pass forgets it, a clipped saddle is no measurement): those are left out and
   counted (on rough roads the axle sensors saturate often);
-- the sensors' first-order response (SENSOR_HZ, the datasheet's bandwidth) is undone on
+- the sensors' first-order response (their datasheets' bandwidth) is undone on
   the axles (its exact inverse at the log rate) and applied to the model's saddle;
 - a sensor feels each record's mean acceleration over the record (its velocity's change:
   ``emulator.sensors.memsic``), so in each segment the axles' velocities are the running
@@ -30,16 +35,19 @@ From a log to the model's inputs:
   the damper's Bouc-Wen hysteresis (above): on the plant's own motion, noise-free, VAF
   99.93 % unfiltered, 99.998 % in the band, at the true parameters.
 
-The sensors' sensitivities (each part within ±5 %) are fitted beside the parameters,
+The sensors' sensitivities (each part within its tolerance) are fitted beside the parameters,
 relative to the saddle's: the front and rear axles' scale the inputs, the bars' its
 output. Left in, a 2 % error of an axle's made a 2 % error of the strut's travel — a
 small difference of two large motions — and biased the spring rate by tens of per cent.
 
-A fit reports each parameter with a 95 % confidence interval from the Jacobian at the
-solution (s²·(JᵀJ)⁻¹; the residuals are not white, so read it as a lower bound), and
-refuses — rather than return numbers — when the data cannot identify a parameter: its
-interval wider than IDENTIFIABLE of its value, or JᵀJ singular (no excitation: a bike
-at rest; a parameter the saddle does not feel given the axles: the tyres).
+A fit reports each parameter with a 95 % interval: the Jacobian's sandwich over blocks
+of BLOCK_S of residuals (``block_covariance``: the residuals are coloured, and the plain
+s²·(JᵀJ)⁻¹ understates the scatter a hundredfold), widened by what the parameters kept
+at their start may do and, where the stroke was measured, by the model's own error
+(``fit``). A parameter whose interval is wider than IDENTIFIABLE of its value is not
+pinned: it keeps its start value and the rest is fitted again. The fit refuses — rather
+than return numbers — when nothing can be pinned, or JᵀJ is singular (no excitation: a
+bike at rest; a parameter the saddle does not feel given the axles: the tyres).
 """
 import dataclasses
 from dataclasses import dataclass
@@ -340,6 +348,7 @@ class Fit:
     vaf_fit: float
     gains: np.ndarray          # front axle, rear axle, bars sensors against the saddle's
     pinned: np.ndarray         # bool: identified; else kept at its start (its interval too wide)
+    systematic: np.ndarray = None   # the model's own error in each interval (``fit``), where checked
 
 
 def gain_spans(revision):
@@ -354,7 +363,34 @@ def gain_spans(revision):
 def fit(model, data, bounds=None):
     """Fit the free parameters; ``bounds`` {name: (lo, hi)} in physical units (default:
     the file's min and max, else half to twice the start). UserError when the data
-    cannot identify them."""
+    cannot identify them.
+
+    Where the stroke was measured, the fit is checked against itself: fitted again
+    without the stroke, from where it ended, a right model would land within the
+    intervals, and how far it lands instead is the model's own error, which no scatter
+    of the residuals shows. That distance joins each pinned parameter's interval (in
+    quadrature) and is kept as ``Fit.systematic``."""
+    result = _fit(model, data, bounds)
+    if data.outputs < 3:
+        return result
+    pinned = [n for n, p in zip(result.names, result.pinned) if p]
+    at = model.sets(result.value)
+    limits = {n: (lo, hi) for n, lo, hi, p in zip(result.names, result.lower, result.upper, result.pinned) if p}
+    blind = dataclasses.replace(data, segments=[dataclasses.replace(s, stroke=None) for s in data.segments])
+    try:
+        other = _fit(Model(*at, pinned), blind, limits)
+    except UserError:
+        return result                       # the accelerations alone pin nothing: no check
+    moved = {n: abs(v - w) for n, v, w, p in zip(other.names, result.value[result.pinned], other.value,
+                                                 other.pinned) if p}
+    systematic = np.array([moved.get(n, 0.0) for n in result.names])
+    return dataclasses.replace(result, ci95=np.hypot(result.ci95, systematic), systematic=systematic,
+                               evaluations=result.evaluations + other.evaluations)
+
+
+def _fit(model, data, bounds=None):
+    """``fit`` without the stroke check: one search, and another without what it could
+    not pin."""
     if data.scored < MIN_SCORED:
         raise UserError(f"{data.scored} usable samples of {data.records} (need {MIN_SCORED}): ride "
                         f"longer, or on a smoother road ({data.saturated} records had a sensor "
@@ -394,8 +430,7 @@ def fit(model, data, bounds=None):
     tlo, thi = lo / scale, hi / scale
     tlo, thi = np.minimum(tlo, thi), np.maximum(tlo, thi)
     # the sensors' sensitivities relative to the saddle's, nuisance parameters: one part
-    # against another within the sum of their tolerances; a stroke potentiometer's is
-    # its track's, ±0.2 %
+    # against another within the sum of their tolerances
     span = np.array(gain_spans(data.revision))
     tlo = np.concatenate((tlo, 1 - span))
     thi = np.concatenate((thi, 1 + span))
@@ -425,7 +460,7 @@ def fit(model, data, bounds=None):
     # what the rides cannot pin keeps its start value, and the rest is fitted again
     # without it: left free, it would soak up the model's errors and bias the others
     kept = [name for name, w in zip(model.free, weak) if not w]
-    rest = fit(dataclasses.replace(model, free=kept), data, {k: v for k, v in bounds.items() if k in kept})
+    rest = _fit(dataclasses.replace(model, free=kept), data, {k: v for k, v in bounds.items() if k in kept})
     at = {name: i for i, name in enumerate(rest.names)}
     pick = [at.get(name) for name in model.free]
     pinned = np.array([k is not None and rest.pinned[k] for k in pick])

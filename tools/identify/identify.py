@@ -246,11 +246,14 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
              f"Samples scored: {data.scored} of {data.records} ({data.saturated} records with a sensor "
              f"beyond its full scale, left out with {grey_box.SETTLE_S:g} s after each); "
              f"log rate {data.rate_hz:.1f} Hz; {fit.evaluations} model evaluations.", "",
-             "| parameter | start | identified | 95 % interval | bounds |", "|---|---:|---:|---:|---:|"]
-    for n, s, v, c, lo, hi, pinned in zip(fit.names, fit.start, fit.value, fit.ci95, fit.lower, fit.upper,
-                                          fit.pinned):
+             "| parameter | start | identified | 95 % interval | of it, the model's (stroke check) | bounds |",
+             "|---|---:|---:|---:|---:|---:|"]
+    systematic = fit.systematic if fit.systematic is not None else [None] * len(fit.names)
+    for n, s, v, c, lo, hi, pinned, m in zip(fit.names, fit.start, fit.value, fit.ci95, fit.lower, fit.upper,
+                                             fit.pinned, systematic):
         got = f"{v:.6g}" if pinned else "not pinned: kept"
-        lines.append(f"| {n} | {s:.6g} | {got} | ±{c:.3g} ({c / abs(v):.1%}) | {lo:.6g} .. {hi:.6g} |")
+        model_part = f"±{m:.3g}" if m is not None and pinned else "—"
+        lines.append(f"| {n} | {s:.6g} | {got} | ±{c:.3g} ({c / abs(v):.1%}) | {model_part} | {lo:.6g} .. {hi:.6g} |")
     g = fit.gains
     lines += ["", f"Sensor sensitivities against the saddle's, fitted beside them (each MXA2312A is "
               f"within ±5 %): front axle {g[0]:.3f}, rear axle {g[1]:.3f}, bars {g[2]:.3f}."]
@@ -264,7 +267,9 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
               f"{grey_box.BLOCK_S:g} s of residuals, which are not white. A parameter whose interval "
               f"is wider than {grey_box.IDENTIFIABLE:.0%} of its value, or that ends on a bound, is not "
               "pinned by these rides: it keeps its start value (its interval, free, is given) and the "
-              "rest is fitted again without it.", "", f"![measured and simulated]({out.with_suffix('.png').name})", ""]
+              "rest is fitted again without it, their intervals taking in its spread within its bounds. "
+              "With a stroke sensor the fit is repeated without the stroke: how far the parameters move "
+              "is the model's own error, added to each interval.", "", f"![measured and simulated]({out.with_suffix('.png').name})", ""]
     try:
         out.with_suffix(".md").write_text("\n".join(lines))
     except OSError as e:
