@@ -254,9 +254,10 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
         got = f"{v:.6g}" if pinned else "not pinned: kept"
         model_part = f"±{m:.3g}" if m is not None and pinned else "—"
         lines.append(f"| {n} | {s:.6g} | {got} | ±{c:.3g} ({c / abs(v):.1%}) | {model_part} | {lo:.6g} .. {hi:.6g} |")
-    g = fit.gains
-    lines += ["", f"Sensor sensitivities against the saddle's, fitted beside them (each MXA2312A is "
-              f"within ±5 %): front axle {g[0]:.3f}, rear axle {g[1]:.3f}, bars {g[2]:.3f}."]
+    g, span = fit.gains, grey_box.gain_spans(data.revision)
+    lines += ["", f"Board revision {data.revision}. Sensor sensitivities against the saddle's, fitted "
+              f"beside them (within the parts' tolerances, ±{span[0]:.0%}, ±{span[1]:.0%}, ±{span[2]:.0%}): "
+              f"front axle {g[0]:.3f}, rear axle {g[1]:.3f}, bars {g[2]:.3f}."]
     for name in grey_box.at_bounds(fit):
         lines.append(f"\n**{name} ended on a bound**: the optimum lies beyond it, or the data "
                      "cannot tell it from another free parameter.")
@@ -265,7 +266,7 @@ def report(out, fit, data, names, held_name, vaf_held, check, row):
               + (f", {vaf_held:.2f} % on the held-out ride." if vaf_held is not None else "."), "",
               f"The intervals are cluster-robust: the Jacobian's sandwich over blocks of "
               f"{grey_box.BLOCK_S:g} s of residuals, which are not white. A parameter whose interval "
-              f"is wider than {grey_box.IDENTIFIABLE:.0%} of its value, or that ends on a bound, is not "
+              f"is wider than {grey_box.IDENTIFIABLE:.0%} of its value is not "
               "pinned by these rides: it keeps its start value (its interval, free, is given) and the "
               "rest is fitted again without it, their intervals taking in its spread within its bounds. "
               "With a stroke sensor the fit is repeated without the stroke: how far the parameters move "
