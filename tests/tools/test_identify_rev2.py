@@ -116,3 +116,21 @@ def test_the_block_covariance_holds_where_the_plain_one_does_not():
     assert np.median(plain) < truth / 10
     assert 0.75 < np.median(block) / truth < 1.25
     assert 0.90 <= np.mean(np.abs(slopes) <= 1.96 * np.sqrt(block)) <= 0.98
+
+
+@pytest.mark.parametrize("code, says", [(1234, "saddle_z reads one code (1234) the whole ride"),
+                                        (-32768, "saddle_z reads at the ADC's rail for 100% of the ride")])
+def test_a_dead_channel_without_a_fault_word_is_refused(rev2, code, says):
+    """A log whose saddle channel is dead though the fault word stayed clear (an older
+    firmware, a monitor that missed it): refused in one line, never fitted."""
+    import dataclasses
+    from tools.logs import ridefile
+    _, fitted, _, _ = rev2
+    rf = ridefile.load(fitted)
+    codes = rf.codes.copy()
+    codes[:, hal.CH_SADDLE_Z] = code
+    dead = dataclasses.replace(rf, codes=codes)
+    assert not dead.faults.any()
+    with pytest.raises(UserError, match="its sensor is disconnected") as e:
+        grey_box.check([dead], ["ride-0002.bin"])
+    assert says in str(e.value) and "\n" not in str(e.value)
