@@ -8,7 +8,7 @@ import pytest
 from tools.identify import trial
 
 SEEDS = (21, 22, 23)
-# what the 20-bike study measured (docs/identify.md): 86 % of pinned pairs on rev 1, 77 % on rev 2,
+# what the 20-bike study measured (docs/identify.md): 86 % of pinned pairs on rev 1, 88 % on rev 2,
 # short of the 90 % wanted; a handful of bikes must not fall below it by more than chance
 COVERAGE = {1: 0.7, 2: 0.65}
 
