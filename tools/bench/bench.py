@@ -13,12 +13,10 @@ The command's shell: the pairs are ridden by ``tools.bench.suite`` (each one a
 import json
 from pathlib import Path
 
-from firmware import params as table
 from tools import bikes, boards
 from tools.bench import suite
 from tools.helptext import about
-from tools.errors import UserError, folder
-from tools.field import parameters
+from tools.errors import folder
 
 
 def register(sub):
@@ -46,30 +44,6 @@ def register(sub):
     p.set_defaults(run=run)
 
 
-def user_values(path, texts):
-    """{name: raw} for the rides' user block: a parameter file's values (its strategy
-    aside), then each ``NAME=VALUE`` over them; UserError in one line."""
-    rows = parameters.table_rows(table.Params().values)
-    values = {}
-    if path:
-        values = {n: raw for n, raw in parameters.file_values(path, rows).items() if n != "strategy"}
-    given = set()
-    for text in texts:
-        name, sep, value = text.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            raise UserError(f"--param {text!r}: give NAME=VALUE (physical units, as mrs param)")
-        row = parameters.find(rows, name.strip())
-        if row.name == "strategy":
-            raise UserError("--param strategy: choose strategies with --strategy")
-        if row.name in given:
-            raise UserError(f"--param {text}: {row.name} is given twice")
-        if "," in value or ":" in value:
-            raise UserError(f"--param {text}: the bench takes one value (mrs sweep rides ranges and lists)")
-        given.add(row.name)
-        values[row.name] = row.parse(value)
-    return values
-
-
 def run(args):
     if args.profile:
         from tools.bench import profiler
@@ -78,7 +52,7 @@ def run(args):
     bike = bikes.of(args)
     if args.out:
         folder(args.out, "--out")
-    values = user_values(args.params, args.param)
+    values = suite.user_values(args.params, args.param)
     results = suite.suite(chosen, strategies, args.seed, args.duration, args.jobs,
                           progress=not args.json, bike=bike, values=values, revision=boards.of(args))
     if args.json:

@@ -8,10 +8,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 from tqdm import tqdm
 
-from firmware.params import STRATEGIES
+from firmware.params import STRATEGIES, Params
 from tools.bench import scenarios
 from tools.bikes import DEFAULT as DEFAULT_BIKE
 from tools.errors import UserError
+from tools.field import parameters
 from tools.bench.recording import SETTLE_S, result, ride, user_block
 
 JSON_KEYS = ("wk_rms_saddle_ms2", "vdv_saddle", "peak_saddle_ms2", "rear_travel_max_m",
@@ -56,6 +57,30 @@ def pick_strategies(names):
 def check_duration(duration):
     if duration is not None and not (SETTLE_S + 0.5 <= duration <= 600):
         raise UserError(f"--duration {duration} s is out of range ({SETTLE_S + 0.5} to 600)")
+
+
+def user_values(path, texts):
+    """{name: raw} for the rides' user block: a parameter file's values (its strategy
+    aside), then each ``NAME=VALUE`` over them; UserError in one line."""
+    rows = parameters.table_rows(Params().values)
+    values = {}
+    if path:
+        values = {n: raw for n, raw in parameters.file_values(path, rows).items() if n != "strategy"}
+    given = set()
+    for text in texts:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise UserError(f"--param {text!r}: give NAME=VALUE (physical units, as mrs param)")
+        row = parameters.find(rows, name.strip())
+        if row.name == "strategy":
+            raise UserError("--param strategy: choose strategies with --strategy")
+        if row.name in given:
+            raise UserError(f"--param {text}: {row.name} is given twice")
+        if "," in value or ":" in value:
+            raise UserError(f"--param {text}: the bench takes one value (mrs sweep rides ranges and lists)")
+        given.add(row.name)
+        values[row.name] = row.parse(value)
+    return values
 
 
 def suite(chosen, strategies, seed, duration=None, jobs=1, progress=True, bike=DEFAULT_BIKE, values=None,

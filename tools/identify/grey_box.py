@@ -162,12 +162,12 @@ FAULT_KINDS = ((0x200, "railed: its sensor disconnected or shorted"), (0x100, "s
                (0x400, "implausible"), (0x800, "tick overruns"))
 
 
-def check(rides, names, board=None, channels=MODEL_CHANNELS):
+def check(rides, names, board=None, channels=MODEL_CHANNELS, stroke=True):
     """What a ride must hold to be identified from, each missing thing a one-line
     UserError: the board revision a user claims (``board``, or None), records enough,
     no sensor fault (the firmware then holds the coil at its fail-safe current, and the
     faulty channel reads nothing), every one of ``channels`` alive (the model's by
-    default; a board's stroke sensor is one of them)."""
+    default), and with ``stroke`` a board's stroke sensor too."""
     for rf, name in zip(rides, names):
         if board is not None and rf.revision != board:
             raise UserError(f"{name}: logged on a rev{rf.revision} board, not the rev{board} --board says")
@@ -183,7 +183,7 @@ def check(rides, names, board=None, channels=MODEL_CHANNELS):
                             f"({faulted.mean():.0%} of the ride): {', '.join(channels) or 'a channel'} "
                             f"{kind}; mend it and ride again")
         pot = hal.BOARDS[rf.revision].stroke_channel
-        for ch in tuple(channels) + ((pot,) if pot is not None and channels is MODEL_CHANNELS else ()):
+        for ch in tuple(channels) + ((pot,) if pot is not None and stroke else ()):
             codes = rf.codes[:, ch].astype(int)
             railed = (np.abs(codes) >= hal.RAIL).mean()
             if railed > MAX_FAULTED or codes.std() == 0:

@@ -117,7 +117,8 @@ def frf_command(args):
     if not args.resolution > 0:
         raise UserError(f"--resolution {args.resolution}: must be positive")
     rides = [ridefile.load(p) for p in args.rides]
-    grey_box.check(rides, [Path(p).name for p in args.rides], boards.NAMES.get(args.board), (hal.CH_SADDLE_Z,))
+    grey_box.check(rides, [Path(p).name for p in args.rides], boards.NAMES.get(args.board), (hal.CH_SADDLE_Z,),
+                   stroke=False)
     fs = ridefile.record_hz(rides)
     if band[1] >= fs / 2:
         raise UserError(f"--band {args.band}: beyond half the log rate ({fs / 2:.0f} Hz)")

@@ -29,6 +29,7 @@ import numpy as np
 from emulator.plant import dyno
 from emulator.plant.params import bike_damper, load_bike
 from tools import cli
+from tools.bench import scenarios, suite
 from tools.field import param_files
 from tools.identify import grey_box
 from tools.logs import ridefile
@@ -145,6 +146,7 @@ def damper_error(identified, true):
 
 
 DESIGN_SCENARIOS = ("iso-c-5", "iso-d-5")
+BENCH_SEED = 1                     # the bench's own board (mrs bench's default --seed)
 
 
 def design_check(outcome, folder, revision=2):
@@ -157,17 +159,13 @@ def design_check(outcome, folder, revision=2):
     model = grey_box.Model(shipped, bike_damper(shipped), list(outcome.names))
     identified = folder / "identified.toml"
     write_files(identified, shipped, model, outcome.fit, "trial", {})
+    chosen = scenarios.pick(list(DESIGN_SCENARIOS))
     runs = {}
     for name, bike in (("identified", identified), ("true", outcome.bike)):
         params = folder / f"lqr-{name}.toml"
         _mrs("design", "lqr", bike, "--out", params)
-        out = io.StringIO()
-        with contextlib.redirect_stdout(out):
-            code = cli.main([str(a) for a in ("bench", "--bike", outcome.bike, "--board", f"rev{revision}",
-                                              "--scenario", *DESIGN_SCENARIOS, "--strategy", "clipped-optimal",
-                                              "--params", params, "--json")])
-        if code != 0:
-            raise RuntimeError(f"mrs bench on {params}: exit {code}")
-        runs[name] = {r["scenario"]: r["metrics"] for r in json.loads(out.getvalue())["results"]}
+        results = suite.suite(chosen, ["clipped-optimal"], BENCH_SEED, progress=False, bike=str(outcome.bike),
+                              values=suite.user_values(params, []), revision=revision)
+        runs[name] = {r.scenario: r.metrics for r in results}
     return {s: (runs["identified"][s]["wk_rms_saddle_ms2"] / runs["true"][s]["wk_rms_saddle_ms2"],
                 runs["identified"][s]["bottom_outs"], runs["true"][s]["bottom_outs"]) for s in DESIGN_SCENARIOS}
