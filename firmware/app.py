@@ -64,7 +64,8 @@ class App:
         self.last_codes = [0] * hal.ADC_CHANNELS
         self.serial = 0                 # unprogrammed (INFO reports the same)
         self.link = Link(board.uart, board.image, board.watchdog, self.revision)
-        self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets, self.revision)
+        self.logger = Logger(board.dataflash, self.params, self.period_ns, self.offsets, self.revision,
+                             board.image)
         self.log_service = LogService(self.logger, lambda: self.ticks)
         self.params_version = self.params.version
         self.panel = Panel(self)

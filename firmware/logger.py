@@ -28,13 +28,19 @@ later pass.
   about 30 ms), that page too. A record that finds the RAM queue full (the chip busy
   for longer than the queue lasts) is counted in ``dropped``; the ride goes on in a new
   page.
+- **Setup.** A ride's first page is a setup page: the whole parameter table at its start,
+  the running image's hash and slot. A change made while recording (the menu, PARAM_SET,
+  anything that moves ``Params.version``) is noted at the tick of the pass that saw it and
+  written in a setup page of changes before the ride's next record page, or after
+  SETUP_HOLD_S when no record page is due (a power cut loses at most that much of them).
 """
 from collections import deque
 
 from firmware import version
+from firmware.params import TABLE
 from firmware.ride_ring import NOTE, READY, Ride, Ring
 from protocol import ridelog
-from protocol.ridelog import PAGE_SIZE, Encoder, Head, Info
+from protocol.ridelog import PAGE_SIZE, Encoder, Head, Info, Setup
 
 WRITE_CHUNK = 112               # bytes per pass into the chip's buffer
 POLL_EVERY = 4                  # passes between looks at the ready bit while a page programs
@@ -42,11 +48,13 @@ QUEUE_MAX = 64                  # records waiting for the encoder
 ENCODE_BATCH = 16               # encoded together: the code stays in the CPU's caches
 IMAGES_MAX = 2                  # encoded pages waiting for the chip
 NEVER = 1 << 62                 # next_tick when not recording
+SETUP_HOLD_S = 1                # the longest a change waits for its setup page
 
 
 class Logger:
-    def __init__(self, dataflash, params, period_ns, offsets, revision=1):
+    def __init__(self, dataflash, params, period_ns, offsets, revision=1, image=None):
         self.df = dataflash
+        self.image = image              # hal.Image: the running image's hash for the setup page
         self.ring = Ring(dataflash)
         self.revision = revision        # in every page's header: what the channels carry
         self.params = params
@@ -65,6 +73,9 @@ class Logger:
         self._programming = None        # (page, ride, last) while the chip programs it
         self._poll_in = 0               # passes until the ready bit is looked at again
         self._buffer = 0
+        self._values = None             # the parameters as the ride's setup pages have them
+        self._seen = 0                  # Params.version when they were taken
+        self._changes = []              # (tick, id, value) not yet in a setup page
 
     # --- the tick's side: RAM only -------------------------------------------------------
     def sample(self, ticks, record):
@@ -88,6 +99,8 @@ class Logger:
         if self.want and self.recording is None:
             self.want = False
             self.start(ticks)
+        if self.recording is not None:
+            self._note_changes(ticks)
         if len(self._queue) >= ENCODE_BATCH:
             self._encode()
         if self._xfer is not None or self._images or self._programming is not None:
@@ -110,6 +123,10 @@ class Logger:
             self._index = 0
             self._last_t = None
             self.next_tick = first
+            self._seen = self.params.version
+            self._values = dict(self.params.values)
+            self._changes = []
+            self._setup_page(ridelog.SETUP_START, [(0, p.id, self._values[p.name]) for p in TABLE])
         return self.recording
 
     def stop(self):
@@ -118,6 +135,7 @@ class Logger:
         if ride is None:
             return None
         self._encode(everything=True)
+        self._flush_changes()
         if self._enc is None:                    # an empty last page says the ride ended
             self._enc = Encoder(self.offsets, self._k, self.revision)
             self._first_t = 0 if self._last_t is None else self._last_t + self._decimation
@@ -164,7 +182,41 @@ class Logger:
                 self._first_t = t
             self._last_t = t
 
+    # --- setup pages ---------------------------------------------------------------------------
+    def _note_changes(self, ticks):
+        params = self.params
+        if params.version != self._seen:
+            self._seen = params.version
+            t = max(0, ticks - self._start)
+            for p in TABLE:
+                value = params.values[p.name]
+                if value != self._values[p.name]:
+                    self._values[p.name] = value
+                    self._changes.append((t, p.id, value))
+        changes = self._changes
+        if changes and (len(changes) >= ridelog.SETUP_MAX
+                        or ticks - self._start - changes[0][0] >= SETUP_HOLD_S * self.tick_hz):
+            self._flush_changes()
+
+    def _flush_changes(self):
+        while self._changes:
+            self._setup_page(ridelog.SETUP_CHANGE, self._changes[:ridelog.SETUP_MAX])
+            del self._changes[:ridelog.SETUP_MAX]
+
+    def _setup_page(self, form, entries):
+        running = self.image.running() if self.image is not None else None
+        if running is None:
+            setup = Setup(form, entries=entries)
+        else:
+            slot, slots = running
+            setup = Setup(form, slots[slot][5], slot, entries)
+        ride = self.recording
+        self._queue_page(ridelog.setup_page(self.ring.seq, ride.number, self._index, self._info(0), setup),
+                         ride, False)
+        self._index += 1
+
     def _finish(self, last):
+        self._flush_changes()
         enc, ride = self._enc, self.recording
         head = Head(ridelog.KIND_RIDE, ridelog.LAST if last else 0, ride.number, self.ring.seq,
                     self._index, self._first_t, enc.records)

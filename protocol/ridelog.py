@@ -16,7 +16,7 @@ only:
             (u8, u8, u16), the calibration's 8 zero-g codes (i16), 9 Rice parameters
             (4 bits each, 5 bytes), the board revision u8 (0 in the logs of firmware
             before it was kept: rev 1)
-    64  988 payload: the records, a bit stream, MSB first
+    64  988 payload: the records, a bit stream, MSB first (on a setup page: the setup)
   1052   4  CRC-32/IEEE of bytes 0-1051, little-endian
 
 A record is one logged tick: the 8 ADC codes, the coil current command (mA), the DAC
@@ -41,6 +41,13 @@ parts' 1 g. Then one bit for the
 rest: 0 when the DAC code is the W-Box's code for the current and the strategy and the
 faults are unchanged, else 1 and the three raw (12, 8, 16 bits).
 
+A setup page (kind 3) says what the ride was ridden with: the first page of every ride
+holds the whole parameter table as it was at the start, with the running image's SHA-256
+and slot; later ones each hold changes made during the ride (menu, PARAM_SET), at the tick
+each took effect. Payload: form u8 (0 the start, 1 changes), the image's SHA-256 (32
+bytes, zeros on a board without a bootloader), its slot u8 (0xFF: none), then ``records``
+entries of tick u32 (since the ride's start), parameter id u8 and value i32.
+
 Integers only: the firmware encodes with this module.
 """
 import binascii
@@ -50,7 +57,8 @@ import hal
 
 PAGE_SIZE = hal.DF_PAGE_SIZE
 MAGIC = b"MRL1"
-KIND_RIDE, KIND_ERASE = 1, 2
+FORMAT = 1                         # the digit of MAGIC: a later format is "MRL2" and beyond
+KIND_RIDE, KIND_ERASE, KIND_SETUP = 1, 2, 3
 LAST = 0x01
 ALL = 0xFFFF                       # an erase note for every ride before it
 SCAN = struct.Struct("<4sBBHIIIHH")
@@ -117,11 +125,14 @@ def parse_scan(data):
         raise PageError("short header")
     magic, kind, flags, ride, seq, index, first, records, hcrc = SCAN.unpack(data)
     if magic != MAGIC:
+        if magic[:3] == MAGIC[:3] and magic[3:].isdigit() and int(magic[3:]) > FORMAT:
+            raise PageError(f"log format {int(magic[3:])}, newer than this mrs reads ({FORMAT}): "
+                            "update mrs")
         raise PageError("not a ride log page")
     if hcrc != binascii.crc_hqx(data[:-2], 0xFFFF):
         raise PageError("header CRC")
-    if kind not in (KIND_RIDE, KIND_ERASE):
-        raise PageError(f"unknown kind {kind}")
+    if kind not in (KIND_RIDE, KIND_ERASE, KIND_SETUP):
+        raise PageError(f"unknown kind {kind} (a newer firmware's page: update mrs)")
     return Head(kind, flags, ride, seq, index, first, records)
 
 
@@ -170,6 +181,51 @@ def note(seq, ride, last_ride, keep, info):
     far) keeps the numbering going after every ride is gone. In the scan header they
     stand in ``ride``, ``index`` and ``first_tick``."""
     return page(Head(KIND_ERASE, 0, ride, seq, last_ride, keep, 0), info)
+
+
+# --- setup pages: what a ride was ridden with -------------------------------------------------
+SETUP_START, SETUP_CHANGE = 0, 1
+SETUP_HEAD = struct.Struct("<B32sB")
+SETUP_ENTRY = struct.Struct("<IBi")
+SETUP_MAX = (CRC_AT - HEADER - SETUP_HEAD.size) // SETUP_ENTRY.size   # entries a page holds
+NO_SLOT = 0xFF
+NO_IMAGE = bytes(32)
+
+
+class Setup:
+    """A setup page's content: ``entries`` are (tick since the ride's start, parameter id,
+    value); ``image_hash`` is NO_IMAGE and ``slot`` NO_SLOT on a board without a bootloader."""
+    __slots__ = ("form", "image_hash", "slot", "entries")
+
+    def __init__(self, form, image_hash=NO_IMAGE, slot=NO_SLOT, entries=()):
+        self.form, self.image_hash, self.slot = form, bytes(image_hash), slot
+        self.entries = tuple(entries)
+
+    def payload(self):
+        return SETUP_HEAD.pack(self.form, self.image_hash, self.slot) + \
+            b"".join(SETUP_ENTRY.pack(*e) for e in self.entries)
+
+
+def setup_page(seq, ride, index, info, setup):
+    """A setup page of ``ride`` (its ``index``-th page); the scan header's first_tick is the
+    first entry's tick."""
+    if len(setup.entries) > SETUP_MAX:
+        raise ValueError(f"{len(setup.entries)} setup entries: a page holds {SETUP_MAX}")
+    body = setup.payload()
+    first = setup.entries[0][0] if setup.entries else 0
+    info.bits = 8 * len(body)
+    return page(Head(KIND_SETUP, 0, ride, seq, index, first, len(setup.entries)), info, body)
+
+
+def decode_setup(payload, count):
+    """A Setup from a setup page's payload of ``count`` entries."""
+    if len(payload) != SETUP_HEAD.size + count * SETUP_ENTRY.size:
+        raise PageError("setup length")
+    form, image_hash, slot = SETUP_HEAD.unpack_from(payload)
+    if form not in (SETUP_START, SETUP_CHANGE):
+        raise PageError(f"setup form {form}")
+    return Setup(form, image_hash, slot,
+                 SETUP_ENTRY.iter_unpack(payload[SETUP_HEAD.size:]))
 
 
 # --- records ------------------------------------------------------------------------------
@@ -309,11 +365,11 @@ def _decode(s, count, rest, k, coeff):
 
 
 class Page:
-    """One decoded page: its Head, Info and records."""
-    __slots__ = ("head", "info", "records")
+    """One decoded page: its Head, Info and records (a setup page: its Setup)."""
+    __slots__ = ("head", "info", "records", "setup")
 
-    def __init__(self, head, info, records):
-        self.head, self.info, self.records = head, info, records
+    def __init__(self, head, info, records, setup=None):
+        self.head, self.info, self.records, self.setup = head, info, records, setup
 
 
 def intact(data):
@@ -335,10 +391,12 @@ def decode_page(data):
     info = Info.unpack(data[SCAN.size:HEADER])
     if info.revision not in hal.REVISIONS:
         raise PageError(f"board revision {info.revision}")
-    if head.kind != KIND_RIDE:
-        return Page(head, info, [])
     if info.bits > PAYLOAD_BITS:
         raise PageError("payload length")
     payload = data[HEADER:HEADER + (info.bits + 7) // 8]
+    if head.kind == KIND_SETUP:
+        return Page(head, info, [], decode_setup(payload, head.records))
+    if head.kind != KIND_RIDE:
+        return Page(head, info, [])
     return Page(head, info, decode_records(payload, info.bits, head.records, info.offsets, info.k,
                                            info.revision))

@@ -152,13 +152,13 @@ def test_the_ring_overwrites_the_oldest_ride_within_the_chips_rules(tmp_path, mo
     app = until_ready(board)
     log = app.logger
     numbers = []
-    for _ in range(4):                                  # ~7 pages a ride, 16 in the ring
-        board.run(0.6)
+    for _ in range(4):                                  # ~7 pages a ride (its setup one), 16 in the ring
+        board.run(0.5)
         numbers.append(log.stop().number)
         board.run(0.05)
         log.start(app.ticks)
     log.stop()
-    board.run(0.05)
+    board.run(0.1)                                      # ride 5's setup page and its last
     assert numbers == [1, 2, 3, 4]
     assert 1 not in log.ring.rides                           # all its pages were taken
     assert ride_ring.flags(log.ring.rides[2], log.recording) & C.LOG_OVERWRITTEN
@@ -199,10 +199,11 @@ def test_a_reboot_with_the_newest_page_the_rings_last_logs_on_from_its_first(tmp
     again = EmulatedBoard(tmp_path)
     again.boot(firmware)
     log2 = until_ready(again).logger
-    assert log2.ring.head == 0
     again.run(0.5)                                      # log_auto's ride, on from page 0
     newest = log2.ring.rides[max(log2.ring.rides)]
     assert newest.pages[0] == 0 and len(newest.pages) >= 2
+    first = ridelog.parse_scan(bytes(again.dataflash_chip.page(0)))      # the ride's setup, first
+    assert (first.kind, first.ride) == (ridelog.KIND_SETUP, newest.number)
     again.close()
 
 

@@ -56,7 +56,7 @@ def chip_ride(folder, number):
     pages = [dump[i:i + ridelog.PAGE_SIZE] for i in range(0, len(dump), ridelog.PAGE_SIZE)]
     mine = sorted((ridelog.parse_scan(p).seq, p) for p in pages
                   if p[:4] == ridelog.MAGIC and ridelog.intact(p) and ridelog.parse_scan(p).ride == number
-                  and ridelog.parse_scan(p).kind == ridelog.KIND_RIDE)
+                  and ridelog.parse_scan(p).kind in (ridelog.KIND_RIDE, ridelog.KIND_SETUP))
     assert [ridelog.parse_scan(p).index for _, p in mine] == list(range(len(mine)))
     return b"".join(p for _, p in mine)
 

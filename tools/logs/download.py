@@ -106,8 +106,18 @@ def from_board(rides, entry, out, progress=True):
 
 
 def _fetch(client, ride, start, end, fh, bar):
-    """LOG_READ [start, end) into ``fh`` (request sizes adapting to the line, tools.chunks);
-    the bytes fetched."""
+    """LOG_READ [start, end) into ``fh``; the bytes fetched."""
+    def sink(data):
+        fh.write(data)
+        bar.update(len(data))
+    read(client, ride, start, end, sink)
+    fh.flush()
+    return end - start
+
+
+def read(client, ride, start, end, sink):
+    """LOG_READ [start, end) of a ride, each answer's bytes handed to ``sink`` in order
+    (request sizes adapting to the line, tools.chunks)."""
     def request(offset, n):
         return Cmd.LOG_READ, C.LOG_READ.pack(ride=ride, offset=offset, length=n)
 
@@ -116,9 +126,6 @@ def _fetch(client, ride, start, end, fh, bar):
         if reply["offset"] != offset or not reply["data"]:
             raise UserError(f"ride {ride}: the board answered offset {reply['offset']} "
                             f"with {len(reply['data'])} bytes, expected {offset}")
-        fh.write(reply["data"])
-        bar.update(len(reply["data"]))
+        sink(reply["data"])
         return len(reply["data"])
     chunks.transfer(client, start, end, request, answered, MAX_CHUNK, MIN_CHUNK)
-    fh.flush()
-    return end - start

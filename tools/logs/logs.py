@@ -143,12 +143,14 @@ def download_rides(port_url: str | None = None, wanted: Sequence[int] | None = N
         raise UserError(f"--baud {baud}: valid rates are {', '.join(map(str, SUPPORTED_BAUDS))}")
     warnings = []
     with opened(port_url, board_dir, baud, **link) as source:
-        chosen = rides.pick(source.entries(), wanted, wanted is None, source.where)
         if isinstance(source, rides.DumpRides):
+            chosen = rides.pick(source.entries(), wanted, wanted is None, source.where)
             warnings += source.warnings()
             got = [download.from_dump(source, e, out) for e in chosen]
         else:
             with source.client.faster(baud):
+                # the listing reads each ride's first page: at the transfer's rate, whose timeout it has
+                chosen = rides.pick(source.entries(), wanted, wanted is None, source.where)
                 got = []
                 for e in chosen:
                     try:
@@ -177,19 +179,23 @@ def list_command(args):
     where, entries, warnings = list_rides(args.port, args.board_dir, **_link(args))
     for w in warnings:
         print(f"mrs logs: warning: {w}", file=sys.stderr)
+    changed = rides.changed(entries)
     if args.json:
         print(json.dumps({"where": str(where), "rides": [
             {"ride": e.ride, "start_s": round(e.start_s, 3), "duration_s": round(e.duration_s, 3),
-             "rate_hz": e.rate_hz, "bytes": e.length, "flags": e.flags, "state": e.flag_text}
-            for e in entries]}))
+             "rate_hz": e.rate_hz, "bytes": e.length, "flags": e.flags, "state": e.flag_text,
+             "strategy": e.strategy, "setup": e.setup, "changed": c}
+            for e, c in zip(entries, changed)]}))
         return 0
     if not entries:
         print(f"no rides on {where}")
         return 0
-    print(f"{'ride':>5}  {'start':>12}  {'duration':>9}  {'rate':>7}  {'size':>9}  flags")
-    for e in entries:
+    print(f"{'ride':>5}  {'start':>12}  {'duration':>9}  {'rate':>7}  {'size':>9}  {'strategy':<15}  flags")
+    for e, c in zip(entries, changed):
         print(f"{e.ride:>5}  {'boot+' + format(e.start_s, '.1f') + 's':>12}  {e.duration_s:>8.1f}s  "
-              f"{e.rate_hz:>5}Hz  {e.length / 1024:>7.1f}KB  {e.flag_text}")
+              f"{e.rate_hz:>5}Hz  {e.length / 1024:>7.1f}KB  {e.strategy or '(not logged)':<15}  {e.flag_text}")
+        if c:
+            print(f"{'':>7}changed: " + ", ".join(f"{n} {v}" for n, v in c.items()))
     return 0
 
 

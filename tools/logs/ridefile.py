@@ -11,6 +11,10 @@ Physical units: time in s from the ride's start; accelerations in g of specific 
 zero-g code and 4089 codes per g (312 mV/g into the ADS8345 at VREF 2.5 V; on a rev-2
 board's axles 1494, the ADXL326's 114 mV/g); current in mA. The raw codes are kept beside
 them. A rev-2 board's CH_STROKE is the shock's stroke (``stroke_mm``), not a g.
+
+The ride's setup (its setup pages): the parameters at the start by name, the changes made
+during it at the tick each took effect, the running image's hash and slot. A log written
+before the firmware kept them (0.7.0 and older) has none: ``setup`` is None.
 """
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -20,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import hal
+from firmware.params import BY_ID, STRATEGIES
 from protocol import ridelog
 from tools.errors import UserError
 
@@ -45,6 +50,27 @@ class RideFile:
     last: bool                     # its last page says the ride was stopped
     warnings: list = field(default_factory=list)
     revision: int = 1              # the board's: what the channels carry
+    setup: dict = None             # parameter name → value at the start; None: the log has none
+    changes: list = field(default_factory=list)    # (tick, name, value) made during the ride
+    image_hash: bytes = None       # the running image's SHA-256; None: no bootloader, or not logged
+    slot: int = None               # its slot (0 = A, 1 = B)
+
+    @property
+    def strategy_name(self):
+        """The strategy the ride started with (by its setup, else its first record)."""
+        if self.setup is not None:
+            index = self.setup.get("strategy")
+        else:
+            index = int(self.strategy[0]) if len(self.strategy) else None
+        return STRATEGIES[index] if index is not None and 0 <= index < len(STRATEGIES) else "?"
+
+    def setup_at(self, tick):
+        """The parameters in effect at ``tick`` (since the ride's start); None without a setup."""
+        if self.setup is None:
+            return None
+        values = dict(self.setup)
+        values.update((name, v) for t, name, v in self.changes if t <= tick)
+        return values
 
     @property
     def t(self):
@@ -100,23 +126,43 @@ def decode(data, name="ride"):
         raise UserError(f"{name}: pages of several board revisions ({', '.join(map(str, sorted(revisions)))})")
     ticks, rec, zero = (np.concatenate([part[k] for part in parts]) for k in (2, 3, 4))
     first = heads[0][1]
+    setups = [s for part in parts for s in part[5]]
+    start = [s for s in setups if s.form == ridelog.SETUP_START]
+    if setups and not start:
+        warnings.append("its first setup page (the parameters at the start) is lost: only the changes are known")
+    image = start[0] if start else None
     return RideFile(ride=heads[0][0].ride, start_tick=first.start_tick, period_ns=first.period_ns,
                     rate_hz=first.rate_hz, version=first.version, ticks=ticks,
                     codes=rec[:, :8].astype(np.int16), zero=zero, ma=rec[:, 8], dac=rec[:, 9],
                     strategy=rec[:, 10], faults=rec[:, 11], pages=count,
                     last=bool(heads[-1][0].flags & ridelog.LAST), warnings=warnings,
-                    revision=revisions.pop())
+                    revision=revisions.pop(),
+                    setup={param_name(i): v for _, i, v in start[0].entries} if start else None,
+                    changes=[(t, param_name(i), v) for s in setups if s.form == ridelog.SETUP_CHANGE
+                             for t, i, v in s.entries],
+                    image_hash=None if image is None or image.slot == ridelog.NO_SLOT else image.image_hash,
+                    slot=None if image is None or image.slot == ridelog.NO_SLOT else image.slot)
+
+
+def param_name(pid):
+    """A parameter's name by its id (a newer firmware's unknown one: "param N")."""
+    p = BY_ID.get(pid)
+    return p.name if p is not None else f"param {pid}"
 
 
 def _block(data, first):
     """The ride pages of a block of pages from page ``first`` on: ((head, info) each,
-    warnings, ticks, records (N, 12), zero-g codes (N, 8))."""
-    heads, warnings, ticks, recs, zero = [], [], [], [], []
+    warnings, ticks, records (N, 12), zero-g codes (N, 8), setups)."""
+    heads, warnings, ticks, recs, zero, setups = [], [], [], [], [], []
     for i in range(len(data) // PAGE):
         try:
             page = ridelog.decode_page(data[i * PAGE:(i + 1) * PAGE])
         except ridelog.PageError as e:
             warnings.append(f"page {first + i}: corrupt ({e}), skipped")
+            continue
+        if page.head.kind == ridelog.KIND_SETUP:
+            setups.append(page.setup)
+            heads.append((page.head, page.info))
             continue
         if page.head.kind != ridelog.KIND_RIDE:
             continue
@@ -128,7 +174,7 @@ def _block(data, first):
     empty = np.zeros(0, dtype=np.int64)
     return (heads, warnings, np.concatenate(ticks) if ticks else empty,
             np.array(recs, dtype=np.int64).reshape(-1, len(ridelog.FIELDS)),
-            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32))
+            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32), setups)
 
 
 def record_hz(rides):

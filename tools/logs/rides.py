@@ -3,8 +3,9 @@ LOG_CHECK, LOG_ERASE on a board in app mode) or offline from a board folder's
 ``dataflash.bin`` — the raw chip dump a programmer also reads out, whose directory is
 rebuilt by the firmware's own boot scan (``firmware.ride_ring``) on a read-only view.
 
-Both give the same entries (ride, length, rate, flags, start tick, duration) and the
-same bytes: a ride's pages in order, exactly what LOG_READ returns.
+Both give the same entries (ride, length, rate, flags, start tick, duration, and the
+setup it started with, from its first page) and the same bytes: a ride's pages in order,
+exactly what LOG_READ returns.
 """
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,12 +14,14 @@ import numpy as np
 
 import hal
 from firmware import ride_ring
+from firmware.params import BY_ID, STRATEGIES, TABLE
 from firmware.ride_ring import Ring
 from protocol import commands as C
 from protocol import ridelog
 from protocol.commands import Cmd, Mode, Status
 from protocol.transport import StatusError
 from tools.board import modes
+from tools.logs import download
 from tools.errors import UserError
 
 PAGE = ridelog.PAGE_SIZE
@@ -36,6 +39,13 @@ class Entry:
     start_tick: int
     period_ns: int = 0
     duration_s: float = 0.0
+    setup: dict = None             # parameter name → value at its start; None: not logged
+
+    @property
+    def strategy(self):
+        if self.setup is None or not 0 <= self.setup.get("strategy", -1) < len(STRATEGIES):
+            return None
+        return STRATEGIES[self.setup["strategy"]]
 
     @property
     def flag_text(self):
@@ -64,6 +74,32 @@ def _timing(entry, last_page_head):
     entry.period_ns = info.period_ns
     entry.duration_s = (head.first_tick + head.records * info.decimation) * info.period_ns * 1e-9
     return entry
+
+
+def _setup(first_page):
+    """The parameters a ride started with, from its first page (None: a log without setup
+    pages, or a first page that does not decode)."""
+    try:
+        page = ridelog.decode_page(first_page)
+    except ridelog.PageError:
+        return None
+    if page.setup is None or page.setup.form != ridelog.SETUP_START:
+        return None
+    return {BY_ID[i].name: v for _, i, v in page.setup.entries if i in BY_ID}
+
+
+def changed(entries):
+    """For each entry, the parameters whose start values differ from the ride listed
+    before it with a setup (the first: from the firmware's defaults): name → value."""
+    before = {p.name: p.default for p in TABLE}
+    out = []
+    for e in entries:
+        if e.setup is None:
+            out.append(None)
+            continue
+        out.append({n: v for n, v in e.setup.items() if before.get(n) != v})
+        before = e.setup
+    return out
 
 
 class DumpFlash:
@@ -112,6 +148,7 @@ class DumpRides:
             e = Entry(ride.number, ride.length, ride.rate_hz, ride_ring.flags(ride), ride.start_tick)
             if ride.pages:
                 _timing(e, self.flash.read_page(ride.pages[-1], 0, ridelog.HEADER))
+                e.setup = _setup(self.flash.read_page(ride.pages[0], 0, PAGE))
             out.append(e)
         return out
 
@@ -153,6 +190,10 @@ class BoardRides:
         with_pages = [e for e in out if e.length]
         for e, payload in zip(with_pages, heads):
             _timing(e, C.LOG_DATA.unpack(payload)["data"])
+        for e in with_pages:                    # the first page whole: the setup it started with
+            first = bytearray()
+            download.read(self.client, e.ride, 0, PAGE, first.extend)
+            e.setup = _setup(first)
         return out
 
     def warnings(self):
