@@ -84,6 +84,10 @@ class PageError(ValueError):
     """A page that does not decode: erased, foreign, or corrupt."""
 
 
+class NewerFormat(PageError):
+    """A page of a later log format or page kind than this codec knows."""
+
+
 COEFFS_REV2 = tuple((16, -8) if ch == hal.CH_STROKE else c for ch, c in enumerate(COEFFS))
 
 
@@ -126,13 +130,13 @@ def parse_scan(data):
     magic, kind, flags, ride, seq, index, first, records, hcrc = SCAN.unpack(data)
     if magic != MAGIC:
         if magic[:3] == MAGIC[:3] and magic[3:].isdigit() and int(magic[3:]) > FORMAT:
-            raise PageError(f"log format {int(magic[3:])}, newer than this mrs reads ({FORMAT}): "
-                            "update mrs")
+            raise NewerFormat(f"log format {int(magic[3:])}, newer than this mrs reads ({FORMAT}): "
+                              "update mrs")
         raise PageError("not a ride log page")
     if hcrc != binascii.crc_hqx(data[:-2], 0xFFFF):
         raise PageError("header CRC")
     if kind not in (KIND_RIDE, KIND_ERASE, KIND_SETUP):
-        raise PageError(f"unknown kind {kind} (a newer firmware's page: update mrs)")
+        raise NewerFormat(f"page kind {kind}, newer than this mrs reads: update mrs")
     return Head(kind, flags, ride, seq, index, first, records)
 
 
@@ -378,8 +382,9 @@ def intact(data):
         binascii.crc32(bytes(data[:CRC_AT])) == int.from_bytes(data[CRC_AT:], "little")
 
 
-def decode_page(data):
-    """A page's records; PageError for an erased, foreign or corrupt page."""
+def check_page(data):
+    """A whole page's (Head, Info, payload), its CRC and fields checked; PageError for an
+    erased, foreign or corrupt page."""
     data = bytes(data)
     if len(data) != PAGE_SIZE:
         raise PageError(f"{len(data)} bytes, not a {PAGE_SIZE}-byte page")
@@ -393,7 +398,12 @@ def decode_page(data):
         raise PageError(f"board revision {info.revision}")
     if info.bits > PAYLOAD_BITS:
         raise PageError("payload length")
-    payload = data[HEADER:HEADER + (info.bits + 7) // 8]
+    return head, info, data[HEADER:HEADER + (info.bits + 7) // 8]
+
+
+def decode_page(data):
+    """A page's records; PageError for an erased, foreign or corrupt page."""
+    head, info, payload = check_page(data)
     if head.kind == KIND_SETUP:
         return Page(head, info, [], decode_setup(payload, head.records))
     if head.kind != KIND_RIDE:

@@ -5,6 +5,8 @@
     mrs logs export   RIDE.bin --format csv|parquet|npz [--out FILE]
     mrs logs plot     RIDE.bin --out FILE.png
     mrs logs report   RIDE.bin [--json] [--bike FILE.toml] [--plot FILE.png]
+    mrs logs compare  RIDE.bin RIDE.bin ... [--json] [--bike FILE.toml]
+    mrs logs review   RIDE.bin ... --out REVIEW.html [--bike FILE.toml]
     mrs logs erase    --port URL (RIDE ... | --all) [--yes]
     mrs logs start    --port URL        (LOG_CONTROL: a new ride; "stop" ends the one recorded)
 
@@ -15,6 +17,12 @@ its CRC-32 is LOG_CHECK's) and ``ride-NNNN.npz`` (decoded, as ``export`` makes i
 the link it switches to ``--baud`` (default 921600) and back, shows bytes/s and the time
 left, verifies the CRC-32 and resumes from ``ride-NNNN.bin.part`` after an interruption.
 A corrupt page is a warning line naming it; the rest of the ride is still read.
+
+``compare`` puts rides side by side (``tools.logs.ride_compare``: Wk RMS, travel, bottom-outs,
+the coil, the parameter diff); ``review`` writes one self-contained page that opens offline
+in a browser (``tools.logs.ride_review``). Both read what they can: a truncated file's whole
+pages, a ride file that does not read at all is left out with a line (when none reads:
+one line and exit 2).
 
 The same from a script, without argparse: ``list_rides(port_url)`` and
 ``download_rides(port_url, [3], "rides/")`` (or ``board_dir=``), and ``opened`` for the
@@ -31,17 +39,17 @@ from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import StatusError
 from tools import bikes, port
-from tools.logs import download, ride_export, ride_report, ride_travel, ridefile, rides
+from tools.logs import download, ride_compare, ride_export, ride_report, ride_travel, ridefile, rides
 from tools.errors import UserError, folder
 
 DOWNLOAD_BAUD = 921600
 
 
 def register(sub):
-    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, erase, report",
+    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, report, compare, review, erase",
                        description="The board's ride logs (its AT45DB642D DataFlash).")
     cmds = p.add_subparsers(dest="action", required=True,
-                            metavar="{list,download,export,plot,report,erase,start,stop}")
+                            metavar="{list,download,export,plot,report,compare,review,erase,start,stop}")
 
     def board_args(q):
         port.add_where(q, "app mode", "read its dataflash.bin, no board attached")
@@ -84,6 +92,21 @@ def register(sub):
                         f"(default {bikes.DEFAULT})")
     q.add_argument("--plot", metavar="FILE.png", help="rev 2: the travel and shaft-velocity histograms")
     q.set_defaults(run=report)
+
+    q = cmds.add_parser("compare", help="rides side by side: comfort, travel, coil, parameter diff")
+    q.add_argument("files", nargs="+", metavar="RIDE.bin")
+    q.add_argument("--json", action="store_true")
+    q.add_argument("--bike", default=bikes.DEFAULT, metavar="FILE.toml",
+                   help=f"the bike the travel and coil are read against (default {bikes.DEFAULT})")
+    q.set_defaults(run=compare)
+
+    q = cmds.add_parser("review", help="rides as one HTML page: plots with zoom and a linked cursor, "
+                                       "histograms, PSDs, events, parameter diff")
+    q.add_argument("files", nargs="+", metavar="RIDE.bin")
+    q.add_argument("--out", required=True, metavar="REVIEW.html")
+    q.add_argument("--bike", default=bikes.DEFAULT, metavar="FILE.toml",
+                   help=f"the bike the travel and coil are read against (default {bikes.DEFAULT})")
+    q.set_defaults(run=review)
 
     q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
     port_args(q)
@@ -229,7 +252,10 @@ def export(args):
     rf = _load(args.file)
     out = Path(args.out) if args.out else Path(args.file).with_suffix("." + args.format)
     ride_export.write(rf, out, args.format)
-    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}")
+    kept = {"csv": f"; its setup in {ride_export.sidecar(out)}", "parquet": "; its setup in the "
+            "schema's metadata (mrs.setup)", "npz": "; its setup in setup_json"}[args.format]
+    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}" + (kept if rf.setup is not None else
+                                                                 " (the log holds no setup: a firmware older than its setup pages wrote it)"))
     return 0
 
 
@@ -265,6 +291,47 @@ def report(args):
         print("\n".join(ride_travel.lines(m["travel"])))
         if args.plot:
             print(f"histograms written to {args.plot}")
+    return 0
+
+
+def _readable(files):
+    """The rides of ``files`` that read (a truncated one's whole pages), a warning line for
+    each problem; one line when none reads."""
+    rides, labels = [], []
+    for f in files:
+        try:
+            rf = ridefile.load(f, partial=True)
+        except UserError as e:
+            print(f"mrs logs: warning: {e} (left out)", file=sys.stderr)
+            continue
+        for w in rf.warnings:
+            print(f"mrs logs: warning: {f}: {w}", file=sys.stderr)
+        rides.append(rf)
+        labels.append(f"ride {rf.ride} ({Path(f).name})")
+    if not rides:
+        raise UserError("none of the ride files reads")
+    return rides, labels
+
+
+def compare(args):
+    rides, _ = _readable(args.files)
+    result = ride_compare.compare(rides, args.bike)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print("\n".join(ride_compare.table(result)))
+    return 0
+
+
+def review(args):
+    from tools import review_page
+    from tools.logs import ride_review
+    rides, labels = _readable(args.files)
+    result = ride_compare.compare(rides, args.bike)
+    page = ride_review.review(rides, labels, args.bike, result["rides"])
+    page.notes = result["notes"]
+    size = review_page.write(page, args.out, args.files)
+    print(f"{args.out}: {len(rides)} ride(s), {size / 1e6:.1f} MB, opens offline in a browser")
     return 0
 
 

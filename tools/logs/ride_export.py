@@ -7,8 +7,17 @@ of the names beside it). The npz holds each
 column in the narrowest type that keeps it (an hour at 200 Hz is about 50 MB), written
 uncompressed: a download writes one beside every ride.
 
+The ride's setup (``ridefile``: the firmware version and image hash, the board revision,
+the parameters at the start and each change during the ride) goes with it: in Parquet as
+the schema's metadata (key ``mrs.setup``, JSON), in the npz as ``setup_json``, beside a CSV
+as ``RIDE.setup.csv`` (a row per parameter at the start, then a row per change).
+
 Parquet goes through pyarrow, an optional extra (``pip install '.[parquet]'``).
 """
+import csv
+import json
+from pathlib import Path
+
 import numpy as np
 
 import hal
@@ -33,16 +42,33 @@ def columns(rf):
     return cols
 
 
+def setup(rf):
+    """The ride's setup as plain data (what the exports keep)."""
+    return {"ride": rf.ride, "firmware": ".".join(map(str, rf.version)), "board_revision": rf.revision,
+            "image_sha256": rf.image_hash.hex() if rf.image_hash else None, "slot": rf.slot,
+            "strategy": rf.strategy_name, "parameters": rf.setup,
+            "changes": [{"tick": t, "t_s": round(t * rf.period_ns * 1e-9, 6), "parameter": n, "value": v}
+                        for t, n, v in rf.changes]}
+
+
+def sidecar(path):
+    """Where a CSV export's setup goes."""
+    return path.with_name(path.stem + ".setup.csv")
+
+
 def write(rf, path, fmt):
     cols = columns(rf)
+    path = Path(path)
     try:
         if fmt == "csv":
             _csv(cols, path)
+            _setup_csv(setup(rf), sidecar(path))
         elif fmt == "npz":
             np.savez(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
-                     start_tick=rf.start_tick, strategies=np.array(STRATEGIES), **_compact(cols))
+                     start_tick=rf.start_tick, strategies=np.array(STRATEGIES),
+                     setup_json=np.array(json.dumps(setup(rf))), **_compact(cols))
         elif fmt == "parquet":
-            _parquet(cols, path)
+            _parquet(cols, path, setup(rf))
         else:
             raise UserError(f"--format {fmt}: valid formats are {', '.join(FORMATS)}")
     except OSError as e:
@@ -84,11 +110,25 @@ def strategy_names(indices):
     return known[np.where((indices >= 0) & (indices < len(STRATEGIES)), indices, len(STRATEGIES))]
 
 
-def _parquet(cols, path):
+def _setup_csv(s, path):
+    with open(path, "w", encoding="ascii", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["when", "tick", "t_s", "parameter", "value"])
+        w.writerow(["ride", "", "", "firmware", s["firmware"]])
+        w.writerow(["ride", "", "", "board_revision", s["board_revision"]])
+        w.writerow(["ride", "", "", "image_sha256", s["image_sha256"] or ""])
+        w.writerow(["ride", "", "", "slot", "" if s["slot"] is None else s["slot"]])
+        for name, value in (s["parameters"] or {}).items():
+            w.writerow(["start", 0, 0, name, value])
+        for c in s["changes"]:
+            w.writerow(["change", c["tick"], c["t_s"], c["parameter"], c["value"]])
+
+
+def _parquet(cols, path, setup_data):
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
         raise UserError("--format parquet needs pyarrow: pip install '.[parquet]'") from None
-    pq.write_table(pa.table({n: strategy_names(v) if n == "strategy" else np.asarray(v)
-                             for n, v in cols.items()}), path)
+    table = pa.table({n: strategy_names(v) if n == "strategy" else np.asarray(v) for n, v in cols.items()})
+    pq.write_table(table.replace_schema_metadata({"mrs.setup": json.dumps(setup_data)}), path)

@@ -30,10 +30,7 @@ def travel(rf, bike):
         raise UserError(f"ride {rf.ride}: logged on a rev-1 board, which has no stroke sensor")
     if len(s) < 3:
         raise UserError(f"ride {rf.ride}: {len(s)} records, too few for a travel report")
-    b = load_bike(bike)
-    full = b["rear.shock_stroke_m"] * 1000
-    lever = b["rear.wheel_travel_m"] / b["rear.shock_stroke_m"]
-    stop = full - b["stops.engage_m"] * 1000 / lever
+    full, stop = limits(bike)
     v = np.gradient(s) * rf.record_hz
     pct = np.clip(s / full * 100, 0, 100)
     hist, _ = np.histogram(pct, bins=np.linspace(0, 100, 11))
@@ -52,8 +49,22 @@ def travel(rf, bike):
             "travel_hist": (hist / len(s)).tolist(),
             "velocity_edges_mm_s": [e for e in VELOCITY_EDGES[:-1]],
             "velocity": sides,
-            "bottom_outs": int(np.count_nonzero(in_stop[1:] & ~in_stop[:-1]) + in_stop[0]),
+            "bottom_outs": len(stop_entries(s, stop)),
             "bottom_out_s": float(np.count_nonzero(in_stop) / rf.record_hz)}
+
+
+def limits(bike):
+    """(the shock's stroke, the stroke where the bump stop engages), mm, of ``bike``."""
+    b = load_bike(bike)
+    full = b["rear.shock_stroke_m"] * 1000
+    lever = b["rear.wheel_travel_m"] / b["rear.shock_stroke_m"]
+    return full, full - b["stops.engage_m"] * 1000 / lever
+
+
+def stop_entries(stroke_mm, stop_mm):
+    """The records where the stroke enters the bump stop (a ride starting in it: record 0)."""
+    in_stop = np.asarray(stroke_mm) > stop_mm
+    return np.flatnonzero(np.r_[in_stop[:1], in_stop[1:] & ~in_stop[:-1]])
 
 
 def lines(t):

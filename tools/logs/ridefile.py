@@ -14,10 +14,8 @@ them. A rev-2 board's CH_STROKE is the shock's stroke (``stroke_mm``), not a g.
 
 The ride's setup (its setup pages): the parameters at the start by name, the changes made
 during it at the tick each took effect, the running image's hash and slot. A log written
-before the firmware kept them (0.7.0 and older) has none: ``setup`` is None.
+by a firmware older than its setup pages has none: ``setup`` is None.
 """
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,9 +25,10 @@ import hal
 from firmware.params import BY_ID, STRATEGIES
 from protocol import ridelog
 from tools.errors import UserError
+from tools.logs import record_decoder
 
 PAGE = ridelog.PAGE_SIZE
-BLOCK_PAGES = 512               # pages a worker decodes at a time (a long ride: every core)
+BLOCK_PAGES = 512               # pages decoded at a time
 
 
 @dataclass
@@ -100,23 +99,24 @@ class RideFile:
         return float(self.t[-1] - self.t[0] + 1 / self.rate_hz) if len(self.ticks) else 0.0
 
 
-def decode(data, name="ride"):
-    """A RideFile from a ride's bytes; UserError for what is not one. Pages decode on
-    their own, so a long ride is decoded by every core, a block of pages each."""
-    if len(data) == 0 or len(data) % PAGE:
+def decode(data, name="ride", partial=False):
+    """A RideFile from a ride's bytes; UserError for what is not one (pages decode on their
+    own: a block of them at a time).
+    ``partial``: a file cut inside a page (a copy that stopped) gives its whole pages,
+    with a warning, instead of a refusal."""
+    tail = len(data) % PAGE
+    if len(data) < PAGE or (tail and not partial):
         raise UserError(f"{name}: {len(data)} bytes is not a whole number of {PAGE}-byte "
                         "pages (truncated, or not a ride file)")
+    truncated = [f"the last {tail} bytes are not a whole page (the file is truncated): left out"] if tail else []
     count = len(data) // PAGE
-    blocks = [(data[i * PAGE:min(count, i + BLOCK_PAGES) * PAGE], i) for i in range(0, count, BLOCK_PAGES)]
-    workers = min(len(blocks), os.cpu_count() or 1)
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            parts = list(pool.map(_block, *zip(*blocks)))
-    else:
-        parts = [_block(*b) for b in blocks]
+    parts = [_block(data[i * PAGE:min(count, i + BLOCK_PAGES) * PAGE], i) for i in range(0, count, BLOCK_PAGES)]
     heads = [h for part in parts for h in part[0]]
-    warnings = [w for part in parts for w in part[1]]
+    warnings = [w for part in parts for w in part[1]] + truncated
     if not heads:
+        newer = [why for part in parts for why in part[6]]
+        if newer:
+            raise UserError(f"{name}: {newer[0]}")
         raise UserError(f"{name}: no valid ride log page in {count} (not a ride file?)")
     rides = {h.ride for h, _ in heads}
     if len(rides) > 1:
@@ -152,29 +152,36 @@ def param_name(pid):
 
 def _block(data, first):
     """The ride pages of a block of pages from page ``first`` on: ((head, info) each,
-    warnings, ticks, records (N, 12), zero-g codes (N, 8), setups)."""
-    heads, warnings, ticks, recs, zero, setups = [], [], [], [], [], []
+    warnings, ticks, records (N, 12), zero-g codes (N, 8), setups, why pages were of a later
+    format)."""
+    heads, warnings, ticks, recs, zero, setups, newer = [], [], [], [], [], [], []
     for i in range(len(data) // PAGE):
         try:
-            page = ridelog.decode_page(data[i * PAGE:(i + 1) * PAGE])
+            head, info, payload = ridelog.check_page(data[i * PAGE:(i + 1) * PAGE])
+            if head.kind == ridelog.KIND_SETUP:
+                setups.append(ridelog.decode_setup(payload, head.records))
+            elif head.kind == ridelog.KIND_RIDE:
+                rec = record_decoder.decode_records(payload, info.bits, head.records, info.offsets, info.k,
+                                                    info.revision)
+        except ridelog.NewerFormat as e:
+            warnings.append(f"page {first + i}: {e}, skipped")
+            newer.append(str(e))
+            continue
         except ridelog.PageError as e:
             warnings.append(f"page {first + i}: corrupt ({e}), skipped")
             continue
-        if page.head.kind == ridelog.KIND_SETUP:
-            setups.append(page.setup)
-            heads.append((page.head, page.info))
+        if head.kind == ridelog.KIND_ERASE:
             continue
-        if page.head.kind != ridelog.KIND_RIDE:
-            continue
-        n = len(page.records)
-        heads.append((page.head, page.info))
-        ticks.append(page.head.first_tick + page.info.decimation * np.arange(n, dtype=np.int64))
-        recs.extend(page.records)
-        zero.append(np.tile(np.array(page.info.offsets, dtype=np.int32), (n, 1)))
+        heads.append((head, info))
+        if head.kind == ridelog.KIND_RIDE:
+            n = len(rec)
+            ticks.append(head.first_tick + info.decimation * np.arange(n, dtype=np.int64))
+            recs.append(rec)
+            zero.append(np.broadcast_to(np.array(info.offsets, dtype=np.int32), (n, 8)))
     empty = np.zeros(0, dtype=np.int64)
     return (heads, warnings, np.concatenate(ticks) if ticks else empty,
-            np.array(recs, dtype=np.int64).reshape(-1, len(ridelog.FIELDS)),
-            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32), setups)
+            np.concatenate(recs) if recs else np.zeros((0, len(ridelog.FIELDS)), dtype=np.int64),
+            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32), setups, newer)
 
 
 def record_hz(rides):
@@ -185,11 +192,12 @@ def record_hz(rides):
     return rides[0].record_hz
 
 
-def load(path):
-    """A RideFile from a file; one line for a missing or unreadable one."""
+def load(path, partial=False):
+    """A RideFile from a file; one line for a missing or unreadable one (``partial``: as
+    ``decode``)."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except OSError as e:
         raise UserError(f"{path}: cannot read ({e.strerror})") from None
-    return decode(data, str(path))
+    return decode(data, str(path), partial)

@@ -1,0 +1,111 @@
+"""``mrs logs compare``: rides side by side, as a tuner compares today's setting with
+yesterday's — each ride's comfort indices (``ride_report``: the bench's ISO 2631-1 Wk RMS
+and VDV), its travel (``ride_travel``, on a rev-2 board: sag, travel used, time in each
+travel band, the shaft-velocity histograms, bottom-outs), the coil's current and energy,
+and the parameter diff: every parameter whose start value differs between the rides or
+that was changed during one (at the tick it took effect).
+
+The coil's energy is I²·R of the commanded current over the ride, R the bike's damper's
+coil (``driver.coil_ohm``): what the W-Box dissipates in the coil, the coil's lag aside.
+Rides of different board revisions are compared where both measured (the travel only on
+rev 2), with a line saying so.
+"""
+import numpy as np
+
+from emulator.plant.params import bike_damper, load_bike
+from tools.logs import ride_report, ride_travel
+
+TRAVEL_BANDS = (0, 25, 50, 75, 90, 100)          # % of the shock's stroke
+
+
+def summary(rf, bike):
+    """One ride's figures (plain data)."""
+    m = ride_report.indices(rf)
+    ohm = bike_damper(load_bike(bike))["driver.coil_ohm"]
+    amps = rf.ma / 1000.0
+    out = {"ride": rf.ride, "board": f"rev{rf.revision}", "firmware": ".".join(map(str, rf.version)),
+           "image": rf.image_hash.hex()[:16] if rf.image_hash else None, "strategy": rf.strategy_name,
+           "duration_s": rf.duration_s, "rate_hz": m["rate_hz"],
+           "wk_rms_saddle_ms2": m["wk_rms_saddle_ms2"], "vdv_saddle": m["vdv_saddle"],
+           "peak_saddle_ms2": m["peak_saddle_ms2"], "fault_records": m["fault_records"],
+           "coil_mean_ma": float(rf.ma.mean()), "coil_rms_ma": float(np.sqrt(np.mean(amps ** 2)) * 1000),
+           "coil_energy_j": float(np.sum(amps ** 2) * ohm / rf.record_hz), "travel": None}
+    if rf.stroke_mm is not None:
+        t = ride_travel.travel(rf, bike)
+        pct = np.clip(rf.stroke_mm / t["shock_stroke_mm"] * 100, 0, 100)
+        counts, _ = np.histogram(pct, bins=TRAVEL_BANDS)
+        t["bands"] = {f"{lo}-{hi}%": float(c / len(pct)) for lo, hi, c in
+                      zip(TRAVEL_BANDS[:-1], TRAVEL_BANDS[1:], counts)}
+        out["travel"] = t
+    return out
+
+
+def parameter_diff(rides):
+    """name → {"start": [value per ride], "changes": [[(t_s, value), …] per ride]} for every
+    parameter whose start differs between the rides or that changed during one; rides
+    without a setup give None."""
+    names = []
+    for rf in rides:
+        names += list(rf.setup or {}) + [n for _, n, _ in rf.changes]
+    out = {}
+    for name in dict.fromkeys(names):
+        start = [None if rf.setup is None else rf.setup.get(name) for rf in rides]
+        changes = [[(round(t * rf.period_ns * 1e-9, 3), v) for t, n, v in rf.changes if n == name]
+                   for rf in rides]
+        known = [v for v in start if v is not None]
+        if len(set(known)) > 1 or any(changes):
+            out[name] = {"start": start, "changes": changes}
+    return out
+
+
+def compare(rides, bike):
+    """{"rides": [summary …], "parameters": parameter_diff, "notes": [lines]}."""
+    notes = []
+    revisions = sorted({rf.revision for rf in rides})
+    if len(revisions) > 1:
+        notes.append("rides of different board revisions (" + ", ".join(
+            f"ride {rf.ride} rev {rf.revision}" for rf in rides) + "): the travel is compared on rev 2 only")
+    if any(rf.setup is None for rf in rides):
+        notes.append("ride " + ", ".join(str(rf.ride) for rf in rides if rf.setup is None)
+                     + " holds no setup (a firmware older than setup pages): its parameters are unknown")
+    return {"rides": [summary(rf, bike) for rf in rides], "parameters": parameter_diff(rides), "notes": notes}
+
+
+ROWS = (("board", "board", "{}"), ("firmware", "firmware", "{}"), ("strategy", "strategy", "{}"),
+        ("duration_s", "duration s", "{:.1f}"), ("wk_rms_saddle_ms2", "Wk RMS m/s²", "{:.3f}"),
+        ("vdv_saddle", "VDV m/s^1.75", "{:.2f}"), ("peak_saddle_ms2", "peak m/s²", "{:.1f}"),
+        ("coil_mean_ma", "coil mean mA", "{:.0f}"), ("coil_rms_ma", "coil RMS mA", "{:.0f}"),
+        ("coil_energy_j", "coil energy J", "{:.1f}"), ("fault_records", "fault records", "{}"))
+TRAVEL_ROWS = (("sag_pct", "sag %", "{:.1f}"), ("max_pct", "travel used %", "{:.1f}"),
+               ("bottom_outs", "bottom-outs", "{}"), ("bottom_out_s", "in the stop s", "{:.2f}"))
+
+
+def table(result):
+    """The comparison as the terminal's lines: a row per figure, a column per ride."""
+    rides = result["rides"]
+    rows = [("", [f"ride {r['ride']}" for r in rides])]
+    rows += [(label, [fmt.format(r[key]) for r in rides]) for key, label, fmt in ROWS]
+
+    def travel(fn):
+        return [fn(r["travel"]) if r["travel"] else "-" for r in rides]
+    if any(r["travel"] for r in rides):
+        rows += [(label, travel(lambda t, k=key, f=fmt: f.format(t[k]))) for key, label, fmt in TRAVEL_ROWS]
+        for band in rides[[bool(r["travel"]) for r in rides].index(True)]["travel"]["bands"]:
+            rows.append((f"time at {band}", travel(lambda t, b=band: f"{t['bands'][b]:.1%}")))
+        for side in ("compression", "rebound"):
+            rows.append((f"{side} p95 mm/s", travel(lambda t, s=side: f"{t['velocity'][s]['p95_mm_s']:.0f}")))
+            rows.append((f"{side} >{ride_travel.HIGH_SPEED_MM_S} mm/s",
+                         travel(lambda t, s=side: f"{t['velocity'][s]['high_speed_share']:.1%}")))
+    for name, d in result["parameters"].items():
+        cells = []
+        for v, changes in zip(d["start"], d["changes"]):
+            cell = "?" if v is None else str(v)
+            cell += "".join(f" →{c} @{t:g}s" for t, c in changes)
+            cells.append(cell)
+        rows.append((name, cells))
+    wide = max(len(label) for label, _ in rows)
+    cols = [max(len(row[1][i]) for row in rows) for i in range(len(rides))]
+    lines = [f"{label:<{wide}}  " + "  ".join(f"{c:>{w}}" for c, w in zip(cells, cols)) for label, cells in rows]
+    if not result["parameters"]:
+        lines.append("parameters: no difference between the rides' setups")
+    return lines + [f"note: {n}" for n in result["notes"]]
