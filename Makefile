@@ -5,7 +5,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: bench test clean
+.PHONY: bench test browser clean
 
 $(STAMP): pyproject.toml setup.py $(wildcard board/*.[ch] board/host/*)
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,16 @@ $(STAMP): pyproject.toml setup.py $(wildcard board/*.[ch] board/host/*)
 bench: $(STAMP)
 	$(VENV)/bin/mrs bench --jobs 2 --out out/bench
 
+# the review page's tests drive a real Chromium (Playwright): Debian's, installed here when
+# missing and the machine lets us; without one those tests are skipped, saying why
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	  { apt-get install -y -qq --no-install-recommends chromium >/dev/null 2>&1 || \
+	    { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends chromium >/dev/null 2>&1; }; }; } || \
+	  echo "no Chromium could be installed: the review page's browser tests will be skipped"
+
 # two workers, one a core (pyproject's --dist loadgroup keeps the fault campaign on one)
-test: $(STAMP)
+test: $(STAMP) browser
 	$(VENV)/bin/python -m pytest -n 2
 
 clean:

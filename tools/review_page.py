@@ -183,7 +183,8 @@ const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 const colour = i => PALETTE[i % PALETTE.length];
 const selected = new Set(D.selected);
 const timePlots = [], allPlots = [];
-let cursorX = null, syncing = false;
+const following = new Set();                 // plots being moved to another's zoom
+let cursorX = null;
 window.review = {cursor: () => cursorX, selected: () => [...selected].sort((a, b) => a - b),
                  timePlots, allPlots, ready: false};
 
@@ -255,29 +256,27 @@ function draw(container, plots, kind, cls) {
 function link(div) {
   div.on("plotly_hover", ev => { if (ev.points.length) moveCursor(ev.points[0].x); });
   div.on("plotly_relayout", ev => {
-    if (syncing) return;
-    const r0 = ev["xaxis.range[0]"], r1 = ev["xaxis.range[1]"];
-    const upd = ev["xaxis.autorange"] ? {"xaxis.autorange": true}
-      : (r0 !== undefined ? {"xaxis.range": [r0, r1]} : null);
+    if (following.has(div)) return;            // its own relayout by another plot's zoom
+    const range = ev["xaxis.range"] || (ev["xaxis.range[0]"] !== undefined
+      ? [ev["xaxis.range[0]"], ev["xaxis.range[1]"]] : null);
+    const upd = ev["xaxis.autorange"] ? {"xaxis.autorange": true} : (range ? {"xaxis.range": range} : null);
     if (!upd) return;
-    syncing = true;
-    Promise.all(timePlots.filter(d => d !== div).map(d => Plotly.relayout(d, upd)))
-      .finally(() => { syncing = false; });
+    timePlots.filter(d => d !== div).forEach(d => {
+      following.add(d);
+      Plotly.relayout(d, upd).finally(() => following.delete(d));
+    });
   });
 }
 
 function moveCursor(x) {
   cursorX = x;
-  syncing = true;
-  return Promise.all(timePlots.map(d => Plotly.relayout(d, {shapes: shapes()})))
-    .finally(() => { syncing = false; });
+  return Promise.all(timePlots.map(d => Plotly.relayout(d, {shapes: shapes()})));
 }
 window.review.moveCursor = moveCursor;
 
 function redraw() {
   allPlots.forEach(d => Plotly.restyle(d, {visible: d.data.map(t => selected.has(t.meta))}));
-  syncing = true;
-  Promise.all(timePlots.map(d => Plotly.relayout(d, {shapes: shapes()}))).finally(() => { syncing = false; });
+  timePlots.forEach(d => Plotly.relayout(d, {shapes: shapes()}));
   eventTable();
 }
 

@@ -67,6 +67,16 @@ class Row:
         return raw
 
 
+def shown(name, raw):
+    """A parameter's raw value as the tools show it: in physical units with its unit, an
+    enum by name; a parameter this firmware's table lacks, raw."""
+    p = table.BY_NAME.get(name)
+    if p is None:
+        return str(raw)
+    text = Row(p.id, p.name, p.type, p.scale_exp, p.min, p.max, p.default, p.unit, raw).show()
+    return f"{text} {p.unit}" if p.unit else text
+
+
 def table_rows(values):
     return [Row(p.id, p.name, p.type, p.scale_exp, p.min, p.max, p.default, p.unit, values[p.name])
             for p in table.TABLE]

@@ -39,6 +39,7 @@ from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import StatusError
 from tools import bikes, port
+from tools.field import parameters
 from tools.logs import download, ride_compare, ride_export, ride_report, ride_travel, ridefile, rides
 from tools.errors import UserError, folder
 
@@ -218,7 +219,7 @@ def list_command(args):
         print(f"{e.ride:>5}  {'boot+' + format(e.start_s, '.1f') + 's':>12}  {e.duration_s:>8.1f}s  "
               f"{e.rate_hz:>5}Hz  {e.length / 1024:>7.1f}KB  {e.strategy or '(not logged)':<15}  {e.flag_text}")
         if c:
-            print(f"{'':>7}changed: " + ", ".join(f"{n} {v}" for n, v in c.items()))
+            print(f"{'':>7}changed: " + ", ".join(f"{n} {parameters.shown(n, v)}" for n, v in c.items()))
     return 0
 
 

@@ -13,6 +13,7 @@ rev 2), with a line saying so.
 import numpy as np
 
 from emulator.plant.params import bike_damper, load_bike
+from tools.field import parameters
 from tools.logs import ride_report, ride_travel
 
 TRAVEL_BANDS = (0, 25, 50, 75, 90, 100)          # % of the shock's stroke
@@ -58,6 +59,14 @@ def parameter_diff(rides):
     return out
 
 
+def diff_cells(diff):
+    """The parameter diff as text: name → a cell per ride, its start value in physical units
+    ("?" for a ride without a setup) and each change with its time."""
+    return {name: [("?" if v is None else parameters.shown(name, v))
+                   + "".join(f" → {parameters.shown(name, c)} at {t:g} s" for t, c in changes)
+                   for v, changes in zip(d["start"], d["changes"])] for name, d in diff.items()}
+
+
 def compare(rides, bike):
     """{"rides": [summary …], "parameters": parameter_diff, "notes": [lines]}."""
     notes = []
@@ -96,13 +105,7 @@ def table(result):
             rows.append((f"{side} p95 mm/s", travel(lambda t, s=side: f"{t['velocity'][s]['p95_mm_s']:.0f}")))
             rows.append((f"{side} >{ride_travel.HIGH_SPEED_MM_S} mm/s",
                          travel(lambda t, s=side: f"{t['velocity'][s]['high_speed_share']:.1%}")))
-    for name, d in result["parameters"].items():
-        cells = []
-        for v, changes in zip(d["start"], d["changes"]):
-            cell = "?" if v is None else str(v)
-            cell += "".join(f" →{c} @{t:g}s" for t, c in changes)
-            cells.append(cell)
-        rows.append((name, cells))
+    rows += [(name, cells) for name, cells in diff_cells(result["parameters"]).items()]
     wide = max(len(label) for label, _ in rows)
     cols = [max(len(row[1][i]) for row in rows) for i in range(len(rides))]
     lines = [f"{label:<{wide}}  " + "  ".join(f"{c:>{w}}" for c, w in zip(cells, cols)) for label, cells in rows]

@@ -10,6 +10,7 @@ import numpy as np
 from scipy import signal
 
 import hal
+from tools.field import parameters
 from tools.logs import ride_compare, ride_travel
 from tools.review_page import Plot, Review
 
@@ -57,13 +58,12 @@ def review(rides, labels, bike, summaries):
         faulted = rf.faults != 0
         for k in np.flatnonzero(np.r_[faulted[:1], faulted[1:] & ~faulted[:-1]]):
             events.append((i, float(t[k]), "fail-safe", f"faults {fault_names(int(rf.faults[k]))}"))
-        events += [(i, t_ * rf.period_ns * 1e-9, "parameter", f"{name} → {value}") for t_, name, value in rf.changes]
+        events += [(i, t_ * rf.period_ns * 1e-9, "parameter", f"{name} → {parameters.shown(name, value)}")
+                   for t_, name, value in rf.changes]
     units = {"travel": "stroke (mm)", "shaft velocity": "mm/s (+ compression)", "coil current": "mA"}
     plots = [Plot(name, "t (s)", units.get(name, "m/s² (gravity removed)"), traces)
              for name, traces in series.items() if traces]
-    diff = ride_compare.parameter_diff(rides)
-    cells = {name: [("?" if v is None else str(v)) + "".join(f" → {c} at {t:g} s" for t, c in ch)
-                    for v, ch in zip(d["start"], d["changes"])] for name, d in diff.items()}
+    cells = ride_compare.diff_cells(ride_compare.parameter_diff(rides))
     info = []
     for rf, m in zip(rides, summaries):
         row = {"board": m["board"], "firmware": m["firmware"], "image": m["image"] or "-",

@@ -1,0 +1,127 @@
+"""``mrs logs compare`` and ``mrs logs review`` on the command line: the figures against
+independent computations from the decoded records, the parameter diff exactly the
+parameters that differ, and bad input — a truncated file, a file that is no ride, rides
+of two board revisions, an --out that is a ride — one line each, the readable part
+compared, nothing written over."""
+import json
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import hal
+from emulator.plant.params import bike_damper, load_bike
+from protocol import ridelog as R
+from tools import bikes
+from tools.bench import metrics
+from tools.logs import ride_travel, ridefile
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def compared(mrs_here, *files):
+    code, out, err = mrs_here("logs", "compare", *files, "--json")
+    assert code == 0, err
+    return json.loads(out), err
+
+
+def test_the_figures_are_the_records(two_rides, mrs_here):
+    _, files, _ = two_rides
+    result, err = compared(mrs_here, *files)
+    assert err == ""
+    ohm = bike_damper(load_bike(bikes.DEFAULT))["driver.coil_ohm"]
+    for f, got in zip(files, result["rides"]):
+        rf = ridefile.load(f)
+        fs = rf.record_hz
+        # the coil: I²R of the commanded current, summed by hand
+        assert got["coil_energy_j"] == pytest.approx(sum((m / 1000) ** 2 for m in rf.ma.tolist()) * ohm / fs)
+        assert got["coil_mean_ma"] == pytest.approx(float(np.mean(rf.ma)))
+        # Wk RMS: the saddle resampled to 1 kHz, the bench's weighting (the report resamples
+        # by the ratio of the actual tick to 1 kHz, 0.04 % off 5: the difference it makes)
+        a = (rf.g[:, hal.CH_SADDLE_Z] - 1.0) * 9.80665
+        fine = signal.resample_poly(a, 5, 1)
+        assert got["wk_rms_saddle_ms2"] == pytest.approx(metrics.saddle(fine, fs * 5)["wk_rms_saddle_ms2"],
+                                                         rel=1e-3)
+        assert got["wk_rms_saddle_ms2"] == json.loads(mrs_here("logs", "report", f, "--json")[1])["wk_rms_saddle_ms2"]
+        # travel bands: shares of the records, summing to one; sag the median stroke
+        t = got["travel"]
+        full, stop = ride_travel.limits(bikes.DEFAULT)
+        pct = rf.stroke_mm / full * 100
+        assert t["bands"]["0-25%"] == pytest.approx(np.mean(pct < 25))
+        assert sum(t["bands"].values()) == pytest.approx(1.0)
+        assert t["sag_mm"] == pytest.approx(np.median(rf.stroke_mm))
+        assert t["bottom_outs"] == int(np.sum((rf.stroke_mm[1:] > stop) & (rf.stroke_mm[:-1] <= stop))
+                                       + (rf.stroke_mm[0] > stop))
+        assert got["strategy"] == "skyhook-cont" and got["board"] == "rev2"
+    # the diff: sky_gain alone, 500 against 900, and ride 2's change at 5 s
+    assert list(result["parameters"]) == ["sky_gain"]
+    d = result["parameters"]["sky_gain"]
+    assert d["start"] == [500, 900] and d["changes"][0] == []
+    assert d["changes"][1][0][1] == 1200 and d["changes"][1][0][0] == pytest.approx(5.0, abs=0.01)
+
+
+def test_the_table_reads_as_the_json(two_rides, mrs_here):
+    _, files, _ = two_rides
+    code, out, err = mrs_here("logs", "compare", *files)
+    assert code == 0, err
+    rows = {line.split("  ")[0].strip(): line.split() for line in out.splitlines()}
+    result, _ = compared(mrs_here, *files)
+    assert rows["Wk RMS m/s²"][-2:] == [f"{r['wk_rms_saddle_ms2']:.3f}" for r in result["rides"]]
+    assert "sky_gain" in rows and "500 uA/mm/s" in out and "→ 1200 uA/mm/s at 5" in out
+
+
+def test_a_truncated_ride_is_compared_on_its_whole_pages(two_rides, tmp_path, mrs_here):
+    _, files, _ = two_rides
+    cut = tmp_path / "cut.bin"
+    data = files[1].read_bytes()
+    cut.write_bytes(data[:len(data) - 500])
+    result, err = compared(mrs_here, files[0], cut)
+    assert "the last 556 bytes are not a whole page (the file is truncated): left out" in err
+    whole = ridefile.load(files[1])
+    assert result["rides"][1]["duration_s"] < whole.duration_s
+    assert len(result["rides"]) == 2
+
+
+def test_a_file_that_is_no_ride_is_left_out_and_none_is_one_line(two_rides, tmp_path, mrs_here):
+    _, files, _ = two_rides
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(bytes(range(256)) * 9)
+    result, err = compared(mrs_here, files[0], junk)
+    assert len(result["rides"]) == 1 and "no valid ride log page" in err and "(left out)" in err
+    code, out, err = mrs_here("logs", "compare", junk, tmp_path / "missing.bin")
+    assert code == 2 and err.strip().endswith("none of the ride files reads")
+    assert err.count("\n") == 3        # a line for each file, one for the verdict
+
+
+def test_rides_of_two_revisions_say_so(two_rides, tmp_path, mrs_here):
+    """A rev-1 ride (made from a rev-2 one's pages: the header's revision byte, the CRCs
+    made again) beside a rev-2 one: compared, the travel on rev 2 only, and a line."""
+    _, files, _ = two_rides
+    pages = []
+    data = files[0].read_bytes()
+    for i in range(0, len(data), R.PAGE_SIZE):
+        p = bytearray(data[i:i + R.PAGE_SIZE])
+        p[63] = 1
+        p[R.CRC_AT:] = __import__("binascii").crc32(bytes(p[:R.CRC_AT])).to_bytes(4, "little")
+        pages.append(bytes(p))
+    rev1 = tmp_path / "rev1.bin"
+    rev1.write_bytes(b"".join(pages))
+    result, _ = compared(mrs_here, rev1, files[1])
+    assert result["rides"][0]["travel"] is None and result["rides"][1]["travel"] is not None
+    assert any("different board revisions" in n for n in result["notes"])
+    code, out, err = mrs_here("logs", "compare", rev1, files[1])
+    assert code == 0 and "note: rides of different board revisions" in out
+
+
+def test_review_refuses_to_write_over_a_ride_and_writes_whole(two_rides, tmp_path, mrs_here):
+    _, files, _ = two_rides
+    before = files[0].read_bytes()
+    code, out, err = mrs_here("logs", "review", *files, "--out", files[0])
+    assert code == 2 and "that is one of the rides read" in err and err.count("\n") == 1
+    assert files[0].read_bytes() == before
+    page = tmp_path / "review.html"
+    code, out, err = mrs_here("logs", "review", *files, "--out", page)
+    assert code == 0, err
+    assert page.stat().st_size <= 10e6 and not list(tmp_path.glob("*.part"))
+    code, out, err = mrs_here("logs", "review", *files, "--out", tmp_path / "nowhere" / "r.html")
+    assert code == 2 and "cannot write" in err and err.count("\n") == 1
