@@ -139,6 +139,9 @@ def write(review, path, inputs=()):
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)             # as a file opened for writing would be
         os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)

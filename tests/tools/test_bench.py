@@ -60,6 +60,14 @@ def test_report_with_plots(tmp_path, capsys):
     first_image = md[md.index("!["):].split(")")[0]
     assert first_image.endswith("(overview.png") and md.index("overview.png") < md.index("## bump-50")
     assert (out / "overview.png").read_bytes()[:4] == b"\x89PNG"
+    # the scenario's rides on the review page, a strategy a ride, both drawn when it opens
+    assert "[review-bump-50.html](review-bump-50.html)" in md
+    page = (out / "review-bump-50.html").read_text()
+    data = json.loads(page.split('<script id="review-data" type="application/json">')[1].split("</script>")[0])
+    assert [r["label"] for r in data["rides"]] == ["passive-soft", "skyhook"] and data["selected"] == [0, 1]
+    assert [p["name"] for p in data["series"]] == ["saddle acceleration", "rear wheel travel",
+                                                   "shock compression rate", "damper force"]
+    assert all([t["ride"] for t in p["traces"]] == [0, 1] for p in data["series"] + data["histograms"])
 
 
 def made_up(scenario, strategy, wk, bottoms=0):

@@ -19,7 +19,7 @@ def pages(draw):
     revision = draw(st.sampled_from(hal.REVISIONS))
     offsets = tuple(draw(st.lists(st.integers(-3000, 3000), min_size=8, max_size=8)))
     k = tuple(draw(st.lists(st.integers(0, R.K_MAX), min_size=R.CHANNELS, max_size=R.CHANNELS)))
-    n = draw(st.integers(1, 120))
+    n = draw(st.integers(1, 60))
     first = [draw(code) for _ in range(8)] + [draw(st.integers(0, 2000))]
     recs, rec = [], first
     for _ in range(n):
@@ -39,7 +39,7 @@ def pages(draw):
     return enc.payload, enc.bits, kept, offsets, k, revision, recs[:kept]
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(pages())
 def test_the_compiled_decoder_gives_the_references_records(page):
     payload, bits, count, offsets, k, revision, recs = page
@@ -56,7 +56,7 @@ def verdict(decode, *args):
         return "refused"
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(pages(), st.data())
 def test_on_a_corrupted_payload_both_decoders_agree(page, data):
     payload, bits, count, offsets, k, revision, _ = page

@@ -135,6 +135,21 @@ def test_an_hours_log_opens_in_under_3_s(browser, two_rides, tmp_path):
     page.close()
 
 
+def test_the_bench_report_opens_on_the_same_page(browser, tmp_path):
+    from tools import cli
+    out = tmp_path / "bench"
+    assert cli.main(["bench", "--scenario", "bump-50", "--strategy", "passive-soft", "skyhook", "onoff",
+                     "--duration", "1.2", "--out", str(out)]) == 0
+    page, errors = opened(browser, out / "review-bump-50.html")
+    drawn = plots(page)
+    assert len(drawn) == 4 + 2 + 1 and all(p["traces"] == 3 for p in drawn)
+    assert page.locator("#ride-list tr").count() == 4
+    page.locator("#series-0").hover()
+    page.wait_for_function("window.review.cursor() !== null")
+    assert errors == []
+    page.close()
+
+
 @settings(max_examples=100, deadline=None)
 @given(n=st.integers(1, 30_000), columns=st.integers(1, 500), seed=st.integers(0, 2 ** 32 - 1))
 def test_decimation_keeps_every_columns_extremes_in_time_order(n, columns, seed):

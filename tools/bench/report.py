@@ -3,13 +3,15 @@ change against the scenario's best passive setting as a diverging heatmap, the r
 bottomed out marked — then the indices of every pair and one PNG per scenario (saddle
 acceleration and rear travel over time, the Wk-weighted acceleration PSD, damper force
 against stroke velocity): the best passive setting and the best semi-active strategy drawn
-strongly, the others faint behind them."""
+strongly, the others faint behind them. Beside each PNG, ``review-SCENARIO.html``: the
+scenario's rides on the review page ``mrs logs review`` draws (``tools.review_page``), a
+strategy a ride, the best passive and best semi-active ones drawn when it opens."""
 import matplotlib
 import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 from scipy import signal
 
-from tools import figures
+from tools import figures, review_page
 
 from tools.bench import metrics
 from tools.bench.suite import PASSIVE, best, verdict
@@ -48,7 +50,9 @@ def write(results, out, seed, bike="g-zero", board="rev1"):
         for r in rows:
             cells = [fmt.format(r.metrics[k] * 1000 if k in MM else r.metrics[k]) for k, _, fmt in COLUMNS]
             lines.append(f"| {r.strategy} | " + " | ".join(cells) + " |")
-        lines += ["", f"![{name}]({png})", ""]
+        page = f"review-{name}.html"
+        review_page.write(review(rows), out / page)
+        lines += ["", f"![{name}]({png})", "", f"Every strategy's ride, to zoom and compare: [{page}]({page})", ""]
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path
@@ -93,6 +97,39 @@ def overview(names, strategies, change, bottoms, path):
     fig.colorbar(image, ax=ax, label="Wk RMS change (%)", extend="both")
     ax.set_title("Wk RMS change against the best passive setting (▲ n: bottom-outs)", fontsize=9)
     figures.save(fig, path, dpi=90)
+
+
+def review(rows):
+    """A scenario's rides as a review page: a strategy a ride."""
+    strong = emphasis(rows)
+    series = {"saddle acceleration": ("m/s²", lambda r: r.acc),
+              "rear wheel travel": ("mm", lambda r: r.travel * 1000),
+              "shock compression rate": ("m/s", lambda r: r.stroke_vel),
+              "damper force": ("N (eq 9: + extends)", lambda r: r.force)}
+    plots = [review_page.Plot(name, "t (s)", unit, [(i, r.t, get(r)) for i, r in enumerate(rows)])
+             for name, (unit, get) in series.items()]
+    hist, vel, psd = [], [], []
+    for i, r in enumerate(rows):
+        counts, edges = np.histogram(r.travel * 1000, bins=20)
+        hist.append((i, (edges[:-1] + edges[1:]) / 2, counts / len(r.travel) * 100))
+        counts, edges = np.histogram(np.clip(r.stroke_vel, -2, 2), bins=np.linspace(-2, 2, 41))
+        vel.append((i, (edges[:-1] + edges[1:]) / 2, counts / len(r.stroke_vel) * 100))
+        fs = 1.0 / (r.t[1] - r.t[0])
+        f, pxx = signal.welch(metrics.wk_filter(r.acc, fs), fs=fs, nperseg=min(len(r.acc), 2048))
+        psd.append((i, f[1:], pxx[1:]))
+    info = [{key: fmt.format(r.metrics[key] * 1000 if key in MM else r.metrics[key]) for key, label, fmt in COLUMNS
+             if key in ("wk_rms_saddle_ms2", "vdv_saddle", "rear_travel_max_m", "bottom_outs", "coil_energy_j")}
+            for r in rows]
+    labels = {key: label for key, label, _ in COLUMNS}
+    return review_page.Review(
+        title=f"Bench: {rows[0].scenario}",
+        rides=[{"label": r.strategy, "info": {labels[k]: v for k, v in row.items()}} for r, row in zip(rows, info)],
+        series=plots,
+        histograms=[review_page.Plot("rear wheel travel", "mm", "time (%)", hist),
+                    review_page.Plot("shock compression rate", "m/s", "time (%)", vel)],
+        spectra=[review_page.Plot("Wk-weighted saddle acceleration PSD", "f (Hz)", "(m/s²)²/Hz", psd)],
+        diff={"strategy": [r.strategy for r in rows]},
+        selected=tuple(i for i, r in enumerate(rows) if strong[r.strategy]) or (0,))
 
 
 def emphasis(rows):
