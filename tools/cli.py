@@ -2,7 +2,8 @@
 
 Every sub-command lives in a module named after it, in the room of its workflow
 (``tools/bench/``, ``tools/board/``, ``tools/logs/``, ``tools/field/``, ``tools/deploy/``,
-``tools/identify/``, ``tools/design/``, ``tools/sweep/``), and registers itself here.
+``tools/identify/``, ``tools/design/``, ``tools/sweep/``; ``tools/review/`` serves ``mrs logs``),
+and registers itself here.
 Only the module of the command given is imported (``mrs deploy`` needs neither the
 plant nor scipy: it starts in a fraction of the second ``mrs --help`` takes).
 A user's mistake (unknown name, bad file, out-of-range value) is a ``UserError``, a

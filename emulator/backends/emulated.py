@@ -151,8 +151,10 @@ class Lcd:
     def _put(self, rs, value):
         b = self._b
         chip = b.lcd_chip
-        if chip.busy(b.now()):
-            b.bus_time(chip.busy_until - b.now())
+        # polled until clear, as the flag is: one wait of busy_until − now can land a rounding
+        # short of it in float seconds, and the byte written then would be lost
+        while chip.busy(b.now()):
+            b.bus_time(max(chip.busy_until - b.now(), 1e-9))
         chip.write(rs, value, b.now())
 
     def clear(self):

@@ -11,7 +11,7 @@ from emulator import c_agent
 from firmware.params import STRATEGIES
 from protocol import commands as C
 from protocol.commands import Cmd, Status
-from protocol.ridelog import decode_page, intact
+from protocol.ridelog import SETUP_START, decode_page, intact
 from protocol.transport import Client, StatusError
 from tests.emulators import in_process, logged_ride
 from tools.bench import scenarios
@@ -64,7 +64,9 @@ def test_a_ride_log_comes_back_through_ag_flash(tmp_path, emulator):
         for page in pages:
             data = flash.read_page(page, 0, 1056)
             assert data == board.dataflash_chip.page(page) and intact(data), page
-            assert decode_page(data).records, page
+            decoded = decode_page(data)
+            assert decoded.records or decoded.setup.entries, page     # records, or the ride's setup
+        assert decode_page(flash.read_page(pages[0], 0, 1056)).setup.form == SETUP_START
     assert len(pages) >= 3
 
 

@@ -125,3 +125,27 @@ def test_review_refuses_to_write_over_a_ride_and_writes_whole(two_rides, tmp_pat
     assert page.stat().st_size <= 10e6 and not list(tmp_path.glob("*.part"))
     code, out, err = mrs_here("logs", "review", *files, "--out", tmp_path / "nowhere" / "r.html")
     assert code == 2 and "cannot write" in err and err.count("\n") == 1
+
+
+def test_review_reviews_what_reads(two_rides, tmp_path, mrs_here):
+    """A truncated ride, a later format's page, a file that is no ride: each a line, the
+    readable rides on the page."""
+    _, files, _ = two_rides
+    data = files[1].read_bytes()
+    later = bytearray(data[R.PAGE_SIZE:2 * R.PAGE_SIZE])
+    later[:4] = b"MRL2"
+    odd = tmp_path / "odd.bin"
+    odd.write_bytes(data[:R.PAGE_SIZE] + bytes(later) + data[2 * R.PAGE_SIZE:len(data) - 100])
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"\0" * 5000)
+    page = tmp_path / "r.html"
+    code, out, err = mrs_here("logs", "review", files[0], odd, junk, "--out", page)
+    assert code == 0, err
+    assert "2 ride(s)" in out
+    lines = err.splitlines()
+    assert any("odd.bin: page 1: log format 2, newer than this mrs reads (1): update mrs" in w for w in lines)
+    assert any("odd.bin: the last 956 bytes are not a whole page" in w for w in lines)
+    assert any("junk.bin" in w and "(left out)" in w for w in lines)
+    text = page.read_text()
+    rides = json.loads(text.split('<script id="review-data" type="application/json">')[1].split("</script>")[0])["rides"]
+    assert [r["label"] for r in rides] == ["ride 1 (ride-0001.bin)", "ride 2 (odd.bin)"]

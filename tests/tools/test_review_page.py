@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from tests.ride_files import repeated
-from tools import review_page
+from tools.review import page as review_page
 from tools.logs import ridefile
 
 pytestmark = pytest.mark.timeout(300)

@@ -4,14 +4,15 @@ bottomed out marked — then the indices of every pair and one PNG per scenario 
 acceleration and rear travel over time, the Wk-weighted acceleration PSD, damper force
 against stroke velocity): the best passive setting and the best semi-active strategy drawn
 strongly, the others faint behind them. Beside each PNG, ``review-SCENARIO.html``: the
-scenario's rides on the review page ``mrs logs review`` draws (``tools.review_page``), a
+scenario's rides on the review page ``mrs logs review`` draws (``tools.review.page``), a
 strategy a ride, the best passive and best semi-active ones drawn when it opens."""
 import matplotlib
 import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 from scipy import signal
 
-from tools import figures, review_page
+from tools import figures
+from tools.review import page as review_page
 
 from tools.bench import metrics
 from tools.bench.suite import PASSIVE, best, verdict

@@ -18,9 +18,9 @@ the link it switches to ``--baud`` (default 921600) and back, shows bytes/s and 
 left, verifies the CRC-32 and resumes from ``ride-NNNN.bin.part`` after an interruption.
 A corrupt page is a warning line naming it; the rest of the ride is still read.
 
-``compare`` puts rides side by side (``tools.logs.ride_compare``: Wk RMS, travel, bottom-outs,
+``compare`` puts rides side by side (``tools.review.ride_compare``: Wk RMS, travel, bottom-outs,
 the coil, the parameter diff); ``review`` writes one self-contained page that opens offline
-in a browser (``tools.logs.ride_review``). Both read what they can: a truncated file's whole
+in a browser (``tools.review.ride_review``). Both read what they can: a truncated file's whole
 pages, a ride file that does not read at all is left out with a line (when none reads:
 one line and exit 2).
 
@@ -40,7 +40,8 @@ from protocol.device import SUPPORTED_BAUDS
 from protocol.transport import StatusError
 from tools import bikes, port
 from tools.field import parameters
-from tools.logs import download, ride_compare, ride_export, ride_report, ride_travel, ridefile, rides
+from tools.logs import download, ride_export, ride_report, ride_travel, ridefile, rides
+from tools.review import ride_compare
 from tools.errors import UserError, folder
 
 DOWNLOAD_BAUD = 921600
@@ -325,8 +326,8 @@ def compare(args):
 
 
 def review(args):
-    from tools import review_page
-    from tools.logs import ride_review
+    from tools.review import page as review_page
+    from tools.review import ride_review
     rides, labels = _readable(args.files)
     result = ride_compare.compare(rides, args.bike)
     page = ride_review.review(rides, labels, args.bike, result["rides"])

@@ -1,4 +1,4 @@
-"""``mrs logs review``: ride logs as one review page (``tools.review_page``) — the ride
+"""``mrs logs review``: ride logs as one review page (``tools.review.page``) — the ride
 list with each ride's setup, its signals over time (on a rev-2 board the shock's travel
 and shaft velocity; on both the coil's current and the four vertical accelerations), the
 travel and shaft-velocity histograms overlaid across rides, the saddle's acceleration
@@ -11,8 +11,9 @@ from scipy import signal
 
 import hal
 from tools.field import parameters
-from tools.logs import ride_compare, ride_travel
-from tools.review_page import Plot, Review
+from tools.logs import ride_travel
+from tools.review import ride_compare
+from tools.review.page import Plot, Review
 
 G = 9.80665
 VELOCITY_EDGES = np.arange(-2000, 2001, 100)        # mm/s, rebound negative

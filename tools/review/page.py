@@ -1,4 +1,4 @@
-"""The review page: one self-contained HTML file (plotly.js inlined, no network) that
+"""The review page: one self-contained HTML file (plotly.js inlined: no network) that
 shows rides side by side — ``mrs logs review`` for ride logs, ``mrs bench`` for its
 scenarios' rides.
 
@@ -24,6 +24,11 @@ import numpy as np
 
 from tools.errors import UserError
 
+# plotly.js's basic bundle, npm's plotly.js-basic-dist-min 4.2.0 (MIT, its LICENSE beside it),
+# kept in the repository: plotly (PyPI) inlines only the full bundle, which takes 1.8 s
+# to start in headless Chromium on this project's 2-core machine against the basic one's
+# 0.36 s, and the page needs no more than scatter and bar traces
+PLOTLY_JS = "plotly-basic.min.js"
 COLUMNS = 2000                  # pixel columns a time series is decimated to
 DIGITS = 5                      # significant digits of the numbers in the page
 EVENT_COLOURS = {"bottom-out": "#d62728", "fail-safe": "#9467bd", "parameter": "#2ca02c"}
@@ -111,11 +116,9 @@ def data(review):
 
 
 def plotly_js():
-    try:
-        from plotly.offline import get_plotlyjs
-    except ImportError:
-        raise UserError("the review page needs plotly: pip install plotly") from None
-    return get_plotlyjs()
+    """plotly.js's basic bundle (scatter and bar traces, every axis type), inlined so that
+    the page opens offline."""
+    return (Path(__file__).parent / "plotly" / PLOTLY_JS).read_text(encoding="utf-8")
 
 
 def render(review):
@@ -180,6 +183,7 @@ PAGE = """<!DOCTYPE html>
 
 SCRIPT = r"""
 "use strict";
+const T0 = performance.now();
 const D = JSON.parse(document.getElementById("review-data").textContent);
 const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#17becf"];
@@ -311,5 +315,6 @@ D.notes.forEach(n => { const p = document.createElement("p"); p.className = "not
                        document.getElementById("notes").appendChild(p); });
 rideList(); eventTable(); diffTable();
 Promise.all([draw("series", D.series, "time", "plot"), draw("histograms", D.histograms, "bar", "half"),
-             draw("spectra", D.spectra, "log", "half")]).then(() => { window.review.ready = true; });
+             draw("spectra", D.spectra, "log", "half")]).then(() => {
+  window.review.drawnMs = performance.now(); window.review.scriptMs = T0; window.review.ready = true; });
 """
