@@ -135,6 +135,8 @@ class Logger:
         if ride is None:
             return None
         self._encode(everything=True)
+        # a change made since the last pass: at the ride's last record
+        self._note_changes(self._start + (self._last_t or 0))
         self._flush_changes()
         if self._enc is None:                    # an empty last page says the ride ended
             self._enc = Encoder(self.offsets, self._k, self.revision)

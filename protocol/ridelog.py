@@ -217,7 +217,8 @@ def setup_page(seq, ride, index, info, setup):
         raise ValueError(f"{len(setup.entries)} setup entries: a page holds {SETUP_MAX}")
     body = setup.payload()
     first = setup.entries[0][0] if setup.entries else 0
-    info.bits = 8 * len(body)
+    info = Info(info.start_tick, info.period_ns, info.tick_hz, info.decimation, 8 * len(body), info.version,
+                info.offsets, info.k, info.revision)
     return page(Head(KIND_SETUP, 0, ride, seq, index, first, len(setup.entries)), info, body)
 
 
@@ -227,7 +228,7 @@ def decode_setup(payload, count):
         raise PageError("setup length")
     form, image_hash, slot = SETUP_HEAD.unpack_from(payload)
     if form not in (SETUP_START, SETUP_CHANGE):
-        raise PageError(f"setup form {form}")
+        raise NewerFormat(f"setup form {form}, newer than this mrs reads: update mrs")
     return Setup(form, image_hash, slot,
                  SETUP_ENTRY.iter_unpack(payload[SETUP_HEAD.size:]))
 

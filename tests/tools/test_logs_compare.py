@@ -14,7 +14,7 @@ from emulator.plant.params import bike_damper, load_bike
 from protocol import ridelog as R
 from tools import bikes
 from tools.bench import metrics
-from tools.logs import ride_travel, ridefile
+from tools.logs import ridefile
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -30,6 +30,7 @@ def test_the_figures_are_the_records(two_rides, mrs_here):
     result, err = compared(mrs_here, *files)
     assert err == ""
     ohm = bike_damper(load_bike(bikes.DEFAULT))["driver.coil_ohm"]
+    bottomed = []
     for f, got in zip(files, result["rides"]):
         rf = ridefile.load(f)
         fs = rf.record_hz
@@ -45,14 +46,24 @@ def test_the_figures_are_the_records(two_rides, mrs_here):
         assert got["wk_rms_saddle_ms2"] == json.loads(mrs_here("logs", "report", f, "--json")[1])["wk_rms_saddle_ms2"]
         # travel bands: shares of the records, summing to one; sag the median stroke
         t = got["travel"]
-        full, stop = ride_travel.limits(bikes.DEFAULT)
+        b = load_bike(bikes.DEFAULT)          # the bump stop from the bike file, through the leverage
+        full = b["rear.shock_stroke_m"] * 1000
+        stop = full - b["stops.engage_m"] * 1000 * b["rear.shock_stroke_m"] / b["rear.wheel_travel_m"]
         pct = rf.stroke_mm / full * 100
-        assert t["bands"]["0-25%"] == pytest.approx(np.mean(pct < 25))
+        assert t["bands"]["0-25%"] == pytest.approx(np.mean(pct < 25))          # at full extension too
+        for lo, hi in ((25, 50), (50, 75), (75, 90)):
+            assert t["bands"][f"{lo}-{hi}%"] == pytest.approx(np.mean((pct >= lo) & (pct < hi)))
         assert sum(t["bands"].values()) == pytest.approx(1.0)
         assert t["sag_mm"] == pytest.approx(np.median(rf.stroke_mm))
-        assert t["bottom_outs"] == int(np.sum((rf.stroke_mm[1:] > stop) & (rf.stroke_mm[:-1] <= stop))
-                                       + (rf.stroke_mm[0] > stop))
+        assert t["max_pct"] == pytest.approx(rf.stroke_mm.max() / full * 100)
+        entries = int(np.sum((rf.stroke_mm[1:] > stop) & (rf.stroke_mm[:-1] <= stop)) + (rf.stroke_mm[0] > stop))
+        assert t["bottom_outs"] == entries
+        bottomed.append(entries)
+        assert t["bottom_out_s"] == pytest.approx(np.sum(rf.stroke_mm > stop) / fs)
+        v = np.gradient(rf.stroke_mm) * fs
+        assert t["velocity"]["compression"]["p95_mm_s"] == pytest.approx(np.percentile(v[v > 0], 95))
         assert got["strategy"] == "skyhook-cont" and got["board"] == "rev2"
+    assert max(bottomed) >= 1                                        # root-garden bottoms out
     # the diff: sky_gain alone, 500 against 900, and ride 2's change at 5 s
     assert list(result["parameters"]) == ["sky_gain"]
     d = result["parameters"]["sky_gain"]
@@ -67,7 +78,8 @@ def test_the_table_reads_as_the_json(two_rides, mrs_here):
     rows = {line.split("  ")[0].strip(): line.split() for line in out.splitlines()}
     result, _ = compared(mrs_here, *files)
     assert rows["Wk RMS m/s²"][-2:] == [f"{r['wk_rms_saddle_ms2']:.3f}" for r in result["rides"]]
-    assert "sky_gain" in rows and "500 uA/mm/s" in out and "→ 1200 uA/mm/s at 5" in out
+    t, _ = result["parameters"]["sky_gain"]["changes"][1][0]
+    assert rows["sky_gain"][1:] == ["500", "uA/mm/s", "900", "uA/mm/s", "→", "1200", "uA/mm/s", "at", f"{t:g}", "s"]
 
 
 def test_a_truncated_ride_is_compared_on_its_whole_pages(two_rides, tmp_path, mrs_here):
@@ -77,9 +89,22 @@ def test_a_truncated_ride_is_compared_on_its_whole_pages(two_rides, tmp_path, mr
     cut.write_bytes(data[:len(data) - 500])
     result, err = compared(mrs_here, files[0], cut)
     assert "the last 556 bytes are not a whole page (the file is truncated): left out" in err
-    whole = ridefile.load(files[1])
-    assert result["rides"][1]["duration_s"] < whole.duration_s
+    kept = len(data) - 500
+    pages = ridefile.decode(data[:kept // R.PAGE_SIZE * R.PAGE_SIZE])       # its whole pages
+    assert result["rides"][1]["duration_s"] == pages.duration_s < ridefile.load(files[1]).duration_s
     assert len(result["rides"]) == 2
+
+
+def test_a_ride_too_short_to_score_is_left_out(two_rides, tmp_path, mrs_here):
+    _, files, _ = two_rides
+    stub = tmp_path / "stub.bin"
+    stub.write_bytes(files[1].read_bytes()[:2 * R.PAGE_SIZE])        # its setup and first records
+    result, err = compared(mrs_here, files[0], stub)
+    assert [r["ride"] for r in result["rides"]] == [1]
+    assert "too short to score" in err and "(left out)" in err and err.count("\n") == 1
+    code, out, err = mrs_here("logs", "review", stub, "--out", tmp_path / "r.html")
+    assert code == 2 and err.endswith("none of the rides is long enough to score\n")
+    assert not (tmp_path / "r.html").exists()
 
 
 def test_a_file_that_is_no_ride_is_left_out_and_none_is_one_line(two_rides, tmp_path, mrs_here):
@@ -94,23 +119,30 @@ def test_a_file_that_is_no_ride_is_left_out_and_none_is_one_line(two_rides, tmp_
 
 
 def test_rides_of_two_revisions_say_so(two_rides, tmp_path, mrs_here):
-    """A rev-1 ride (made from a rev-2 one's pages: the header's revision byte, the CRCs
-    made again) beside a rev-2 one: compared, the travel on rev 2 only, and a line."""
+    """A ride of a rev-1 board (no stroke sensor) beside a rev-2 one: compared, the travel
+    on rev 2 only, and a line."""
+    from firmware.app import main as firmware
+    from tools.bench import recording, scenarios
+    from tools.logs import rides
     _, files, _ = two_rides
-    pages = []
-    data = files[0].read_bytes()
-    for i in range(0, len(data), R.PAGE_SIZE):
-        p = bytearray(data[i:i + R.PAGE_SIZE])
-        p[63] = 1
-        p[R.CRC_AT:] = __import__("binascii").crc32(bytes(p[:R.CRC_AT])).to_bytes(4, "little")
-        pages.append(bytes(p))
+    (tmp_path / "board").mkdir()
+    board = recording.board_for(tmp_path / "board", scenarios.SCENARIOS["root-garden"], 1,
+                                recording.user_block(1, "skyhook-cont"))
+    board.boot(firmware)
+    board.run(3.0)
+    board.main_loop.__self__.logger.stop()
+    board.run(0.1)
+    board.close()
     rev1 = tmp_path / "rev1.bin"
-    rev1.write_bytes(b"".join(pages))
+    rev1.write_bytes(rides.DumpRides(tmp_path / "board").data(1))
     result, _ = compared(mrs_here, rev1, files[1])
+    assert [r["board"] for r in result["rides"]] == ["rev1", "rev2"]
     assert result["rides"][0]["travel"] is None and result["rides"][1]["travel"] is not None
     assert any("different board revisions" in n for n in result["notes"])
     code, out, err = mrs_here("logs", "compare", rev1, files[1])
     assert code == 0 and "note: rides of different board revisions" in out
+    rows = {line.split("  ")[0].strip(): line.split() for line in out.splitlines()}
+    assert rows["bottom-outs"][-2] == "-"                    # rev 1: not measured
 
 
 def test_review_refuses_to_write_over_a_ride_and_writes_whole(two_rides, tmp_path, mrs_here):

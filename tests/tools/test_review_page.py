@@ -88,6 +88,36 @@ def test_ticking_a_ride_overlays_it_everywhere(browser, review):
     page.close()
 
 
+def test_the_events_are_marked_on_the_plots_and_listed(browser, review, two_rides):
+    """Ride 1's bottom-outs (root-garden), and with ride 2 ticked its fail-safe (the
+    saddle sensor disconnected at 7 s) and its change of sky_gain: a row each and a line
+    on every time plot."""
+    from tools.logs import ride_travel
+    _, files, _ = two_rides
+    first, second = (ridefile.load(f) for f in files)
+    full, stop = ride_travel.limits("g-zero")
+    bottoms = [len(ride_travel.stop_entries(rf.stroke_mm, stop)) for rf in (first, second)]
+    page, errors = opened(browser, review)
+
+    def marked(kind):
+        rows = page.locator(f"#events tr.event.{kind}").count()
+        lines = page.evaluate(f"window.review.timePlots.map(d => d.layout.shapes.filter(s => s.name === '{kind}').length)")
+        return rows, lines
+    assert bottoms[0] >= 1
+    assert marked("bottom-out") == (bottoms[0], [bottoms[0]] * len(TIME_PLOTS))
+    assert marked("fail-safe") == (0, [0] * len(TIME_PLOTS))
+    page.click("#ride-1")
+    page.wait_for_function("window.review.selected().length === 2")
+    assert marked("bottom-out")[0] == sum(bottoms)
+    rows, lines = marked("fail-safe")
+    assert rows >= 1 and lines == [rows] * len(TIME_PLOTS)
+    when = page.evaluate("[...document.querySelectorAll('#events tr.event.fail-safe')].map(r => +r.cells[1].textContent)")
+    assert 7.0 <= when[0] < 7.6 and "saddle_z" in page.locator("#events tr.event.fail-safe").first.text_content()
+    assert marked("parameter") == (1, [1] * len(TIME_PLOTS))
+    assert errors == []
+    page.close()
+
+
 def test_the_cursor_and_the_zoom_move_on_every_linked_plot(browser, review):
     page, errors = opened(browser, review)
     page.locator("#series-3").hover()                          # the saddle's plot, at its middle
@@ -163,5 +193,7 @@ def test_decimation_keeps_every_columns_extremes_in_time_order(n, columns, seed)
         edges = np.linspace(0, n, columns + 1).astype(int)
         for a, b, k in zip(edges[:-1], edges[1:], range(columns)):
             assert {dy[2 * k], dy[2 * k + 1]} == {y[a:b].min(), y[a:b].max()}
+        at = np.round(dx / 0.005).astype(int)              # the samples kept are the records'
+        assert (y[at] == dy).all()
     else:
         assert (dy == y).all()

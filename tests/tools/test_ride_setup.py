@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+import hal
 from firmware.params import BY_NAME, STRATEGIES, TABLE
 from protocol import ridelog as R
 from tests.emulators import Emulator
@@ -144,6 +145,12 @@ def test_a_change_over_the_wire_during_a_ride_is_in_its_log(tmp_path, mrs_here):
     downloaded over the link says when."""
     e = Emulator(tmp_path / "board", "--mode", "app", "--board", "rev2")
     try:
+        for _ in range(100):                   # the boot scan done and log_auto's ride started
+            code, out, _ = mrs_here("logs", "list", "--port", e.url, "--json")
+            if code == 0 and any(r["state"] == "recording" for r in json.loads(out)["rides"]):
+                break
+        else:
+            raise AssertionError("log_auto's ride never started")
         assert mrs_here("param", "set", "--port", e.url, "sky_gain", "777")[0] == 0
         assert mrs_here("logs", "stop", "--port", e.url)[0] == 0
         code, out, err = mrs_here("logs", "list", "--port", e.url, "--json")
@@ -151,12 +158,17 @@ def test_a_change_over_the_wire_during_a_ride_is_in_its_log(tmp_path, mrs_here):
         ride = json.loads(out)["rides"][-1]
         assert ride["setup"]["sky_gain"] == BY_NAME["sky_gain"].default
         assert mrs_here("logs", "download", "--port", e.url, str(ride["ride"]), "--out", tmp_path / "dl")[0] == 0
+        code, status, err = mrs_here("deploy", "--port", e.url, "--status")
+        assert code == 0, err
     finally:
         e.stop()
+    # the emulator boots its firmware through the bootloader: the image running is logged
+    active = next(line.split() for line in status.splitlines() if "active" in line)
     rf = ridefile.load(tmp_path / "dl" / f"ride-{ride['ride']:04d}.bin")
     assert [(n, v) for _, n, v in rf.changes] == [("sky_gain", 777)]
     assert 0 < rf.changes[0][0] <= len(rf.ticks) * (rf.ticks[1] - rf.ticks[0]) + 5
     assert rf.revision == 2
+    assert (rf.image_hash.hex(), rf.slot) == (active[-1], "AB".index(active[0]))
 
 
 @settings(max_examples=30, deadline=None)
@@ -173,3 +185,69 @@ def test_ride_export_setup_is_json_for_any_changes(data):
     back = json.loads(json.dumps(ride_export.setup(rf)))
     assert [(c["tick"], c["parameter"], c["value"]) for c in back["changes"]] == changes
     assert back["strategy"] == "skyhook"
+
+
+def test_a_change_on_the_menu_during_a_ride_is_in_its_log(tmp_path):
+    """A rider edits sky_gain on the board's keys while log_auto's ride records: the ride
+    says to what and when (between the press of OK and the end of its debounce)."""
+    from emulator.board import EmulatedBoard
+    from firmware.app import main as firmware
+    from firmware.ui.keys import DEBOUNCE_MS
+
+    board = EmulatedBoard(tmp_path, seed=3)
+    board.boot(firmware)
+    app = board.main_loop.__self__
+    board.run(0.3)
+
+    def press(mask):
+        board.press(mask, hold_s=0.06)
+        board.run(0.15)
+    for key in ["OK", "DOWN", "OK"] + ["DOWN"] * TABLE.index(BY_NAME["sky_gain"]) + ["OK", "UP"]:
+        press(getattr(hal, f"BTN_{key}"))
+    assert board.lcd_text()[0] == "sky_gain?       "
+    ride = app.logger.recording
+    before = app.ticks - ride.start_tick
+    press(hal.BTN_OK)
+    after = app.ticks - ride.start_tick
+    changed = app.params["sky_gain"]
+    assert changed != BY_NAME["sky_gain"].default
+    app.logger.stop()
+    board.run(0.1)
+    rf = ridefile.decode(b"".join(board.dataflash_chip.page(p) for p in ride.pages))
+    assert [(n, v) for _, n, v in rf.changes] == [("sky_gain", changed)]
+    assert before + DEBOUNCE_MS <= rf.changes[0][0] <= after
+    board.close()
+
+
+def test_changes_fill_pages_and_none_waits_longer_than_the_hold(tmp_path):
+    """At 10 Hz no record page is due for seconds: 150 changes, one a pass, go out as a
+    page when SETUP_MAX are waiting and the rest SETUP_HOLD_S after the first of them,
+    before the ride stops; each at its own tick, in order."""
+    from firmware import logger as logger_module
+    from tests.firmware.test_logger import board_on, until_ready
+    from firmware.app import main as firmware
+
+    board = board_on(tmp_path, log_hz=10)
+    board.boot(firmware)
+    app = until_ready(board)
+    board.run(0.05)
+    ride = app.logger.recording
+    ticks = []
+    for i in range(150):
+        app.params.set("sky_gain", 600 + i)
+        board.frame()
+        ticks.append(app.ticks - ride.start_tick)
+
+    def setup_pages():
+        return [p for p in ride.pages if R.parse_scan(bytes(board.dataflash_chip.page(p))).kind == R.KIND_SETUP]
+    board.run(0.2)
+    assert len(setup_pages()) == 2                           # the start's, and SETUP_MAX changes
+    board.run(logger_module.SETUP_HOLD_S)
+    assert len(setup_pages()) == 3                           # the rest, held no longer
+    app.logger.stop()
+    board.run(0.1)
+    rf = ridefile.decode(b"".join(board.dataflash_chip.page(p) for p in ride.pages))
+    assert [v for _, _, v in rf.changes] == [600 + i for i in range(150)]
+    got = [t for t, _, _ in rf.changes]
+    assert got == sorted(got) and all(t - 2 <= g <= t for g, t in zip(got, ticks))
+    board.close()

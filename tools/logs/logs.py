@@ -315,9 +315,18 @@ def _readable(files):
     return rides, labels
 
 
+def _scored(files, bike):
+    """The readable rides that can be scored: (rides, labels, ride_compare's result)."""
+    rides, labels, summaries, lines = ride_compare.scored(*_readable(files), bike)
+    for line in lines:
+        print(f"mrs logs: warning: {line}", file=sys.stderr)
+    if not rides:
+        raise UserError("none of the rides is long enough to score")
+    return rides, labels, ride_compare.compare(rides, summaries)
+
+
 def compare(args):
-    rides, _ = _readable(args.files)
-    result = ride_compare.compare(rides, args.bike)
+    _, _, result = _scored(args.files, args.bike)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -328,8 +337,7 @@ def compare(args):
 def review(args):
     from tools.review import page as review_page
     from tools.review import ride_review
-    rides, labels = _readable(args.files)
-    result = ride_compare.compare(rides, args.bike)
+    rides, labels, result = _scored(args.files, args.bike)
     page = ride_review.review(rides, labels, args.bike, result["rides"])
     page.notes = result["notes"]
     size = review_page.write(page, args.out, args.files)

@@ -40,12 +40,12 @@ class Entry:
     period_ns: int = 0
     duration_s: float = 0.0
     setup: dict = None             # parameter name → value at its start; None: not logged
+    first_strategy: int = None     # the strategy of its first record (a log without setup pages)
 
     @property
     def strategy(self):
-        if self.setup is None or not 0 <= self.setup.get("strategy", -1) < len(STRATEGIES):
-            return None
-        return STRATEGIES[self.setup["strategy"]]
+        index = self.setup.get("strategy") if self.setup is not None else self.first_strategy
+        return STRATEGIES[index] if index is not None and 0 <= index < len(STRATEGIES) else None
 
     @property
     def flag_text(self):
@@ -76,16 +76,17 @@ def _timing(entry, last_page_head):
     return entry
 
 
-def _setup(first_page):
-    """The parameters a ride started with, from its first page (None: a log without setup
-    pages, or a first page that does not decode)."""
+def _first_page(entry, data):
+    """Fill an entry's setup from its first page (a log without setup pages: the strategy
+    of its first record; a first page that does not decode: nothing)."""
     try:
-        page = ridelog.decode_page(first_page)
+        page = ridelog.decode_page(data)
     except ridelog.PageError:
-        return None
-    if page.setup is None or page.setup.form != ridelog.SETUP_START:
-        return None
-    return {BY_ID[i].name: v for _, i, v in page.setup.entries if i in BY_ID}
+        return
+    if page.setup is not None and page.setup.form == ridelog.SETUP_START:
+        entry.setup = {BY_ID[i].name: v for _, i, v in page.setup.entries if i in BY_ID}
+    elif page.records:
+        entry.first_strategy = page.records[0][10]
 
 
 def changed(entries):
@@ -148,7 +149,7 @@ class DumpRides:
             e = Entry(ride.number, ride.length, ride.rate_hz, ride_ring.flags(ride), ride.start_tick)
             if ride.pages:
                 _timing(e, self.flash.read_page(ride.pages[-1], 0, ridelog.HEADER))
-                e.setup = _setup(self.flash.read_page(ride.pages[0], 0, PAGE))
+                _first_page(e, self.flash.read_page(ride.pages[0], 0, PAGE))
             out.append(e)
         return out
 
@@ -193,7 +194,7 @@ class BoardRides:
         for e in with_pages:                    # the first page whole: the setup it started with
             first = bytearray()
             download.read(self.client, e.ride, 0, PAGE, first.extend)
-            e.setup = _setup(first)
+            _first_page(e, first)
         return out
 
     def warnings(self):

@@ -83,7 +83,7 @@ def _arg_at(y, col, value, starts):
     cols = col[hit]
     keep = np.r_[True, cols[1:] != cols[:-1]]
     first[cols[keep]] = hit[keep]
-    return first
+    return np.where(first < 0, starts, first)          # a column of NaN (a gap): its first
 
 
 def _round(v):

@@ -13,6 +13,7 @@ rev 2), with a line saying so.
 import numpy as np
 
 from emulator.plant.params import bike_damper, load_bike
+from tools.errors import UserError
 from tools.field import parameters
 from tools.logs import ride_report, ride_travel
 
@@ -67,8 +68,24 @@ def diff_cells(diff):
                    for v, changes in zip(d["start"], d["changes"])] for name, d in diff.items()}
 
 
-def compare(rides, bike):
-    """{"rides": [summary …], "parameters": parameter_diff, "notes": [lines]}."""
+def scored(rides, labels, bike):
+    """(rides, labels, summaries, lines): the rides that can be scored, and a line for each
+    left out (too short to score: a stub, a file cut after its first pages)."""
+    ride_travel.limits(bike)                  # a bike that does not load is one line, once
+    kept, names, summaries, lines = [], [], [], []
+    for rf, label in zip(rides, labels):
+        try:
+            summaries.append(summary(rf, bike))
+        except UserError as e:
+            lines.append(f"{label}: {e} (left out)")
+            continue
+        kept.append(rf)
+        names.append(label)
+    return kept, names, summaries, lines
+
+
+def compare(rides, summaries):
+    """{"rides": summaries, "parameters": parameter_diff, "notes": [lines]}."""
     notes = []
     revisions = sorted({rf.revision for rf in rides})
     if len(revisions) > 1:
@@ -77,7 +94,7 @@ def compare(rides, bike):
     if any(rf.setup is None for rf in rides):
         notes.append("ride " + ", ".join(str(rf.ride) for rf in rides if rf.setup is None)
                      + " holds no setup (a firmware older than setup pages): its parameters are unknown")
-    return {"rides": [summary(rf, bike) for rf in rides], "parameters": parameter_diff(rides), "notes": notes}
+    return {"rides": summaries, "parameters": parameter_diff(rides), "notes": notes}
 
 
 ROWS = (("board", "board", "{}"), ("firmware", "firmware", "{}"), ("strategy", "strategy", "{}"),
@@ -109,6 +126,6 @@ def table(result):
     wide = max(len(label) for label, _ in rows)
     cols = [max(len(row[1][i]) for row in rows) for i in range(len(rides))]
     lines = [f"{label:<{wide}}  " + "  ".join(f"{c:>{w}}" for c, w in zip(cells, cols)) for label, cells in rows]
-    if not result["parameters"]:
+    if not result["parameters"] and not any("holds no setup" in n for n in result["notes"]):
         lines.append("parameters: no difference between the rides' setups")
     return lines + [f"note: {n}" for n in result["notes"]]
