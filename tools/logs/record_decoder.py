@@ -114,9 +114,11 @@ def _predictor(offsets, revision):
             coeff[:, 0].copy(), coeff[:, 1].copy())
 
 
-def decode_records(payload, nbits, count, offsets, k, revision=1):
-    """``ridelog.decode_records``'s records as an (count, 12) int64 array."""
-    out = np.zeros((count, len(ridelog.FIELDS)), dtype=np.int64)
+def decode_records(payload, nbits, count, offsets, k, revision=1, out=None):
+    """``ridelog.decode_records``'s records as a (count, 12) int64 array (into ``out``,
+    such an array, when given)."""
+    if out is None:
+        out = np.zeros((count, len(ridelog.FIELDS)), dtype=np.int64)
     if count == 0:
         return out
     rest, c1, c2 = _predictor(tuple(offsets), revision)

@@ -16,6 +16,7 @@ The ride's setup (its setup pages): the parameters at the start by name, the cha
 during it at the tick each took effect, the running image's hash and slot. A log written
 by a firmware older than its setup pages has none: ``setup`` is None.
 """
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +29,6 @@ from tools.errors import UserError
 from tools.logs import record_decoder
 
 PAGE = ridelog.PAGE_SIZE
-BLOCK_PAGES = 512               # pages decoded at a time
 
 
 @dataclass
@@ -75,7 +75,7 @@ class RideFile:
     def t(self):
         return self.ticks * (self.period_ns * 1e-9)
 
-    @property
+    @functools.cached_property
     def g(self):
         per_g = [hal.codes_per_g(self.revision, ch) for ch in range(8)]
         return (self.codes - self.zero) / np.array([np.nan if c is None else c for c in per_g])
@@ -100,21 +100,18 @@ class RideFile:
 
 
 def decode(data, name="ride", partial=False):
-    """A RideFile from a ride's bytes; UserError for what is not one (pages decode on their
-    own: a block of them at a time).
+    """A RideFile from a ride's bytes; UserError for what is not one.
     ``partial``: a file cut inside a page (a copy that stopped) gives its whole pages,
     with a warning, instead of a refusal."""
     tail = len(data) % PAGE
     if len(data) < PAGE or (tail and not partial):
         raise UserError(f"{name}: {len(data)} bytes is not a whole number of {PAGE}-byte "
                         "pages (truncated, or not a ride file)")
-    truncated = [f"the last {tail} bytes are not a whole page (the file is truncated): left out"] if tail else []
     count = len(data) // PAGE
-    parts = [_block(data[i * PAGE:min(count, i + BLOCK_PAGES) * PAGE], i) for i in range(0, count, BLOCK_PAGES)]
-    heads = [h for part in parts for h in part[0]]
-    warnings = [w for part in parts for w in part[1]] + truncated
+    heads, warnings, setups, newer, ride_pages = _pages(data, count)
+    if tail:
+        warnings.append(f"the last {tail} bytes are not a whole page (the file is truncated): left out")
     if not heads:
-        newer = [why for part in parts for why in part[6]]
         if newer:
             raise UserError(f"{name}: {newer[0]}")
         raise UserError(f"{name}: no valid ride log page in {count} (not a ride file?)")
@@ -124,9 +121,8 @@ def decode(data, name="ride", partial=False):
     revisions = {i.revision for _, i in heads}
     if len(revisions) > 1:
         raise UserError(f"{name}: pages of several board revisions ({', '.join(map(str, sorted(revisions)))})")
-    ticks, rec, zero = (np.concatenate([part[k] for part in parts]) for k in (2, 3, 4))
+    ticks, rec, zero = _records(ride_pages, warnings)
     first = heads[0][1]
-    setups = [s for part in parts for s in part[5]]
     start = [s for s in setups if s.form == ridelog.SETUP_START]
     if setups and not start:
         warnings.append("its first setup page (the parameters at the start) is lost: only the changes are known")
@@ -150,38 +146,57 @@ def param_name(pid):
     return p.name if p is not None else f"param {pid}"
 
 
-def _block(data, first):
-    """The ride pages of a block of pages from page ``first`` on: ((head, info) each,
-    warnings, ticks, records (N, 12), zero-g codes (N, 8), setups, why pages were of a later
-    format)."""
-    heads, warnings, ticks, recs, zero, setups, newer = [], [], [], [], [], [], []
-    for i in range(len(data) // PAGE):
+def _pages(data, count):
+    """Every page checked: ((head, info) of the ride's pages, warnings, setups, why pages
+    were of a later format, (head, info, payload, page number) of its record pages)."""
+    heads, warnings, setups, newer, ride_pages = [], [], [], [], []
+    for i in range(count):
         try:
             head, info, payload = ridelog.check_page(data[i * PAGE:(i + 1) * PAGE])
             if head.kind == ridelog.KIND_SETUP:
                 setups.append(ridelog.decode_setup(payload, head.records))
-            elif head.kind == ridelog.KIND_RIDE:
-                rec = record_decoder.decode_records(payload, info.bits, head.records, info.offsets, info.k,
-                                                    info.revision)
         except ridelog.NewerFormat as e:
-            warnings.append(f"page {first + i}: {e}, skipped")
+            warnings.append(f"page {i}: {e}, skipped")
             newer.append(str(e))
             continue
         except ridelog.PageError as e:
-            warnings.append(f"page {first + i}: corrupt ({e}), skipped")
+            warnings.append(f"page {i}: corrupt ({e}), skipped")
             continue
         if head.kind == ridelog.KIND_ERASE:
             continue
         heads.append((head, info))
         if head.kind == ridelog.KIND_RIDE:
-            n = len(rec)
-            ticks.append(head.first_tick + info.decimation * np.arange(n, dtype=np.int64))
-            recs.append(rec)
-            zero.append(np.broadcast_to(np.array(info.offsets, dtype=np.int32), (n, 8)))
-    empty = np.zeros(0, dtype=np.int64)
-    return (heads, warnings, np.concatenate(ticks) if ticks else empty,
-            np.concatenate(recs) if recs else np.zeros((0, len(ridelog.FIELDS)), dtype=np.int64),
-            np.concatenate(zero) if zero else np.zeros((0, 8), dtype=np.int32), setups, newer)
+            ride_pages.append((head, info, payload, i))
+    return heads, warnings, setups, newer, ride_pages
+
+
+def _records(ride_pages, warnings):
+    """(ticks, records (N, 12), zero-g codes (N, 8)) of the record pages, decoded into one
+    array; a page whose payload does not decode is left out with a warning."""
+    total = sum(h.records for h, *_ in ride_pages)
+    rec = np.zeros((total, len(ridelog.FIELDS)), dtype=np.int64)
+    kept = np.ones(len(ride_pages), dtype=bool)
+    at = 0
+    for j, (head, info, payload, i) in enumerate(ride_pages):
+        try:
+            record_decoder.decode_records(payload, info.bits, head.records, info.offsets, info.k, info.revision,
+                                          out=rec[at:at + head.records])
+        except ridelog.PageError as e:
+            warnings.append(f"page {i}: corrupt ({e}), skipped")
+            kept[j] = False
+        at += head.records
+    n = np.array([h.records for h, *_ in ride_pages], dtype=np.int64)
+    first = np.array([h.first_tick for h, *_ in ride_pages], dtype=np.int64)
+    dec = np.array([info.decimation for _, info, *_ in ride_pages], dtype=np.int64)
+    offsets = np.array([info.offsets for _, info, *_ in ride_pages], dtype=np.int32).reshape(-1, 8)
+    # within a page, record j is first_tick + j · decimation
+    j = np.arange(total) - np.repeat(np.cumsum(n) - n, n)
+    ticks = np.repeat(first, n) + j * np.repeat(dec, n)
+    zero = np.repeat(offsets, n, axis=0)
+    if not kept.all():
+        keep = np.repeat(kept, n)
+        return ticks[keep], rec[keep], zero[keep]
+    return ticks, rec, zero
 
 
 def record_hz(rides):
