@@ -18,6 +18,8 @@ def save(fig, path, label="", dpi=110):
         fig.savefig(path, dpi=dpi)
     except OSError as e:
         raise UserError(f"{label}{path}: cannot write ({e.strerror})") from None
+    except ValueError as e:                  # a suffix matplotlib does not write
+        raise UserError(f"{label}{path}: {e}") from None
     finally:
         plt.close(fig)
     return path

@@ -75,7 +75,7 @@ def test_the_table_reads_as_the_json(two_rides, mrs_here):
     _, files, _ = two_rides
     code, out, err = mrs_here("logs", "compare", *files)
     assert code == 0, err
-    rows = {line.split("  ")[0].strip(): line.split() for line in out.splitlines()}
+    rows = {line.strip().split("  ")[0]: line.split() for line in out.splitlines()}
     result, _ = compared(mrs_here, *files)
     assert rows["Wk RMS m/s²"][-2:] == [f"{r['wk_rms_saddle_ms2']:.3f}" for r in result["rides"]]
     t, _ = result["parameters"]["sky_gain"]["changes"][1][0]
@@ -88,7 +88,7 @@ def test_a_truncated_ride_is_compared_on_its_whole_pages(two_rides, tmp_path, mr
     data = files[1].read_bytes()
     cut.write_bytes(data[:len(data) - 500])
     result, err = compared(mrs_here, files[0], cut)
-    assert "the last 556 bytes are not a whole page (the file is truncated): left out" in err
+    assert "the file is truncated: its last 556 bytes are not a whole page, read up to them" in err
     kept = len(data) - 500
     pages = ridefile.decode(data[:kept // R.PAGE_SIZE * R.PAGE_SIZE])       # its whole pages
     assert result["rides"][1]["duration_s"] == pages.duration_s < ridefile.load(files[1]).duration_s
@@ -141,7 +141,7 @@ def test_rides_of_two_revisions_say_so(two_rides, tmp_path, mrs_here):
     assert any("different board revisions" in n for n in result["notes"])
     code, out, err = mrs_here("logs", "compare", rev1, files[1])
     assert code == 0 and "note: rides of different board revisions" in out
-    rows = {line.split("  ")[0].strip(): line.split() for line in out.splitlines()}
+    rows = {line.strip().split("  ")[0]: line.split() for line in out.splitlines()}
     assert rows["bottom-outs"][-2] == "-"                    # rev 1: not measured
 
 
@@ -176,8 +176,38 @@ def test_review_reviews_what_reads(two_rides, tmp_path, mrs_here):
     assert "2 ride(s)" in out
     lines = err.splitlines()
     assert any("odd.bin: page 1: log format 2, newer than this mrs reads (1): update mrs" in w for w in lines)
-    assert any("odd.bin: the last 956 bytes are not a whole page" in w for w in lines)
+    assert any("odd.bin: the file is truncated: its last 956 bytes" in w for w in lines)
     assert any("junk.bin" in w and "(left out)" in w for w in lines)
     text = page.read_text()
     rides = json.loads(text.split('<script id="review-data" type="application/json">')[1].split("</script>")[0])["rides"]
     assert [r["label"] for r in rides] == ["ride 1 (ride-0001.bin)", "ride 2 (odd.bin)"]
+
+
+def test_no_command_writes_over_a_ride_or_a_file_it_did_not_make(two_rides, tmp_path, mrs_here):
+    """export onto its own ride (or its CSV sidecar onto it), review onto a file that is not
+    a review page: refused in one line, the file as it was; a plot to a suffix matplotlib
+    does not write: one line; an npz goes exactly where --out says."""
+    import shutil
+    _, files, _ = two_rides
+    ride = tmp_path / "ride.bin"
+    shutil.copy(files[0], ride)
+    before = ride.read_bytes()
+    for fmt in ("csv", "parquet", "npz"):
+        code, out, err = mrs_here("logs", "export", ride, "--format", fmt, "--out", ride)
+        assert code == 2 and "would write over the ride" in err and err.count("\n") == 1, err
+    sidecar_clash = tmp_path / "ride.setup.bin"
+    shutil.copy(files[0], sidecar_clash)
+    code, _, err = mrs_here("logs", "export", sidecar_clash, "--format", "csv", "--out", tmp_path / "ride.csv")
+    assert code == 0                                     # its sidecar is ride.setup.csv: no clash
+    kept = tmp_path / "notes.txt"
+    kept.write_text("mine")
+    code, _, err = mrs_here("logs", "review", ride, "--out", kept)
+    assert code == 2 and "is not a review page" in err and kept.read_text() == "mine"
+    page = tmp_path / "review.html"
+    assert mrs_here("logs", "review", ride, "--out", page)[0] == 0
+    assert mrs_here("logs", "review", ride, "--out", page)[0] == 0      # a review page: replaced
+    code, _, err = mrs_here("logs", "plot", ride, "--out", tmp_path / "x.bin")
+    assert code == 2 and "x.bin" in err and "not supported" in err and err.count("\n") == 1
+    assert mrs_here("logs", "export", ride, "--format", "npz", "--out", tmp_path / "plain")[0] == 0
+    assert (tmp_path / "plain").is_file() and not (tmp_path / "plain.npz").exists()
+    assert ride.read_bytes() == before

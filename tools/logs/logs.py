@@ -253,6 +253,9 @@ def download_command(args):
 def export(args):
     rf = _load(args.file)
     out = Path(args.out) if args.out else Path(args.file).with_suffix("." + args.format)
+    targets = [out] + ([ride_export.sidecar(out)] if args.format == "csv" else [])
+    if any(t.resolve() == Path(args.file).resolve() for t in targets):
+        raise UserError(f"--out {out}: that would write over the ride {args.file}; choose another file")
     ride_export.write(rf, out, args.format)
     kept = {"csv": f"; its setup in {ride_export.sidecar(out)}", "parquet": "; its setup in the "
             "schema's metadata (mrs.setup)", "npz": "; its setup in setup_json"}[args.format]

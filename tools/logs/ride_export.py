@@ -10,7 +10,8 @@ uncompressed: a download writes one beside every ride.
 The ride's setup (``ridefile``: the firmware version and image hash, the board revision,
 the parameters at the start and each change during the ride) goes with it: in Parquet as
 the schema's metadata (key ``mrs.setup``, JSON), in the npz as ``setup_json``, beside a CSV
-as ``RIDE.setup.csv`` (a row per parameter at the start, then a row per change).
+as ``RIDE.setup.csv`` (a row per parameter at the start, then a row per change; the value
+raw, as PARAM_GET gives it, and as the tools show it, in its unit).
 
 Parquet goes through pyarrow, an optional extra (``pip install '.[parquet]'``).
 """
@@ -23,6 +24,7 @@ import numpy as np
 import hal
 from firmware.params import STRATEGIES
 from tools.errors import UserError
+from tools.field import parameters
 
 FORMATS = ("csv", "parquet", "npz")
 
@@ -64,9 +66,10 @@ def write(rf, path, fmt):
             _csv(cols, path)
             _setup_csv(setup(rf), sidecar(path))
         elif fmt == "npz":
-            np.savez(path, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
-                     start_tick=rf.start_tick, strategies=np.array(STRATEGIES),
-                     setup_json=np.array(json.dumps(setup(rf))), **_compact(cols))
+            with open(path, "wb") as f:          # a file object: the name as given, no ".npz" added
+                np.savez(f, ride=rf.ride, rate_hz=rf.rate_hz, period_ns=rf.period_ns,
+                         start_tick=rf.start_tick, strategies=np.array(STRATEGIES),
+                         setup_json=np.array(json.dumps(setup(rf))), **_compact(cols))
         elif fmt == "parquet":
             _parquet(cols, path, setup(rf))
         else:
@@ -113,15 +116,16 @@ def strategy_names(indices):
 def _setup_csv(s, path):
     with open(path, "w", encoding="ascii", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["when", "tick", "t_s", "parameter", "value"])
+        w.writerow(["when", "tick", "t_s", "parameter", "value", "shown"])
         w.writerow(["ride", "", "", "firmware", s["firmware"]])
         w.writerow(["ride", "", "", "board_revision", s["board_revision"]])
         w.writerow(["ride", "", "", "image_sha256", s["image_sha256"] or ""])
         w.writerow(["ride", "", "", "slot", "" if s["slot"] is None else s["slot"]])
         for name, value in (s["parameters"] or {}).items():
-            w.writerow(["start", 0, 0, name, value])
+            w.writerow(["start", 0, 0, name, value, parameters.shown(name, value)])
         for c in s["changes"]:
-            w.writerow(["change", c["tick"], c["t_s"], c["parameter"], c["value"]])
+            w.writerow(["change", c["tick"], c["t_s"], c["parameter"], c["value"],
+                        parameters.shown(c["parameter"], c["value"])])
 
 
 def _parquet(cols, path, setup_data):

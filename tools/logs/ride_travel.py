@@ -106,5 +106,7 @@ def plot(t, path):
         fig.savefig(path, dpi=100)
     except OSError as e:
         raise UserError(f"--plot {path}: cannot write ({e.strerror})") from None
+    except ValueError as e:                  # a suffix matplotlib does not write
+        raise UserError(f"--plot {path}: {e}") from None
     finally:
         plt.close(fig)

@@ -110,7 +110,7 @@ def decode(data, name="ride", partial=False):
     count = len(data) // PAGE
     heads, warnings, setups, newer, ride_pages = _pages(data, count)
     if tail:
-        warnings.append(f"the last {tail} bytes are not a whole page (the file is truncated): left out")
+        warnings.append(f"the file is truncated: its last {tail} bytes are not a whole page, read up to them")
     if not heads:
         if newer:
             raise UserError(f"{name}: {newer[0]}")

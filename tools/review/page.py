@@ -31,7 +31,6 @@ from tools.errors import UserError
 PLOTLY_JS = "plotly-basic.min.js"
 COLUMNS = 2000                  # pixel columns a time series is decimated to
 DIGITS = 5                      # significant digits of the numbers in the page
-EVENT_COLOURS = {"bottom-out": "#d62728", "fail-safe": "#9467bd", "parameter": "#2ca02c"}
 
 
 @dataclass
@@ -112,7 +111,7 @@ def data(review):
             "histograms": [_plot_data(p, False) for p in review.histograms],
             "spectra": [_plot_data(p, False) for p in review.spectra],
             "events": [{"ride": r, "t": float(f"{t:.6g}"), "kind": k, "text": text} for r, t, k, text in review.events],
-            "diff": review.diff or {}, "notes": review.notes, "colours": EVENT_COLOURS}
+            "diff": review.diff or {}, "notes": review.notes}
 
 
 def plotly_js():
@@ -134,6 +133,8 @@ def write(review, path, inputs=()):
     path = Path(path)
     if any(path.resolve() == Path(i).resolve() for i in inputs):
         raise UserError(f"--out {path}: that is one of the rides read; choose another file")
+    if path.is_file() and not _is_page(path):
+        raise UserError(f"--out {path}: that file is there and is not a review page; choose another file")
     text = render(review)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".html.part")
@@ -152,6 +153,16 @@ def write(review, path, inputs=()):
     return path.stat().st_size
 
 
+def _is_page(path):
+    """Whether ``path`` holds a page this module wrote (which a new review may replace)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    return head.startswith(b"<!DOCTYPE html>") and b'<meta name="generator" content="mrs review">' in head
+
+
 STYLE = """
 body { font-family: system-ui, sans-serif; margin: 1em 2em; color: #222; }
 h1 { font-size: 1.4em; } h2 { font-size: 1.1em; margin-top: 1.5em; }
@@ -164,7 +175,7 @@ td, th { border-bottom: 1px solid #ddd; padding: 0.2em 0.7em; text-align: left; 
 """
 
 PAGE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<html lang="en"><head><meta charset="utf-8"><meta name="generator" content="mrs review"><title>{title}</title>
 <style>{style}</style>
 <script>{plotly}</script>
 </head><body>
@@ -188,6 +199,7 @@ const D = JSON.parse(document.getElementById("review-data").textContent);
 const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#17becf"];
 const colour = i => PALETTE[i % PALETTE.length];
+const DASH = {"bottom-out": "solid", "fail-safe": "dash", "parameter": "dot"};   // the line's kind
 const selected = new Set(D.selected);
 const timePlots = [], allPlots = [];
 const following = new Set();                 // plots being moved to another's zoom
@@ -220,7 +232,7 @@ function rideList() {
 function eventShapes() {
   return D.events.filter(e => selected.has(e.ride)).map(e => ({
     type: "line", xref: "x", yref: "paper", x0: e.t, x1: e.t, y0: 0, y1: 1, name: e.kind,
-    line: {color: D.colours[e.kind] || "#555", width: 1, dash: "dot"}}));
+    line: {color: colour(e.ride), width: 1.5, dash: DASH[e.kind] || "dot"}}));
 }
 
 function shapes() {

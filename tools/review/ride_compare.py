@@ -12,24 +12,27 @@ rev 2), with a line saying so.
 """
 import numpy as np
 
+import hal
 from emulator.plant.params import bike_damper, load_bike
 from tools.errors import UserError
 from tools.field import parameters
 from tools.logs import ride_report, ride_travel
 
 TRAVEL_BANDS = (0, 25, 50, 75, 90, 100)          # % of the shock's stroke
+RAIL_NOTE = 0.005                                # a saddle at its rail this often: said so
 
 
-def summary(rf, bike):
-    """One ride's figures (plain data)."""
+def summary(rf, bike, label=None):
+    """One ride's figures (plain data); ``label`` names it (default "ride N")."""
     m = ride_report.indices(rf)
     ohm = bike_damper(load_bike(bike))["driver.coil_ohm"]
     amps = rf.ma / 1000.0
-    out = {"ride": rf.ride, "board": f"rev{rf.revision}", "firmware": ".".join(map(str, rf.version)),
+    out = {"ride": rf.ride, "label": label or f"ride {rf.ride}", "board": f"rev{rf.revision}", "firmware": ".".join(map(str, rf.version)),
            "image": rf.image_hash.hex()[:16] if rf.image_hash else None, "strategy": rf.strategy_name,
            "duration_s": rf.duration_s, "rate_hz": m["rate_hz"],
            "wk_rms_saddle_ms2": m["wk_rms_saddle_ms2"], "vdv_saddle": m["vdv_saddle"],
            "peak_saddle_ms2": m["peak_saddle_ms2"], "fault_records": m["fault_records"],
+           "saddle_at_rail": m["at_rail"][hal.CHANNEL_NAMES[hal.CH_SADDLE_Z]],
            "coil_mean_ma": float(rf.ma.mean()), "coil_rms_ma": float(np.sqrt(np.mean(amps ** 2)) * 1000),
            "coil_energy_j": float(np.sum(amps ** 2) * ohm / rf.record_hz), "travel": None}
     if rf.stroke_mm is not None:
@@ -75,7 +78,7 @@ def scored(rides, labels, bike):
     kept, names, summaries, lines = [], [], [], []
     for rf, label in zip(rides, labels):
         try:
-            summaries.append(summary(rf, bike))
+            summaries.append(summary(rf, bike, label))
         except UserError as e:
             lines.append(f"{label}: {e} (left out)")
             continue
@@ -91,6 +94,10 @@ def compare(rides, summaries):
     if len(revisions) > 1:
         notes.append("rides of different board revisions (" + ", ".join(
             f"ride {rf.ride} rev {rf.revision}" for rf in rides) + "): the travel is compared on rev 2 only")
+    for s in summaries:
+        if s["saddle_at_rail"] >= RAIL_NOTE:
+            notes.append(f"{s['label']}: the saddle's sensor sat at its rail {s['saddle_at_rail']:.1%} of the "
+                         "time: its Wk RMS, VDV and peak are understated (the bench scores the plant's own)")
     if any(rf.setup is None for rf in rides):
         notes.append("ride " + ", ".join(str(rf.ride) for rf in rides if rf.setup is None)
                      + " holds no setup (a firmware older than setup pages): its parameters are unknown")
@@ -101,7 +108,8 @@ ROWS = (("board", "board", "{}"), ("firmware", "firmware", "{}"), ("strategy", "
         ("duration_s", "duration s", "{:.1f}"), ("wk_rms_saddle_ms2", "Wk RMS m/s²", "{:.3f}"),
         ("vdv_saddle", "VDV m/s^1.75", "{:.2f}"), ("peak_saddle_ms2", "peak m/s²", "{:.1f}"),
         ("coil_mean_ma", "coil mean mA", "{:.0f}"), ("coil_rms_ma", "coil RMS mA", "{:.0f}"),
-        ("coil_energy_j", "coil energy J", "{:.1f}"), ("fault_records", "fault records", "{}"))
+        ("coil_energy_j", "coil energy J", "{:.1f}"), ("fault_records", "fault records", "{}"),
+        ("saddle_at_rail", "saddle at its rail", "{:.1%}"))
 TRAVEL_ROWS = (("sag_pct", "sag %", "{:.1f}"), ("max_pct", "travel used %", "{:.1f}"),
                ("bottom_outs", "bottom-outs", "{}"), ("bottom_out_s", "in the stop s", "{:.2f}"))
 
@@ -109,7 +117,7 @@ TRAVEL_ROWS = (("sag_pct", "sag %", "{:.1f}"), ("max_pct", "travel used %", "{:.
 def table(result):
     """The comparison as the terminal's lines: a row per figure, a column per ride."""
     rides = result["rides"]
-    rows = [("", [f"ride {r['ride']}" for r in rides])]
+    rows = [("", [r["label"] for r in rides])]
     rows += [(label, [fmt.format(r[key]) for r in rides]) for key, label, fmt in ROWS]
 
     def travel(fn):
@@ -122,7 +130,9 @@ def table(result):
             rows.append((f"{side} p95 mm/s", travel(lambda t, s=side: f"{t['velocity'][s]['p95_mm_s']:.0f}")))
             rows.append((f"{side} >{ride_travel.HIGH_SPEED_MM_S} mm/s",
                          travel(lambda t, s=side: f"{t['velocity'][s]['high_speed_share']:.1%}")))
-    rows += [(name, cells) for name, cells in diff_cells(result["parameters"]).items()]
+    if result["parameters"]:
+        rows.append(("parameters", [""] * len(rides)))
+    rows += [(f"  {name}", cells) for name, cells in diff_cells(result["parameters"]).items()]
     wide = max(len(label) for label, _ in rows)
     cols = [max(len(row[1][i]) for row in rows) for i in range(len(rides))]
     lines = [f"{label:<{wide}}  " + "  ".join(f"{c:>{w}}" for c, w in zip(cells, cols)) for label, cells in rows]
