@@ -259,8 +259,9 @@ def export(args):
     ride_export.write(rf, out, args.format)
     kept = {"csv": f"; its setup in {ride_export.sidecar(out)}", "parquet": "; its setup in the "
             "schema's metadata (mrs.setup)", "npz": "; its setup in setup_json"}[args.format]
-    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}" + (kept if rf.setup is not None else
-                                                                 " (the log holds no setup: a firmware older than its setup pages wrote it)"))
+    if rf.setup is None:
+        kept = " (the log holds no setup: a firmware older than its setup pages wrote it)"
+    print(f"{out}: {len(rf.ticks)} records of ride {rf.ride}{kept}")
     return 0
 
 

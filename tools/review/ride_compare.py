@@ -27,7 +27,8 @@ def summary(rf, bike, label=None):
     m = ride_report.indices(rf)
     ohm = bike_damper(load_bike(bike))["driver.coil_ohm"]
     amps = rf.ma / 1000.0
-    out = {"ride": rf.ride, "label": label or f"ride {rf.ride}", "board": f"rev{rf.revision}", "firmware": ".".join(map(str, rf.version)),
+    out = {"ride": rf.ride, "label": label or f"ride {rf.ride}", "board": f"rev{rf.revision}",
+           "firmware": ".".join(map(str, rf.version)),
            "image": rf.image_hash.hex()[:16] if rf.image_hash else None, "strategy": rf.strategy_name,
            "duration_s": rf.duration_s, "rate_hz": m["rate_hz"],
            "wk_rms_saddle_ms2": m["wk_rms_saddle_ms2"], "vdv_saddle": m["vdv_saddle"],
