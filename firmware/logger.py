@@ -135,9 +135,8 @@ class Logger:
         if ride is None:
             return None
         self._encode(everything=True)
-        # a change made since the last pass: at the ride's last record
+        # a change made since the last pass: at the ride's last record (the last page flushes it)
         self._note_changes(self._start + (self._last_t or 0))
-        self._flush_changes()
         if self._enc is None:                    # an empty last page says the ride ended
             self._enc = Encoder(self.offsets, self._k, self.revision)
             self._first_t = 0 if self._last_t is None else self._last_t + self._decimation

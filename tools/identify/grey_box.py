@@ -158,8 +158,6 @@ def _revision(rides):
 
 
 MODEL_CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
-FAULT_KINDS = ((0x200, "railed: its sensor disconnected or shorted"), (0x100, "stuck"),
-               (0x400, "implausible"), (0x800, "tick overruns"))
 
 
 def check(rides, names, board=None, channels=MODEL_CHANNELS, stroke=True):
@@ -176,12 +174,9 @@ def check(rides, names, board=None, channels=MODEL_CHANNELS, stroke=True):
                             f"{MIN_RIDE_S:g} s of riding with the identify strategy")
         faulted = rf.faults != 0
         if faulted.mean() > MAX_FAULTED:
-            word = int(rf.faults[np.argmax(faulted)])
-            channels = [hal.channel_names(rf.revision)[ch] for ch in range(8) if word >> ch & 1]
-            kind = next((what for bit, what in FAULT_KINDS if word & bit), f"fault word {word:#06x}")
+            what = ridefile.fault_text(int(rf.faults[np.argmax(faulted)]), rf.revision)
             raise UserError(f"{name}: the coil was in fail-safe from {rf.t[np.argmax(faulted)]:.1f} s "
-                            f"({faulted.mean():.0%} of the ride): {', '.join(channels) or 'a channel'} "
-                            f"{kind}; mend it and ride again")
+                            f"({faulted.mean():.0%} of the ride): {what}; mend it and ride again")
         pot = hal.BOARDS[rf.revision].stroke_channel
         for ch in tuple(channels) + ((pot,) if pot is not None and stroke else ()):
             codes = rf.codes[:, ch].astype(int)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import hal
+from firmware import safety
 from firmware.params import BY_ID, STRATEGIES
 from protocol import ridelog
 from tools.errors import UserError
@@ -61,7 +62,7 @@ class RideFile:
             index = self.setup.get("strategy")
         else:
             index = int(self.strategy[0]) if len(self.strategy) else None
-        return STRATEGIES[index] if index is not None and 0 <= index < len(STRATEGIES) else "?"
+        return strategy_name(index) or "?"
 
     def setup_at(self, tick):
         """The parameters in effect at ``tick`` (since the ride's start); None without a setup."""
@@ -133,7 +134,7 @@ def decode(data, name="ride", partial=False):
                     strategy=rec[:, 10], faults=rec[:, 11], pages=count,
                     last=bool(heads[-1][0].flags & ridelog.LAST), warnings=warnings,
                     revision=revisions.pop(),
-                    setup={param_name(i): v for _, i, v in start[0].entries} if start else None,
+                    setup=setup_values(start[0]) if start else None,
                     changes=[(t, param_name(i), v) for s in setups if s.form == ridelog.SETUP_CHANGE
                              for t, i, v in s.entries],
                     image_hash=None if image is None or image.slot == ridelog.NO_SLOT else image.image_hash,
@@ -144,6 +145,28 @@ def param_name(pid):
     """A parameter's name by its id (a newer firmware's unknown one: "param N")."""
     p = BY_ID.get(pid)
     return p.name if p is not None else f"param {pid}"
+
+
+def setup_values(setup):
+    """A setup page's parameters by name: name → value."""
+    return {param_name(i): v for _, i, v in setup.entries}
+
+
+def strategy_name(index):
+    """A strategy's name by its index in a record or the setup; None for one this firmware lacks."""
+    return STRATEGIES[index] if index is not None and 0 <= index < len(STRATEGIES) else None
+
+
+# what the fault word's kind bits mean (firmware.safety), the worst first
+FAULT_KINDS = ((safety.FAULT_RAILED, "railed: its sensor disconnected or shorted"), (safety.FAULT_STUCK, "stuck"),
+               (safety.FAULT_IMPLAUSIBLE, "implausible"), (safety.FAULT_OVERRUN, "tick overruns"))
+
+
+def fault_text(word, revision):
+    """A record's fault word in words: the channels it names and what is wrong with them."""
+    channels = [hal.channel_names(revision)[ch] for ch in range(8) if word >> ch & 1]
+    kind = next((what for bit, what in FAULT_KINDS if word & bit), f"fault word {word:#06x}")
+    return f"{', '.join(channels) or 'a channel'} {kind}"
 
 
 def _pages(data, count):

@@ -14,14 +14,14 @@ import numpy as np
 
 import hal
 from firmware import ride_ring
-from firmware.params import BY_ID, STRATEGIES, TABLE
+from firmware.params import TABLE
 from firmware.ride_ring import Ring
 from protocol import commands as C
 from protocol import ridelog
 from protocol.commands import Cmd, Mode, Status
 from protocol.transport import StatusError
 from tools.board import modes
-from tools.logs import download
+from tools.logs import download, ridefile
 from tools.errors import UserError
 
 PAGE = ridelog.PAGE_SIZE
@@ -44,8 +44,7 @@ class Entry:
 
     @property
     def strategy(self):
-        index = self.setup.get("strategy") if self.setup is not None else self.first_strategy
-        return STRATEGIES[index] if index is not None and 0 <= index < len(STRATEGIES) else None
+        return ridefile.strategy_name(self.setup.get("strategy") if self.setup is not None else self.first_strategy)
 
     @property
     def flag_text(self):
@@ -84,7 +83,7 @@ def _first_page(entry, data):
     except ridelog.PageError:
         return
     if page.setup is not None and page.setup.form == ridelog.SETUP_START:
-        entry.setup = {BY_ID[i].name: v for _, i, v in page.setup.entries if i in BY_ID}
+        entry.setup = ridefile.setup_values(page.setup)
     elif page.records:
         entry.first_strategy = page.records[0][10]
 

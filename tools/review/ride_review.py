@@ -11,7 +11,7 @@ from scipy import signal
 
 import hal
 from tools.field import parameters
-from tools.logs import ride_travel
+from tools.logs import ride_travel, ridefile
 from tools.review import ride_compare
 from tools.review.page import Plot, Review
 
@@ -20,14 +20,6 @@ VELOCITY_EDGES = np.arange(-2000, 2001, 100)        # mm/s, rebound negative
 PSD_SEGMENT = 1024                                  # Welch segments: 0.2 Hz lines at 200 Hz
 ACCELERATIONS = (("saddle", hal.CH_SADDLE_Z), ("bars", hal.CH_BARS_Z), ("front axle", hal.CH_FRONT_Z),
                  ("rear axle", hal.CH_REAR_Z))
-
-
-def fault_names(word):
-    """The fault word's bits in words (firmware.safety's layout, docs/logs.md)."""
-    names = [f"{hal.CHANNEL_NAMES[ch]}" for ch in range(8) if word >> ch & 1]
-    names += [kind for bit, kind in ((8, "stuck"), (9, "railed"), (10, "implausible"), (11, "overrun"))
-              if word >> bit & 1]
-    return " ".join(names) or "0"
 
 
 def review(rides, labels, bike, summaries):
@@ -58,7 +50,7 @@ def review(rides, labels, bike, summaries):
         psd.append((i, f[1:], p[1:]))
         faulted = rf.faults != 0
         for k in np.flatnonzero(np.r_[faulted[:1], faulted[1:] & ~faulted[:-1]]):
-            events.append((i, float(t[k]), "fail-safe", f"faults {fault_names(int(rf.faults[k]))}"))
+            events.append((i, float(t[k]), "fail-safe", ridefile.fault_text(int(rf.faults[k]), rf.revision)))
         events += [(i, t_ * rf.period_ns * 1e-9, "parameter", f"{name} → {parameters.shown(name, value)}")
                    for t_, name, value in rf.changes]
     units = {"travel": "stroke (mm)", "shaft velocity": "mm/s (+ compression)", "coil current": "mA"}
