@@ -1,7 +1,7 @@
 """``mrs bench``: the HIL bench — the firmware in the loop on the emulated board, every
 (scenario, strategy) pair, ISO 2631-1 indices, a comparison table and a report with plots.
 
-    mrs bench [--scenario NAME ...] [--road FILE --speed V] [--strategy NAME ...]
+    mrs bench [--scenario NAME ...] [--road FILE [--speed V]] [--strategy NAME ...]
               [--duration S] [--seed N] [--params FILE.toml] [--param NAME=VALUE …]
               [--bike FILE.toml] [--board rev1|rev2] [--jobs N] [--out DIR] [--json]
     mrs bench --profile [--json]
@@ -23,8 +23,8 @@ def register(sub):
     p = sub.add_parser("bench", help="HIL bench: firmware in the loop on the emulated board",
                        description=about(__doc__))
     p.add_argument("--scenario", nargs="+", metavar="NAME", help="scenarios (default: all)")
-    p.add_argument("--road", metavar="FILE.csv", help="a road file (header x_m,z_m) to ride")
-    p.add_argument("--speed", type=float, metavar="M/S", help="speed on --road")
+    p.add_argument("--road", metavar="FILE.csv", help="a road file (header x_m,z_m; mrs logs replay writes one) to ride")
+    p.add_argument("--speed", type=float, metavar="M/S", help="speed on --road (default: the file's speed_ms)")
     p.add_argument("--strategy", nargs="+", metavar="NAME",
                    help="strategies (default: all but identify and shaped)")
     p.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration")

@@ -92,19 +92,53 @@ def pick(names):
     return [SCENARIOS[n] for n in names]
 
 
-def from_csv(path, speed_ms, duration_s=None):
-    """A scenario from a road file: header ``x_m,z_m``, then distance and height in metres,
-    distance increasing. Every mistake names the file and the line."""
+HEADER_KEYS = ("speed_ms", "start_m")
+
+
+ROAD_PREFIX = "road:"
+
+
+def named(name):
+    """A scenario by the name a sweep's rides carry: the bench's own, or ``road:PATH``, a
+    road file (ridden at its own speed_ms)."""
+    if name.startswith(ROAD_PREFIX):
+        return from_csv(name[len(ROAD_PREFIX):])
+    return pick([name])[0]
+
+
+def short(name):
+    """A scenario's name for a file name or a table: a road file's stem."""
+    return Path(name[len(ROAD_PREFIX):]).stem if name.startswith(ROAD_PREFIX) else name
+
+
+def from_csv(path, speed_ms=None, duration_s=None):
+    """A scenario from a road file: ``# key = value`` lines first (optional: ``speed_ms``,
+    the speed to ride it at unless ``speed_ms`` is given, and ``start_m``, where the front
+    wheel starts, else at the first point), then the header ``x_m,z_m``, then distance
+    and height in metres, distance increasing. Every mistake names the file and the line."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise UserError(f"--road {path}: cannot read ({e.strerror})") from None
-    rows = list(csv.reader(text.splitlines()))
+    except UnicodeDecodeError:
+        raise UserError(f"--road {path}: not a text file") from None
+    lines = text.splitlines()
+    given = {}
+    first = 0
+    while first < len(lines) and lines[first].startswith("#"):
+        key, sep, value = lines[first][1:].partition("=")
+        if sep and key.strip() in HEADER_KEYS:
+            try:
+                given[key.strip()] = float(value)
+            except ValueError:
+                raise UserError(f"{path}:{first + 1}: {key.strip()} is not a number") from None
+        first += 1
+    rows = list(csv.reader(lines[first:]))
     if not rows or [c.strip() for c in rows[0]] != ["x_m", "z_m"]:
-        raise UserError(f"{path}:1: the header must be x_m,z_m")
+        raise UserError(f"{path}:{first + 1}: the header must be x_m,z_m")
     xs, zs = [], []
-    for line, row in enumerate(rows[1:], start=2):
+    for line, row in enumerate(rows[1:], start=first + 2):
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) != 2:
@@ -121,15 +155,26 @@ def from_csv(path, speed_ms, duration_s=None):
         zs.append(z)
     if len(xs) < 2:
         raise UserError(f"{path}: needs at least two points")
+    speed_ms = speed_ms if speed_ms is not None else given.get("speed_ms")
+    if speed_ms is None:
+        raise UserError(f"--road {path}: the file gives no speed_ms; give --speed M/S")
     if not (0.5 <= speed_ms <= 20.0):
         raise UserError(f"--speed {speed_ms} m/s is out of range (0.5 to 20)")
-    length = xs[-1] - xs[0]
-    duration = duration_s or max(1.0, length / speed_ms)
-    road = {"kind": "profile", "x": xs, "z": zs}
+    start = given.get("start_m", xs[0])
+    duration = duration_s or max(1.0, (xs[-1] - start) / speed_ms)
+    road = {"kind": "profile", "x": xs, "z": zs, "start_m": start}
     return CsvScenario(path.stem, road, speed_ms, duration, {"kind": "still"})
+
+
+def write_csv(path, x, z, notes, speed_ms, start_m=0.0):
+    """A road file ``from_csv`` reads: ``notes`` (lines) and the speed and start as
+    ``#`` lines, then x_m,z_m in metres (to the micrometre)."""
+    head = [f"# {line}" for line in notes] + [f"# speed_ms = {speed_ms:.4f}", f"# start_m = {start_m:g}"]
+    body = "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(x, z))
+    Path(path).write_text("\n".join(head + ["x_m,z_m", body]) + "\n")
 
 
 class CsvScenario(Scenario):
     def ride(self):
         return Ride(road=Profile(self.road["x"], self.road["z"]), speed_ms=self.speed_ms,
-                    start_m=self.road["x"][0])
+                    start_m=self.road.get("start_m", self.road["x"][0]))

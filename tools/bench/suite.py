@@ -30,8 +30,6 @@ def run_pair(pair):
 
 def choose(args):
     if args.road is not None:
-        if args.speed is None:
-            raise UserError("--road needs --speed M/S")
         chosen = [scenarios.from_csv(args.road, args.speed, args.duration)]
         chosen += scenarios.pick(args.scenario) if args.scenario else []
     else:

@@ -128,10 +128,11 @@ def _runs(mask):
     return list(zip(edges[::2], edges[1::2]))
 
 
-def _integrated(acc, fs):
-    """Velocity and position from the records' mean accelerations, each integral high-passed."""
-    sos = signal.butter(2, HIGHPASS_HZ, "highpass", fs=fs, output="sos")
-    pad = min(len(acc) - 1, int(3 * fs / HIGHPASS_HZ))
+def integrated(acc, fs, highpass_hz=HIGHPASS_HZ):
+    """Velocity and position from the records' mean accelerations, each integral
+    high-passed (zero phase) at ``highpass_hz`` against the offsets' drift."""
+    sos = signal.butter(2, highpass_hz, "highpass", fs=fs, output="sos")
+    pad = min(len(acc) - 1, int(3 * fs / highpass_hz))
     v = signal.sosfiltfilt(sos, np.concatenate(([0.0], np.cumsum(acc[1:]) / fs)), padlen=pad)
     z = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(v, dx=1 / fs, initial=0), padlen=pad)
     return z, v
@@ -188,7 +189,7 @@ def check(rides, names, board=None, channels=MODEL_CHANNELS, stroke=True):
                                 "is disconnected, and the model needs it")
 
 
-def _undo_lag(y, alpha):
+def undo_lag(y, alpha):
     """The exact inverse at the log rate of a sensor's first-order response."""
     true = np.empty_like(y)
     true[0] = y[0]
@@ -229,7 +230,7 @@ def data_of(rides):
 
             def axle(ch):
                 alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[parts[ch].name] / fs)
-                return _integrated(_undo_lag(acc[:, ch], alpha), fs)
+                return integrated(undo_lag(acc[:, ch], alpha), fs)
 
             scored = ~unscored[a + 1:b]
             scored[:settle] = False

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from typing import ContextManager, Sequence
 from pathlib import Path
 
+import numpy as np
+
 from protocol import commands as C
 from protocol.commands import Cmd
 from protocol.device import SUPPORTED_BAUDS
@@ -48,10 +50,11 @@ DOWNLOAD_BAUD = 921600
 
 
 def register(sub):
-    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, report, compare, review, erase",
+    p = sub.add_parser("logs", help="ride logs: list, download, export, plot, report, compare, review, "
+                                    "replay, advise, erase",
                        description="The board's ride logs (its AT45DB642D DataFlash).")
     cmds = p.add_subparsers(dest="action", required=True,
-                            metavar="{list,download,export,plot,report,compare,review,erase,start,stop}")
+                            metavar="{list,download,export,plot,report,compare,review,replay,advise,erase,start,stop}")
 
     def board_args(q):
         port.add_where(q, "app mode", "read its dataflash.bin, no board attached")
@@ -109,6 +112,20 @@ def register(sub):
     q.add_argument("--bike", default=bikes.DEFAULT, metavar="FILE.toml",
                    help=f"the bike the travel and coil are read against (default {bikes.DEFAULT})")
     q.set_defaults(run=review)
+
+    q = cmds.add_parser("replay", help="the road under the wheels rebuilt from a ride, as a road file "
+                                       "mrs bench --road rides; --check rides it again")
+    q.add_argument("file", metavar="RIDE.bin")
+    bikes.add_argument(q)
+    q.add_argument("--out", metavar="ROAD.csv", help="the road file (default RIDE.road.csv beside the ride)")
+    q.add_argument("--speed", type=float, metavar="M/S",
+                   help="the speed ridden, where the log cannot tell it (a log below 500 Hz); by default "
+                        "it is read off the lag between the wheels")
+    q.add_argument("--check", action="store_true",
+                   help="ride the replay with the ride's strategy and setup and compare the shock's stroke "
+                        "with the logged one (revision 2)")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(run=replay)
 
     q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
     port_args(q)
@@ -346,6 +363,55 @@ def review(args):
     page.notes = result["notes"]
     size = review_page.write(page, args.out, args.files)
     print(f"{args.out}: {len(rides)} ride(s), {size / 1e6:.1f} MB, opens offline in a browser")
+    return 0
+
+
+def _replayed(args):
+    from tools.replay import replay as replays
+    bike = bikes.of(args)
+    rf = ridefile.load(args.file, partial=True)
+    for w in rf.warnings:
+        print(f"mrs logs: warning: {args.file}: {w}", file=sys.stderr)
+    return replays, bike, rf, replays.replay(rf, Path(args.file).name, bike, args.speed)
+
+
+def replay(args):
+    replays, bike, rf, rp = _replayed(args)
+    out = Path(args.out or Path(args.file).with_suffix(".road.csv"))
+    if out.resolve() == Path(args.file).resolve():
+        raise UserError(f"--out {out}: that is the ride being replayed")
+    try:
+        rp.write(out)
+    except OSError as e:
+        raise UserError(f"--out {out}: cannot write ({e.strerror})") from None
+    result = {"ride": args.file, "road": str(out), "revision": rp.revision, "rate_hz": rp.rate_hz,
+              "duration_s": rp.duration_s, "speed_ms": rp.speed_ms,
+              "correlation": None if args.speed is not None else rp.correlation,
+              "wheels": "both" if rp.both else "front", "road_rms_mm": rp.rms_mm,
+              "length_m": float(rp.x[-1] - rp.x[0]), "notes": rp.notes}
+    if args.check:
+        pair = replays.ride_again(rf, rp, bike)
+        if pair is None:
+            raise UserError(f"{args.file}: logged on a rev{rf.revision} board, which has no stroke sensor: "
+                            "--check compares the shock's stroke, which needs revision 2")
+        logged, again = pair
+        result["check"] = {"stroke_rms_mm": float(np.std(logged)),
+                           "difference_rms_mm": float(np.std(again - logged)),
+                           "difference_share": float(np.std(again - logged) / np.std(logged))}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"{args.file}: {rp.duration_s:.1f} s at {rp.speed_ms:.2f} m/s ("
+          + (f"read off the wheels' lag, correlation {rp.correlation:.2f}" if args.speed is None else "given")
+          + f"), {result['length_m']:.0f} m of road, {rp.rms_mm:.1f} mm rms "
+          f"({result['wheels']} wheel{'s' if rp.both else ''})")
+    for note in rp.notes:
+        print(f"  note: {note}")
+    if args.check:
+        c = result["check"]
+        print(f"  ridden again: the stroke {c['difference_rms_mm']:.2f} mm rms from the logged one "
+              f"({c['difference_share']:.1%} of its {c['stroke_rms_mm']:.2f} mm rms, 0.5-20 Hz)")
+    print(f"{out}: ride it with mrs bench --road {out}")
     return 0
 
 

@@ -3,7 +3,8 @@ and board seeds — on local processes, a Dask LocalCluster or a running Dask sc
 into one table, resumable; or, with ``--optimize``, the parameters tuned on an index.
 
     mrs sweep --param NAME=START:STOP:STEP|V1,V2,… … [--scenario NAME …] [--strategy NAME …]
-              [--seeds A-B] [--bike FILE.toml] [--board rev1|rev2] [--duration S] [--road-seed-shift K]
+              [--road FILE.csv …] [--seeds A-B] [--bike FILE.toml] [--board rev1|rev2] [--duration S]
+              [--road-seed-shift K]
               [--jobs N | --cluster local|tcp://HOST:PORT] [--index NAME] --out DIR
     mrs sweep --optimize --param NAME=LO:HI … --strategy NAME [--against NAME]
               [--generations N] [--popsize N] … --out DIR
@@ -39,6 +40,9 @@ def register(sub):
                    help="every ride's other values: a file of mrs param export or mrs design (those "
                         "unlike the firmware's defaults ride as one-value axes; --param over them)")
     p.add_argument("--scenario", nargs="+", metavar="NAME", help="scenarios (default: the ISO C and D roads)")
+    p.add_argument("--road", nargs="+", default=[], metavar="FILE.csv",
+                   help="road files with their speed_ms (mrs logs replay writes them), ridden beside --scenario's "
+                        "(only these when no --scenario is given)")
     p.add_argument("--strategy", nargs="+", metavar="NAME", help="strategies (default: clipped-optimal)")
     p.add_argument("--seeds", default="1", metavar="A-B", help="board seeds (default 1)")
     bikes.add_argument(p)
@@ -69,7 +73,11 @@ def _check(args):
         raise UserError(f"--index {args.index}: no such index; valid: {', '.join(KEYS)}")
     if not 1 <= args.jobs <= 64:
         raise UserError(f"--jobs {args.jobs} is out of range (1 to 64)")
-    names = [sc.name for sc in scenarios.pick(args.scenario or list(DEFAULT_SCENARIOS))]
+    names = [sc.name for sc in scenarios.pick(args.scenario or ([] if args.road else list(DEFAULT_SCENARIOS)))]
+    for path in args.road:
+        name = scenarios.ROAD_PREFIX + str(Path(path).resolve())
+        scenarios.named(name)                    # read here: a bad file is one line before any ride
+        names.append(name)
     strategies = suite.pick_strategies(args.strategy or ["clipped-optimal"])
     suite.check_duration(args.duration)
     axes = [sweep_plan.axis(t) for t in args.param]

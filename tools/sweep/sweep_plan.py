@@ -50,7 +50,7 @@ class Ride:
 
     def ridden(self):
         """The scenario as ridden: the bench's, its road's seed shifted."""
-        sc = scenarios.SCENARIOS[self.scenario]
+        sc = scenarios.named(self.scenario)
         if not self.road_shift or "seed" not in sc.road:
             return sc
         return dataclasses.replace(sc, road={**sc.road, "seed": sc.road["seed"] + self.road_shift})

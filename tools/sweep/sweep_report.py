@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tools.bench import scenarios
+
 
 def _settings(rows, names):
     """{setting (values of ``names``): [rows over seeds]}."""
@@ -76,7 +78,7 @@ def write(folder, rows, names, index, summary):
             lines.append(f"Margin over the runner-up: {margin:.3g}{scatter}.")
         lines.append("")
         for k, name in enumerate(names):
-            png = f"{scenario}-{strategy}-{name}.png"
+            png = f"{scenarios.short(scenario)}-{strategy}-{name}.png"
             _plot(folder / png, mine, names, k, setting, index, f"{scenario}, {strategy}")
             lines += [f"![{index} against {name}]({png})", ""]
     path = folder / "report.md"

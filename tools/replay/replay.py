@@ -1,0 +1,113 @@
+"""``mrs logs replay``: a ride log made into a bench scenario — the road reconstructed
+(``tools.replay.road``), the speed read off the log, written as a road file the bench
+and the sweep ride (``mrs bench --road FILE``) — and the ride ridden again on it to see
+that the reconstruction gives back the ride (``ride_again``).
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+import hal
+from emulator.plant import layout as L
+from emulator.plant.params import bike_damper, load_bike, vector
+from tools.bench import recording, scenarios
+from tools.logs import ridefile
+from tools.replay import road
+from tools.errors import UserError
+
+MIN_CORRELATION = 0.5        # below it the two wheels' roads do not line up: no speed to trust
+
+
+@dataclass
+class Replay:
+    name: str
+    revision: int
+    rate_hz: float
+    duration_s: float
+    speed_ms: float
+    correlation: float           # of the two wheels' roads at the lag found
+    both: bool                   # both wheels' readings averaged (else the front's alone)
+    roads: object                # road.Roads
+    x: np.ndarray
+    z: np.ndarray
+    notes: list = field(default_factory=list)
+
+    @property
+    def rms_mm(self):
+        return float(1000 * np.nanstd(self.z))
+
+    def scenario(self, duration_s=None):
+        return scenarios.CsvScenario(self.name, {"kind": "profile", "x": list(self.x), "z": list(self.z),
+                                                 "start_m": 0.0},
+                                     self.speed_ms, duration_s or self.duration_s, {"kind": "still"})
+
+    def write(self, path):
+        scenarios.write_csv(path, self.x, self.z, [f"mrs logs replay of {self.name}"] + self.notes,
+                            self.speed_ms)
+
+
+def replay(rf, name, bike_path, speed=None):
+    """The replay of ride file ``rf`` (named ``name``) on the bike of ``bike_path``; the
+    speed read off the log, or ``speed`` (m/s) where it is given."""
+    road.check(rf, name)
+    bike = load_bike(bike_path)
+    p = vector(bike, bike_damper(bike))
+    roads = road.reconstruct(rf, p)
+    wheelbase = bike["geometry.wheelbase_m"]
+    notes = []
+    both = rf.record_hz >= road.ALIASED_BELOW_HZ
+    if not both:
+        if speed is None:
+            raise UserError(f"{name}: logged at {rf.record_hz:.0f} Hz, where the rear axle's transients alias "
+                            "and the speed cannot be read off the wheels' lag: log at the tick rate "
+                            "(mrs param set log_hz 1000) and ride again, or give --speed M/S")
+        notes.append(f"logged at {rf.record_hz:.0f} Hz: the rear axle's transients alias below "
+                     f"{road.ALIASED_BELOW_HZ} Hz, so the road is the front wheel's alone and the speed "
+                     "the one given")
+    if speed is None:
+        speed, peak = road.speed(roads, wheelbase)
+        if peak < MIN_CORRELATION:
+            raise UserError(f"{name}: the rear wheel's road does not follow the front's (correlation "
+                            f"{peak:.2f} at best): no speed can be read off this ride (a wheel in the air, "
+                            "or a sensor beyond its range most of the ride); give --speed M/S")
+    else:
+        if not 0.5 <= speed <= 20.0:
+            raise UserError(f"--speed {speed} m/s is out of range (0.5 to 20)")
+        peak = float("nan")
+        if both:
+            notes.append("the speed is the one given, not read off the log")
+    if rf.revision == 1:
+        notes.append("revision 1: the ±2 g axle sensors clip on rough ground; the road is good where "
+                     "they did not (docs/replay.md gives the accuracy)")
+    if roads.saturated > 0.001:
+        notes.append(f"{roads.saturated:.1%} of the records had a sensor beyond its full scale: the road "
+                     "is wrong around them")
+    if roads.airborne > 0.001:
+        notes.append(f"a wheel was in the air for {roads.airborne:.1%} of the ride: the axle's path is "
+                     "written there, not the ground")
+    x, z = road.profile(roads, speed, wheelbase, both)
+    z = z - z[np.searchsorted(x, 0.0)]       # the front wheel starts at height 0, at rest
+    return Replay(name, rf.revision, rf.record_hz, rf.duration_s, speed, peak, both, roads, x, z, notes)
+
+
+def ride_again(rf, rp, bike_path, seed=1):
+    """The logged ride ridden again on its replay: the same board revision, strategy and
+    setup (the log's), on the bench. Returns (logged stroke, replayed stroke) in mm at
+    the log's records, each band-passed to 0.5-20 Hz (the replay's band), or None on a
+    board without a stroke sensor."""
+    if hal.BOARDS[rf.revision].stroke_channel is None:
+        return None
+    values = {k: v for k, v in (rf.setup or {}).items() if k not in ("strategy", "log_auto")}
+    strategy = rf.strategy_name
+    block = recording.user_block(seed, strategy, bike=bike_path, revision=rf.revision,
+                                 **{k: v for k, v in values.items() if isinstance(v, int)})
+    rec = recording.ride(rp.scenario(), strategy, seed, rp.duration_s, block, bike=bike_path,
+                         revision=rf.revision)
+    period = rec.board.period.seconds
+    ticks = np.round((rf.t - rf.t[0]) / period).astype(int)
+    ticks = ticks[ticks < len(rec.obs)]
+    replayed = rec.obs[ticks, L.O_STROKE] * 1000.0
+    logged = rf.stroke_mm[:len(ticks)]
+    sos = signal.butter(4, (0.5, min(20.0, 0.45 * rf.record_hz)), "bandpass", fs=rf.record_hz, output="sos")
+    return signal.sosfiltfilt(sos, logged - logged.mean()), signal.sosfiltfilt(sos, replayed - replayed.mean())

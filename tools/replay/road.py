@@ -1,0 +1,165 @@
+"""The road under each wheel, reconstructed from a ride log: the bike model inverted.
+
+No road sensor exists, but the bike is one. Each wheel's road is where its axle is plus
+how far its tyre is squashed (seed eqs (2)-(3), the tyre a spring-damper, docs/plant.md):
+
+    road = z_axle + p,   k_t·p + c_t·ṗ = F_tyre,   F_tyre = m_u·a_axle + F_strut
+
+and the struts' forces come from the frame, which the bars' and the saddle's
+accelerometers weigh: their two readings give the frame's heave and pitch accelerations
+(seed eqs (7)-(8) at small angles), and eqs (1) and (4) then give the front and rear
+strut forces on the frame — no spring rate, no damper model and no coil current needed.
+Everything is a deviation from rest (gravity and the static loads balance).
+
+The choice, argued in docs/replay.md: this deconvolution against an RTS smoother over
+the whole model. The smoother would need the MR damper's hysteresis and its current
+inside a Kalman filter (a nonlinear one) and tuned noise models; the frame as a force
+balance needs only masses, the pitch inertia, the two sensor sites and the tyre, and
+it is exact for the plant's equations up to the small-angle terms. What it cannot see:
+
+- below HIGHPASS_HZ: the axles' positions are the accelerations integrated twice, and
+  the sensors' offsets and noise drift them; the road's long waves are high-passed away
+  (the bike rides them rigidly; the issue's band starts at 0.5 Hz);
+- a wheel in the air: its tyre force is zero and the road beneath unknown (the axle's
+  path is what is written);
+- a sensor beyond its full scale: the records are counted and the road there is wrong.
+
+The sensors' first-order response (their datasheets' bandwidth) is undone on every
+channel, as the identification does (``tools.identify.grey_box``).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+import hal
+from emulator.plant import layout as L
+from tools.identify.grey_box import BANDWIDTH_HZ, FULL_SCALE_G, G, integrated, undo_lag
+from tools.errors import UserError
+
+HIGHPASS_HZ = 0.1
+LOWPASS_HZ = 100.0           # above it the undone 30 Hz lag amplifies the MEMSIC's noise, and the
+                             # tyre filters the road away
+MIN_RIDE_S = 5.0
+MAX_FAULTED = 0.1
+CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
+
+
+@dataclass
+class Roads:
+    """Each wheel's road over the log's time (m, deviations), and what limits it."""
+    t: np.ndarray
+    front: np.ndarray
+    rear: np.ndarray
+    rate_hz: float
+    saturated: float         # share of records with a channel beyond its full scale
+    airborne: float          # share of records with a tyre force of zero or less
+
+
+def check(rf, name):
+    """What a ride must hold to be replayed, each missing thing one line."""
+    if rf.duration_s < MIN_RIDE_S:
+        raise UserError(f"{name}: {rf.duration_s:.1f} s of records; a replay needs at least {MIN_RIDE_S:g} s "
+                        "of riding")
+    faulted = rf.faults != 0
+    if faulted.mean() > MAX_FAULTED:
+        from tools.logs import ridefile
+        what = ridefile.fault_text(int(rf.faults[np.argmax(faulted)]), rf.revision)
+        raise UserError(f"{name}: the coil was in fail-safe from {rf.t[np.argmax(faulted)]:.1f} s "
+                        f"({faulted.mean():.0%} of the ride): {what}; the road cannot be told from a "
+                        "sensor that reads nothing")
+    if np.any(np.diff(rf.ticks) <= 0):
+        raise UserError(f"{name}: its records' ticks do not increase")
+
+
+def reconstruct(rf, p):
+    """Roads under the wheels of ride file ``rf`` on the bike of parameter vector ``p``
+    (``emulator.plant.params.vector``). Records lost to corrupt pages are filled by
+    holding the last one (counted in the log's warnings already)."""
+    fs = rf.record_hz
+    parts = hal.BOARDS[rf.revision].parts
+    step = round(1e9 / rf.period_ns / fs)
+    # a gap of skipped pages: the records placed on their own ticks, the hole held
+    index = (rf.ticks - rf.ticks[0]) // step
+    n = int(index[-1]) + 1
+    acc = np.empty((n, 4))
+    full = np.array([FULL_SCALE_G[parts[ch].name] for ch in CHANNELS])
+    for k, ch in enumerate(CHANNELS):
+        col = np.full(n, np.nan)
+        col[index] = rf.g[:, ch]
+        held = np.maximum.accumulate(np.where(np.isnan(col), 0, np.arange(n)))
+        col = col[held]
+        alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[parts[ch].name] / fs)
+        acc[:, k] = undo_lag((col - col.mean()) * G, alpha)
+    saturated = float((np.abs(rf.g[:, CHANNELS]) >= full).any(axis=1).mean())
+    a_front, a_bars, a_saddle, a_rear = acc.T
+    # the frame: heave and pitch from the two sites (eqs 7-8), then the struts' forces
+    # on it from eqs (1) and (4) (static loads balance: deviations only)
+    f_ax, r_ax = p[L.P_F_AX], p[L.P_R_AX]
+    pitch = (a_bars - a_saddle) / (f_ax - r_ax)
+    heave = a_saddle - r_ax * pitch
+    front_strut = (p[L.P_J] * pitch - r_ax * p[L.P_MR] * heave) / (f_ax - r_ax)
+    rear_strut = p[L.P_MR] * heave - front_strut
+    # the tyres' static loads: a tyre force below minus its static load is a wheel in the air
+    weight = p[L.P_MR] * p[L.P_G]
+    front_static = weight * (p[L.P_G_AX] - r_ax) / (f_ax - r_ax)
+    statics = (front_static + p[L.P_M2] * p[L.P_G], weight - front_static + p[L.P_M3] * p[L.P_G])
+    roads, air = [], np.zeros(n, dtype=bool)
+    for a, strut, m, static in ((a_front, front_strut, p[L.P_M2], statics[0]),
+                                (a_rear, rear_strut, p[L.P_M3], statics[1])):
+        tyre = m * a + strut
+        air |= tyre <= -static
+        # k·p + c·ṗ = F: the tyre's deflection, its first-order response exact at fs
+        tau = p[L.P_CT] / p[L.P_KT]
+        decay = np.exp(-1.0 / (fs * tau)) if tau > 0 else 0.0
+        deflection = signal.lfilter([1 - decay], [1, -decay], tyre / p[L.P_KT])
+        z, _ = integrated(a, fs, HIGHPASS_HZ)
+        roads.append(z + deflection)
+    sos = signal.butter(4, (HIGHPASS_HZ, min(LOWPASS_HZ, 0.45 * fs)), "bandpass", fs=fs, output="sos")
+    front, rear = (signal.sosfiltfilt(sos, r) for r in roads)
+    return Roads(np.arange(n) / fs, front, rear, fs, saturated, float(air.mean()))
+
+
+MIN_LAG_S_PER_M = 1 / 20.0       # the speeds searched: 0.5 to 20 m/s, the bench's range
+MAX_LAG_S_PER_M = 1 / 0.5
+ALIASED_BELOW_HZ = 500           # below it the rear axle's hysteresis transients alias (docs/replay.md)
+
+
+def speed(roads, wheelbase_m):
+    """The speed the rider rode at (m/s): the rear wheel meets the front's road one
+    wheelbase later, so the lag that best lines the two roads up is wheelbase / speed
+    (their cross-correlation's peak, refined by a parabola through its three top lags).
+    Returns (speed, the correlation at the peak)."""
+    fs = roads.rate_hz
+    # below ALIASED_BELOW_HZ the rear axle's aliased transients swamp its road above a few Hz
+    top = 20.0 if fs >= ALIASED_BELOW_HZ else 5.0
+    sos = signal.butter(4, (1.0, top), "bandpass", fs=fs, output="sos")
+    a, b = (signal.sosfiltfilt(sos, r) for r in (roads.front, roads.rear))
+    lo = max(1, int(np.floor(wheelbase_m * MIN_LAG_S_PER_M * fs)))
+    hi = min(len(a) // 2, int(np.ceil(wheelbase_m * MAX_LAG_S_PER_M * fs)))
+    if hi <= lo + 2:
+        raise UserError(f"a ride of {len(a) / fs:.1f} s is too short to tell the speed (the rear wheel "
+                        f"meets the front's road up to {wheelbase_m * MAX_LAG_S_PER_M:.1f} s later)")
+    n = 1 << int(np.ceil(np.log2(2 * len(a))))
+    xc = np.fft.irfft(np.fft.rfft(b, n) * np.conj(np.fft.rfft(a, n)), n)[:hi + 2]
+    k = lo + int(np.argmax(xc[lo:hi + 1]))
+    y0, y1, y2 = xc[k - 1], xc[k], xc[k + 1]
+    shift = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2) if y0 - 2 * y1 + y2 != 0 else 0.0
+    lag = (k + shift) / fs
+    peak = float(xc[k] / np.sqrt(np.sum(a * a) * np.sum(b * b)))
+    return wheelbase_m / lag, peak
+
+
+def profile(roads, speed_ms, wheelbase_m, both=True):
+    """The road along the trail: heights on a grid of speed/rate from the rear wheel's
+    start (x = −wheelbase) to the front's end (the front wheel at x = 0 at t = 0); where
+    both wheels rode a point (``both``) their two readings are averaged. Returns (x, z)."""
+    dx = speed_ms / roads.rate_hz
+    x = np.arange(-wheelbase_m, speed_ms * roads.t[-1], dx)
+    front = np.interp(x, speed_ms * roads.t, roads.front, left=np.nan, right=np.nan)
+    rear = np.interp(x, speed_ms * roads.t - wheelbase_m, roads.rear, left=np.nan, right=np.nan)
+    if not both:
+        rear = np.where(np.isnan(front), rear, np.nan)
+    both_read = np.stack([front, rear])
+    known = ~np.isnan(both_read).all(axis=0)
+    return x[known], np.nanmean(both_read[:, known], axis=0)
