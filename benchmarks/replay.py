@@ -1,6 +1,7 @@
 """How close is ``mrs logs replay``'s road to the true one? Emulated rides, where the road is known.
 
-    .venv/bin/python benchmarks/replay.py [--revision 2] [--seconds 30] [--log-hz 1000]
+    .venv/bin/python benchmarks/replay.py [--revision 2] [--seconds 30] [--log-hz 1000] [--advise]
+    .venv/bin/python benchmarks/replay.py --long [--minutes 60]
 
 Each scenario (the ISO C and D roads and a root garden as long as the ride, each at 3, 5
 and 8 m/s) is ridden on an emulated board (skyhook, the board's seed 1) with the log at
@@ -9,21 +10,32 @@ scenario's own road printed: the speed read off the log, each wheel's road error
 over the road's, both band-passed 0.5-20 Hz, zero phase), the PSD's ratio in the octave
 bands 0.5-1 … 16-20 Hz (dB, worst of the two wheels), and the shock's stroke when the
 logged ride is ridden again on the replay (``--check``'s figure).
+
+``--advise``: each of the bench's strategies at its shipped values ridden on the replay
+and on the scenario's own road (same board seed and duration): Kendall's τ between the
+two rankings by Wk RMS, and the worst of the replay's Wk RMS against the true ride's.
+
+``--long``: the time ``mrs logs replay`` and ``mrs logs advise`` take on a log of
+``--minutes`` (a 30 s ride at 200 Hz, its pages repeated end to end as a board logging
+that long writes them; the chip holds 61 min at 200 Hz, 12 at the tick rate), as
+processes, ``--speed`` given (a 200 Hz log cannot tell it).
 """
 import argparse
 import dataclasses
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
+from scipy import signal, stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from firmware.app import main as firmware  # noqa: E402
 from emulator.plant.params import load_bike  # noqa: E402
-from tools.bench import recording, scenarios  # noqa: E402
+from tools.bench import recording, scenarios, suite  # noqa: E402
 from tools.logs import rides, ridefile  # noqa: E402
 from tools.replay import replay  # noqa: E402
 from tools.errors import UserError  # noqa: E402
@@ -73,10 +85,16 @@ def main(argv=None):
     ap.add_argument("--revision", type=int, default=2, choices=(1, 2))
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--log-hz", type=int, default=1000)
+    ap.add_argument("--advise", action="store_true")
+    ap.add_argument("--long", action="store_true")
+    ap.add_argument("--minutes", type=float, default=60.0)
     a = ap.parse_args(argv)
+    if a.long:
+        return long_log(a.minutes)
     wheelbase = load_bike("g-zero")["geometry.wheelbase_m"]
     print(f"rev {a.revision}, {a.seconds:g} s rides logged at {a.log_hz} Hz, skyhook")
-    print(f"{'ride':<12} {'speed':>7} {'front err':>9} {'rear err':>9} {'worst band dB':>14} {'stroke again':>13}")
+    print(f"{'ride':<12} {'speed':>7} {'front err':>9} {'rear err':>9} {'road err':>9} {'worst band dB':>14} "
+          f"{'stroke again':>13}")
     for label, scenario in cases(a.seconds):
         with tempfile.TemporaryDirectory() as folder:
             rf = logged(scenario, a.seconds, a.revision, a.log_hz, Path(folder))
@@ -93,11 +111,50 @@ def main(argv=None):
         trim = int(2 * fs)
         front_err, front_db = score(rp.roads.front, road.height(x0 + scenario.speed_ms * t), fs, trim)
         rear_err, rear_db = score(rp.roads.rear, road.height(x0 + scenario.speed_ms * t - wheelbase), fs, trim)
-        worst = max(front_db + (rear_db if rp.both else []), key=abs)
+        # the road file as the bench rides it: at the speed read off the log, in time
+        ridden = np.interp(rp.speed_ms * t, rp.x, rp.z)
+        ridden_err, ridden_db = score(ridden, road.height(x0 + scenario.speed_ms * t), fs, trim)
+        worst = max(ridden_db, key=abs)
         again = replay.ride_again(rf, rp, "g-zero")
         stroke = "-" if again is None else f"{np.std(again[1] - again[0]) / np.std(again[0]):.0%}"
         print(f"{label:<12} {rp.speed_ms / scenario.speed_ms - 1:>+7.2%} {front_err:>9.1%} "
-              f"{rear_err if rp.both else float('nan'):>9.1%} {worst:>+14.2f} {stroke:>13}", flush=True)
+              f"{rear_err if rp.both else float('nan'):>9.1%} {ridden_err:>9.1%} {worst:>+14.2f} {stroke:>13}",
+              flush=True)
+        if a.advise:
+            ranking(label, scenario, rp, a.seconds, a.revision)
+    return 0
+
+
+def ranking(label, scenario, rp, seconds, revision):
+    strategies = suite.pick_strategies(None)
+    wk = {}
+    for name, sc in (("true", scenario), ("replay", rp.scenario(seconds))):
+        results = suite.suite([sc], strategies, 1, seconds, progress=False, revision=revision)
+        wk[name] = np.array([r.metrics["wk_rms_saddle_ms2"] for r in results])
+    tau = stats.kendalltau(wk["true"], wk["replay"]).statistic
+    off = wk["replay"] / wk["true"] - 1
+    worst = int(np.argmax(np.abs(off)))
+    print(f"{'':<12} advice: Kendall tau {tau:.3f} over {len(strategies)} strategies; Wk RMS on the replay "
+          f"{np.median(np.abs(off)):.1%} off (median), {off[worst]:+.1%} the worst ({strategies[worst]})", flush=True)
+
+
+def long_log(minutes):
+    from tests.ride_files import repeated
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        sc = scenarios.SCENARIOS["iso-c-5"]
+        (folder / "board").mkdir()
+        logged(sc, 30.0, 2, 200, folder / "board")
+        data = rides.DumpRides(folder / "board").data(1)
+        path = folder / "long.bin"
+        path.write_bytes(repeated(data, max(1, round(minutes * 2))))
+        rf = ridefile.load(path)
+        print(f"a log of {rf.duration_s / 60:.1f} min at {rf.record_hz:.0f} Hz, {path.stat().st_size / 1e6:.1f} MB")
+        for action in ("replay", "advise"):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "tools.cli", "logs", action, str(path), "--speed", "5"],
+                           check=True, stdout=subprocess.DEVNULL)
+            print(f"mrs logs {action}: {time.perf_counter() - t0:.1f} s", flush=True)
     return 0
 
 

@@ -11,7 +11,7 @@ from scipy import signal
 import hal
 from firmware.app import main as firmware
 from tools import cli
-from tools.bench import recording, scenarios
+from tools.bench import recording, scenarios, suite
 from tools.logs import rides
 from tools.replay import road
 from tools.replay.road import Roads
@@ -156,3 +156,26 @@ def test_the_sweep_rides_a_road_file(ride_file, capsys, tmp_path):
     assert code == 0 and "2 of 2 rides" in text
     assert any(p.name.startswith("road-skyhook") for p in (tmp_path / "sw").glob("*.png"))
 
+
+
+def test_advise_ranks_every_strategy_and_yours_tuned(ride_file, capsys, tmp_path):
+    code, text, _ = _mrs(capsys, "logs", "advise", ride_file, "--jobs", 1, "--generations", 1, "--json")
+    assert code == 0
+    result = json.loads(text)
+    settings = result["settings"]
+    mine = next(s for s in settings if s["label"] == "yours")
+    assert mine["strategy"] == "skyhook" and mine["wk_change_pct"] == 0.0
+    assert any(s["label"] == "tuned" and s["strategy"] == "skyhook" for s in settings)
+    strategies = [s["strategy"] for s in settings if s["label"] != "tuned"]
+    assert sorted(strategies) == sorted(suite.pick_strategies(None))        # each once, yours as skyhook's
+    allowed = [s["wk_rms_saddle_ms2"] for s in settings if s["bottom_outs"] <= mine["bottom_outs"]]
+    assert allowed == sorted(allowed) and allowed == [s["wk_rms_saddle_ms2"] for s in settings][:len(allowed)]
+    assert settings[0]["strategy"] in result["advice"]
+    # the advice's ride is the bench's: passive-soft on the road file, ridden by mrs bench
+    road_file = tmp_path / "road.csv"
+    assert _mrs(capsys, "logs", "replay", ride_file, "--out", road_file)[0] == 0
+    code, text, _ = _mrs(capsys, "bench", "--road", road_file, "--strategy", "passive-soft", "--board", "rev2",
+                         "--json")
+    bench = json.loads(text)["results"][0]["metrics"]["wk_rms_saddle_ms2"]
+    soft = next(s for s in settings if s["strategy"] == "passive-soft")["wk_rms_saddle_ms2"]
+    assert soft == pytest.approx(bench, rel=1e-6)

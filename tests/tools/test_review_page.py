@@ -197,3 +197,22 @@ def test_decimation_keeps_every_columns_extremes_in_time_order(n, columns, seed)
         assert (y[at] == dy).all()
     else:
         assert (dy == y).all()
+
+
+
+def test_the_advice_is_a_section_of_the_review_page(browser, two_rides, tmp_path):
+    from tools import cli
+    from tools.bench import suite
+    _, files, _ = two_rides
+    advised, plain = tmp_path / "advised.html", tmp_path / "plain.html"
+    assert cli.main(["logs", "advise", str(files[0]), "--speed", "4", "--jobs", "1", "--generations", "0",
+                     "--review", str(advised)]) == 0
+    page, errors = opened(browser, advised)
+    rows = page.eval_on_selector_all("#advice tr.advice", "rs => rs.map(r => r.cells[2].textContent)")
+    assert sorted(rows) == sorted(suite.pick_strategies(None)) and not errors
+    assert "on this ride" in page.inner_text("#advice-lines")
+    page.close()
+    assert cli.main(["logs", "review", str(files[0]), "--out", str(plain)]) == 0
+    page, errors = opened(browser, plain)
+    assert page.eval_on_selector("#advice-section", "s => s.style.display") == "none" and not errors
+    page.close()

@@ -127,6 +127,18 @@ def register(sub):
     q.add_argument("--json", action="store_true")
     q.set_defaults(run=replay)
 
+    q = cmds.add_parser("advise", help="every strategy, and yours tuned, ridden on the ride's replay: what "
+                                       "would have been better")
+    q.add_argument("file", metavar="RIDE.bin")
+    bikes.add_argument(q)
+    q.add_argument("--speed", type=float, metavar="M/S", help="as mrs logs replay's")
+    q.add_argument("--jobs", type=int, default=2, metavar="N", help="processes (default 2)")
+    q.add_argument("--generations", type=int, default=3, metavar="N",
+                   help="the optimisation of your strategy: generations (default 3, 0 = none)")
+    q.add_argument("--review", metavar="REVIEW.html", help="also write the ride's review page with the advice")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(run=advise)
+
     q = cmds.add_parser("erase", help="erase rides on the board (asks first)")
     port_args(q)
     q.add_argument("ride", nargs="*", type=int, metavar="RIDE")
@@ -412,6 +424,48 @@ def replay(args):
         print(f"  ridden again: the stroke {c['difference_rms_mm']:.2f} mm rms from the logged one "
               f"({c['difference_share']:.1%} of its {c['stroke_rms_mm']:.2f} mm rms, 0.5-20 Hz)")
     print(f"{out}: ride it with mrs bench --road {out}")
+    return 0
+
+
+def advise(args):
+    from tqdm import tqdm
+    from tools.replay import advise as advising
+    if not 1 <= args.jobs <= 64 or not 0 <= args.generations <= 100:
+        raise UserError("--jobs is 1 to 64, --generations 0 to 100")
+    _, bike, rf, rp = _replayed(args)
+    advising.yours(rf)                       # a log without its setup: one line before any ride
+    with tqdm(desc="advise", unit="ride", file=sys.stderr, disable=args.json) as bar:
+        ranked, mine, stretches = advising.advise(rf, rp, bike, args.jobs, args.generations, progress=bar.update)
+    lines = advising.advice(ranked, mine)
+    header = ["rank", "setting", "strategy", "Wk RMS (m/s²)", "vs yours", "bottom-outs", "knobs"]
+    rows = [[str(k + 1), s.label, s.strategy, f"{s.wk:.3f}", f"{100 * (s.wk / mine.wk - 1):+.1f} %",
+             str(s.bottom_outs), s.shown()] for k, s in enumerate(ranked)]
+    if args.review:
+        from tools.review import page as review_page
+        from tools.review import ride_review
+        scored, labels, result = _scored([args.file], bike)
+        page = ride_review.review(scored, labels, bike, result["rides"])
+        page.notes = result["notes"] + rp.notes
+        page.advice = {"lines": list(lines), "header": header, "rows": rows}
+        review_page.write(page, args.review, [args.file])
+    if args.json:
+        print(json.dumps({
+            "ride": args.file, "speed_ms": rp.speed_ms, "duration_s": rp.duration_s, "revision": rf.revision,
+            "windows": [{"start_m": a, "seconds": b} for a, b in stretches], "advice": lines[0],
+            "settings": [{"rank": k + 1, "label": s.label, "strategy": s.strategy, "values": dict(s.values),
+                          "shown": s.shown(), "wk_rms_saddle_ms2": s.wk, "bottom_outs": s.bottom_outs,
+                          "wk_change_pct": 100.0 * (s.wk / mine.wk - 1.0)} for k, s in enumerate(ranked)]}))
+        return 0
+    ridden = "the whole ride" if len(stretches) == 1 else \
+        f"{len(stretches)} windows of {stretches[0][1]:g} s spread over its {rp.duration_s / 60:.0f} min"
+    print(f"{args.file}: replayed at {rp.speed_ms:.2f} m/s, {ridden}, on a rev{rf.revision} board")
+    print(f"  {'':>2} {'setting':<8} {'strategy':<16} {'Wk RMS':>7} {'vs yours':>9} {'bottom':>6}  knobs")
+    for row in rows:
+        print(f"  {row[0]:>2} {row[1]:<8} {row[2]:<16} {row[3]:>7} {row[4]:>9} {row[5]:>6}  {row[6]}")
+    for line in lines:
+        print(line)
+    if args.review:
+        print(f"{args.review}: the ride's review page, the advice at its end")
     return 0
 
 

@@ -87,7 +87,7 @@ def replay(rf, name, bike_path, speed=None):
         notes.append(f"a wheel was in the air for {roads.airborne:.1%} of the ride: the axle's path is "
                      "written there, not the ground")
     x, z = road.profile(roads, speed, wheelbase, both)
-    z = z - z[np.searchsorted(x, 0.0)]       # the front wheel starts at height 0, at rest
+    z = z - np.interp(0.0, x, z)             # the front wheel starts at height 0, at rest
     return Replay(name, rf.revision, rf.record_hz, rf.duration_s, speed, peak, both, roads, x, z, notes)
 
 

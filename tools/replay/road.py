@@ -83,15 +83,16 @@ def reconstruct(rf, p):
     index = (rf.ticks - rf.ticks[0]) // step
     n = int(index[-1]) + 1
     acc = np.empty((n, 4))
-    full = np.array([FULL_SCALE_G[parts[ch].name] for ch in CHANNELS])
+    clipped = np.empty((n, 4), dtype=bool)
     for k, ch in enumerate(CHANNELS):
         col = np.full(n, np.nan)
         col[index] = rf.g[:, ch]
         held = np.maximum.accumulate(np.where(np.isnan(col), 0, np.arange(n)))
         col = col[held]
+        clipped[:, k] = np.abs(col) >= FULL_SCALE_G[parts[ch].name]
         alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[parts[ch].name] / fs)
         acc[:, k] = undo_lag((col - col.mean()) * G, alpha)
-    saturated = float((np.abs(rf.g[:, CHANNELS]) >= full).any(axis=1).mean())
+    saturated = float(clipped.any(axis=1).mean())
     a_front, a_bars, a_saddle, a_rear = acc.T
     # the frame: heave and pitch from the two sites (eqs 7-8), then the struts' forces
     # on it from eqs (1) and (4) (static loads balance: deviations only)

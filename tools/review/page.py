@@ -44,6 +44,7 @@ class Review:
     diff: dict = None                    # parameter → [cell text per ride]
     selected: tuple = (0,)               # rides drawn when the page opens
     notes: list = field(default_factory=list)
+    advice: dict = None                  # {"lines": [str], "header": [str], "rows": [[str]]}: mrs logs advise's
 
 
 @dataclass
@@ -111,7 +112,7 @@ def data(review):
             "histograms": [_plot_data(p, False) for p in review.histograms],
             "spectra": [_plot_data(p, False) for p in review.spectra],
             "events": [{"ride": r, "t": float(f"{t:.6g}"), "kind": k, "text": text} for r, t, k, text in review.events],
-            "diff": review.diff or {}, "notes": review.notes}
+            "diff": review.diff or {}, "notes": review.notes, "advice": review.advice}
 
 
 def plotly_js():
@@ -187,6 +188,7 @@ PAGE = """<!DOCTYPE html>
 <h2>Histograms</h2><div id="histograms"></div>
 <h2>Spectra</h2><div id="spectra"></div>
 <h2>Parameter diff</h2><table id="param-diff"></table>
+<div id="advice-section"><h2>Advice: the ride ridden again</h2><p id="advice-lines"></p><table id="advice"></table></div>
 <script id="review-data" type="application/json">{data}</script>
 <script>{script}</script>
 </body></html>
@@ -322,10 +324,20 @@ function diffTable() {
   });
 }
 
+function adviceTable() {
+  const section = document.getElementById("advice-section");
+  if (!D.advice) { section.style.display = "none"; return; }
+  D.advice.lines.forEach(l => { const p = document.createElement("p"); p.textContent = l;
+                                document.getElementById("advice-lines").appendChild(p); });
+  const t = document.getElementById("advice");
+  const head = t.insertRow(); D.advice.header.forEach(h => cell(head, h, "th"));
+  D.advice.rows.forEach(r => { const row = t.insertRow(); row.className = "advice"; r.forEach(v => cell(row, v)); });
+}
+
 document.getElementById("notes").innerHTML = "";
 D.notes.forEach(n => { const p = document.createElement("p"); p.className = "note"; p.textContent = n;
                        document.getElementById("notes").appendChild(p); });
-rideList(); eventTable(); diffTable();
+rideList(); eventTable(); diffTable(); adviceTable();
 Promise.all([draw("series", D.series, "time", "plot"), draw("histograms", D.histograms, "bar", "half"),
              draw("spectra", D.spectra, "log", "half")]).then(() => {
   window.review.drawnMs = performance.now(); window.review.scriptMs = T0; window.review.ready = true; });
