@@ -1,7 +1,9 @@
 """mrs logs replay: the road rebuilt from an emulated ride against the scenario's own road,
 the speed read off the wheels' lag, the road file the bench rides, the ride ridden
 again, and the rides it refuses."""
+import dataclasses
 import json
+import types
 
 import numpy as np
 import pytest
@@ -93,7 +95,7 @@ def test_ridden_again_on_its_replay_the_stroke_follows_the_log(ride_file, capsys
     assert code == 0
     check = json.loads(text)["check"]
     # on the true road the same ride gives the logged stroke to the pot's noise (5 µm); on the
-    # replay the road's own error moves it (docs/replay.md: 18-43 % on ISO C)
+    # replay the road's own error moves it (docs/replay.md: 15-46 % on ISO C)
     assert check["stroke_rms_mm"] > 0.3
     assert check["difference_share"] < 0.5
 
@@ -142,10 +144,20 @@ def test_road_file_mistakes_name_the_line(tmp_path, capsys):
     bad.write_text("x_m,z_m\n0,0\n1,0\n")
     code, _, err = _mrs(capsys, "bench", "--road", bad)
     assert code == 2 and "gives no speed_ms" in err
-    ride = tmp_path / "ride.bin"
-    ride.write_bytes(b"")
-    code, _, err = _mrs(capsys, "logs", "replay", ride, "--out", ride)
+    empty = tmp_path / "ride.bin"
+    empty.write_bytes(b"")
+    code, _, err = _mrs(capsys, "logs", "replay", empty)
     assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+def test_the_replay_never_writes_over_its_ride(ride_file, capsys, tmp_path):
+    before = ride_file.read_bytes()
+    code, _, err = _mrs(capsys, "logs", "replay", ride_file, "--out", ride_file)
+    assert code == 2 and "that is the ride being replayed" in err and ride_file.read_bytes() == before
+    code, _, err = _mrs(capsys, "logs", "advise", ride_file, "--review", ride_file)
+    assert code == 2 and "--review" in err and ride_file.read_bytes() == before
+    code, _, err = _mrs(capsys, "logs", "advise", ride_file, "--review", tmp_path / "no" / "page.html")
+    assert code == 2 and "no folder" in err
 
 
 def test_the_sweep_rides_a_road_file(ride_file, capsys, tmp_path):
@@ -164,13 +176,15 @@ def test_advise_ranks_every_strategy_and_yours_tuned(ride_file, capsys, tmp_path
     result = json.loads(text)
     settings = result["settings"]
     mine = next(s for s in settings if s["label"] == "yours")
-    assert mine["strategy"] == "skyhook" and mine["wk_change_pct"] == 0.0
+    assert mine["strategy"] == "skyhook"
     assert any(s["label"] == "tuned" and s["strategy"] == "skyhook" for s in settings)
     strategies = [s["strategy"] for s in settings if s["label"] != "tuned"]
     assert sorted(strategies) == sorted(suite.pick_strategies(None))        # each once, yours as skyhook's
     allowed = [s["wk_rms_saddle_ms2"] for s in settings if s["bottom_outs"] <= mine["bottom_outs"]]
     assert allowed == sorted(allowed) and allowed == [s["wk_rms_saddle_ms2"] for s in settings][:len(allowed)]
-    assert settings[0]["strategy"] in result["advice"]
+    best = settings[0]
+    assert (f"{best['strategy']} with" in result["advice"] and f"({best['label']})" in result["advice"]) if \
+        best["label"] != "yours" else "your setting is the best" in result["advice"]
     # the advice's ride is the bench's: passive-soft on the road file, ridden by mrs bench
     road_file = tmp_path / "road.csv"
     assert _mrs(capsys, "logs", "replay", ride_file, "--out", road_file)[0] == 0
@@ -179,3 +193,59 @@ def test_advise_ranks_every_strategy_and_yours_tuned(ride_file, capsys, tmp_path
     bench = json.loads(text)["results"][0]["metrics"]["wk_rms_saddle_ms2"]
     soft = next(s for s in settings if s["strategy"] == "passive-soft")["wk_rms_saddle_ms2"]
     assert soft == pytest.approx(bench, rel=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(peak=st.floats(17.0, 24.0), width=st.integers(12, 30), at=st.integers(40, 150))
+def test_a_clipped_hit_gets_most_of_its_area_back(peak, width, at):
+    """A hit of ``peak`` g (a half sine over ``width`` records, 12 ms or more at 1 kHz)
+    read by a part that saturates at 16 g: the plateau is restored, never below the rail,
+    and the velocity the integrals would lose (the area beyond the rail) mostly comes
+    back. (A hit clipped over most of its length cannot be: its sides are not seen.)"""
+    n = 200
+    k = np.arange(n)
+    hit = np.where((k >= at) & (k < at + width), peak * np.sin(np.pi * (k - at) / width), 0.0) + 1.0
+    read = np.minimum(hit, 16.0)
+    lost = hit.sum() - read.sum()
+    restored = road.declipped(read, 16.0)
+    assert np.all(restored >= read)
+    if (read >= 16.0).sum() >= 2:
+        assert abs(hit.sum() - restored.sum()) < 0.5 * lost
+    else:
+        assert np.array_equal(restored, read)
+    quiet = 1.0 + 0.01 * np.sin(k)
+    assert np.array_equal(road.declipped(quiet, 16.0), quiet)          # no plateau near a rail
+
+
+def test_the_optimisation_searches_around_the_riders_values():
+    from tools.replay.advise import _axes
+    axes, bounds = _axes("clipped-optimal", (("co_v_saddle", 1000), ("co_v_rel", -400), ("co_a_saddle", 0)))
+    got = {a.name: b for a, b in zip(axes, bounds)}
+    assert got["co_v_saddle"] == (500, 2000) and got["co_v_rel"] == (-800, -200)
+    assert got["co_a_saddle"] == (-600, 600)                  # at 0: a tenth of its -3000..3000 either side
+    assert got["co_a_rear"] == (-76, -19)                     # not in the log: from its default, -38
+    axes, bounds = _axes("passive-soft", ())                  # soft_ma's default is 0: 0..200 mA
+    assert [(a.name, b) for a, b in zip(axes, bounds)] == [("soft_ma", (0, 200))]
+
+
+def test_a_long_ride_is_advised_on_windows_spread_over_it():
+    from tools.replay import advise
+    long = types.SimpleNamespace(duration_s=3600.0, speed_ms=5.0, x=np.array([-1.07, 18000.0]))
+    spans = advise.windows(long)
+    assert len(spans) == advise.WINDOWS and all(s == advise.WINDOW_S for _, s in spans)
+    assert spans[0][0] == 0.0 and spans[-1][0] == pytest.approx(5.0 * (3600 - advise.WINDOW_S))
+    short = types.SimpleNamespace(duration_s=60.0, speed_ms=5.0, x=np.array([-1.07, 299.9]))
+    assert advise.windows(short) == [(0.0, pytest.approx(299.9 / 5.0))]
+
+
+def test_a_setup_this_mrs_cannot_ride_is_one_line(ride_file):
+    from tools.errors import UserError
+    from tools.logs import ridefile
+    from tools.replay import advise
+    rf = ridefile.load(ride_file)
+    for setup, words in ((None, "no setup page"), ({**rf.setup, "param 99": 1}, "param 99"),
+                         ({**rf.setup, "sky_gain": 30000}, "outside")):
+        with pytest.raises(UserError, match=words):
+            advise.yours(dataclasses.replace(rf, setup=setup))
+    mine = advise.yours(rf)                     # skyhook, log_hz 1000 (the bench's own: skipped)
+    assert (mine.strategy, mine.values) == ("skyhook", ())

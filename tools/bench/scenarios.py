@@ -93,8 +93,6 @@ def pick(names):
 
 
 HEADER_KEYS = ("speed_ms", "start_m")
-
-
 ROAD_PREFIX = "road:"
 
 
@@ -155,11 +153,14 @@ def from_csv(path, speed_ms=None, duration_s=None):
         zs.append(z)
     if len(xs) < 2:
         raise UserError(f"{path}: needs at least two points")
-    speed_ms = speed_ms if speed_ms is not None else given.get("speed_ms")
+    where = "--speed"
     if speed_ms is None:
-        raise UserError(f"--road {path}: the file gives no speed_ms; give --speed M/S")
+        speed_ms, where = given.get("speed_ms"), f"{path}: speed_ms"
+    if speed_ms is None:
+        raise UserError(f"--road {path}: the file gives no speed_ms: give mrs bench --speed M/S, or write a "
+                        "'# speed_ms = V' line before its header")
     if not (0.5 <= speed_ms <= 20.0):
-        raise UserError(f"--speed {speed_ms} m/s is out of range (0.5 to 20)")
+        raise UserError(f"{where} {speed_ms} m/s is out of range (0.5 to 20)")
     start = given.get("start_m", xs[0])
     duration = duration_s or max(1.0, (xs[-1] - start) / speed_ms)
     road = {"kind": "profile", "x": xs, "z": zs, "start_m": start}
@@ -169,7 +170,7 @@ def from_csv(path, speed_ms=None, duration_s=None):
 def write_csv(path, x, z, notes, speed_ms, start_m=0.0):
     """A road file ``from_csv`` reads: ``notes`` (lines) and the speed and start as
     ``#`` lines, then x_m,z_m in metres (to the micrometre)."""
-    head = [f"# {line}" for line in notes] + [f"# speed_ms = {speed_ms:.4f}", f"# start_m = {start_m:g}"]
+    head = [f"# {line}" for line in notes] + [f"# speed_ms = {speed_ms:.4f}", f"# start_m = {start_m:.4f}"]
     body = "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(x, z))
     Path(path).write_text("\n".join(head + ["x_m,z_m", body]) + "\n")
 

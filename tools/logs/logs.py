@@ -432,8 +432,11 @@ def advise(args):
     from tools.replay import advise as advising
     if not 1 <= args.jobs <= 64 or not 0 <= args.generations <= 100:
         raise UserError("--jobs is 1 to 64, --generations 0 to 100")
+    if args.review:
+        from tools.review import page as review_page
+        review_page.check_out(args.review, [args.file], "--review")
     _, bike, rf, rp = _replayed(args)
-    advising.yours(rf)                       # a log without its setup: one line before any ride
+    advising.yours(rf)                       # a setup the bench cannot ride: one line before any ride
     with tqdm(desc="advise", unit="ride", file=sys.stderr, disable=args.json) as bar:
         ranked, mine, stretches = advising.advise(rf, rp, bike, args.jobs, args.generations, progress=bar.update)
     lines = advising.advice(ranked, mine)
@@ -441,13 +444,12 @@ def advise(args):
     rows = [[str(k + 1), s.label, s.strategy, f"{s.wk:.3f}", f"{100 * (s.wk / mine.wk - 1):+.1f} %",
              str(s.bottom_outs), s.shown()] for k, s in enumerate(ranked)]
     if args.review:
-        from tools.review import page as review_page
         from tools.review import ride_review
         scored, labels, result = _scored([args.file], bike)
         page = ride_review.review(scored, labels, bike, result["rides"])
         page.notes = result["notes"] + rp.notes
         page.advice = {"lines": list(lines), "header": header, "rows": rows}
-        review_page.write(page, args.review, [args.file])
+        review_page.write(page, args.review, [args.file], "--review")
     if args.json:
         print(json.dumps({
             "ride": args.file, "speed_ms": rp.speed_ms, "duration_s": rp.duration_s, "revision": rf.revision,

@@ -23,9 +23,11 @@ import numpy as np
 
 from firmware import params as table
 from tools.bench import scenarios, suite
+from tools.replay import replay
 from tools.field import parameters
 from tools.sweep import sweep_backends
 from tools.sweep.sweep_optimize import Optimisation
+from tools.sweep import sweep_plan
 from tools.sweep.sweep_plan import Axis, Ride
 from tools.errors import UserError
 
@@ -43,7 +45,6 @@ KNOBS = {
     "clipped-optimal": ("co_v_saddle", "co_v_rel", "co_a_saddle", "co_a_rear"),
     "observer": ("obs_k_x", "obs_k_v", "obs_k_s", "obs_k_w"),
 }
-SKIPPED = ("tick_hz", "log_hz", "log_auto", "strategy", "watchdog")
 
 
 @dataclass
@@ -54,12 +55,11 @@ class Setting:
     wk: float = math.nan
     bottom_outs: int = 0
 
-    def shown(self, names=None):
-        rows = {r.name: r for r in parameters.table_rows(table.Params().values)}
-        names = names if names is not None else KNOBS.get(self.strategy, ())
+    def shown(self):
+        """Its knobs in physical units (a knob it leaves at the default, the default's)."""
         values = dict(self.values)
-        return ", ".join(f"{n} = {rows[n].show(values.get(n, rows[n].default))} {rows[n].unit}".rstrip()
-                         for n in names)
+        return ", ".join(f"{n} = {parameters.shown(n, values.get(n, table.BY_NAME[n].default))}"
+                         for n in KNOBS.get(self.strategy, ()))
 
 
 def windows(rp):
@@ -86,29 +86,24 @@ def write_windows(rp, folder):
 
 
 def yours(rf):
-    """The rider's setting: the log's strategy and every setup value unlike the defaults."""
-    if rf.setup is None:
-        raise UserError("the log has no setup page (a firmware before format 1's setup pages): the rider's "
-                        "setting is not known; update the firmware and ride again")
-    defaults = table.Params().values
-    rows = {r.name: r for r in parameters.table_rows(defaults)}
-    values = tuple((n, int(v)) for n, v in rf.setup.items()
-                   if n in rows and n not in SKIPPED and int(v) != rows[n].default)
-    return Setting("yours", rf.strategy_name, values)
+    """The rider's setting: the log's strategy and every setup value unlike the
+    defaults (``replay.setup``)."""
+    strategy, values = replay.setup(rf)
+    return Setting("yours", strategy, tuple(values.items()))
 
 
 def _axes(strategy, values):
     """The optimisation's axes and bounds (raw): each knob from half to twice the rider's
-    value (a signed gain: 0 to twice), within the parameter's range; a knob at 0 over
-    its range's lower tenth."""
-    rows = {r.name: r for r in parameters.table_rows(table.Params().values)}
+    value (in magnitude, its sign kept), a knob at 0 within a tenth of its range either
+    side; within the parameter's range."""
+    rows = {r.name: r for r in sweep_plan.rows()}
     mine = dict(values)
     axes, bounds = [], []
     for name in KNOBS.get(strategy, ()):
         row = rows[name]
         v = mine.get(name, row.default)
-        lo, hi = sorted((v // 2, 2 * v)) if v > 0 else sorted((2 * v, 0)) if v < 0 else \
-            (row.min, row.min + (row.max - row.min) // 10)
+        reach = (row.max - row.min) // 10
+        lo, hi = sorted((v // 2, 2 * v)) if v else (-reach, reach)
         lo, hi = max(lo, row.min), min(hi, row.max)
         if hi > lo:
             axes.append(Axis(row, (v,)))
@@ -125,16 +120,19 @@ def advise(rf, rp, bike, jobs=2, generations=3, popsize=3, seed=1, progress=None
     with tempfile.TemporaryDirectory() as folder:
         names = write_windows(rp, folder)
         backend = sweep_backends.backend(None, jobs)
+        ridden = {}                 # every generation asks for the baseline again: ridden once
+
+        def ride_all(rides):
+            todo = list({r.key: r for r in rides if r.key not in ridden}.values())
+            for ride, row, _ in backend.run(todo, None, bike, revision):
+                if row is None:
+                    raise UserError(f"a ride of the advice failed twice ({ride.key})")
+                ridden[ride.key] = row
+                if progress:
+                    progress(1)
+            return {r.key: ridden[r.key] for r in rides}
+
         try:
-            def ride_all(rides):
-                rows = {}
-                for ride, row, _ in backend.run(list({r.key: r for r in rides}.values()), None, bike, revision):
-                    if row is None:
-                        raise UserError(f"a ride of the advice failed twice ({ride.key})")
-                    rows[ride.key] = row
-                    if progress:
-                        progress(1)
-                return rows
 
             # the rider's setting at the shipped values is ridden once, as theirs
             settings = [mine] + [Setting("shipped", s, ()) for s in strategies
@@ -155,7 +153,7 @@ def _tuned(mine, names, seed, ride_all, generations, popsize):
     if not axes:
         return None
     fixed = tuple((n, r) for n, r in mine.values if n not in {a.name for a in axes})
-    held = [Axis(parameters.find(parameters.table_rows(table.Params().values), n), (r,)) for n, r in fixed]
+    held = [Axis(parameters.find(sweep_plan.rows(), n), (r,)) for n, r in fixed]
     opt = Optimisation(axes + held, bounds + [(r, r) for _, r in fixed], names, [seed], mine.strategy,
                        mine.strategy, INDEX, 0, ride_all)
     best, _ = opt.run(generations, popsize)

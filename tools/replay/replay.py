@@ -11,12 +11,14 @@ from scipy import signal
 import hal
 from emulator.plant import layout as L
 from emulator.plant.params import bike_damper, load_bike, vector
+from firmware import params as table
 from tools.bench import recording, scenarios
-from tools.logs import ridefile
 from tools.replay import road
 from tools.errors import UserError
 
 MIN_CORRELATION = 0.5        # below it the two wheels' roads do not line up: no speed to trust
+# what the bench sets itself (its tick, its log) or the rider's board alone needs
+SKIPPED = ("tick_hz", "log_hz", "log_auto", "strategy", "watchdog")
 
 
 @dataclass
@@ -81,8 +83,8 @@ def replay(rf, name, bike_path, speed=None):
         notes.append("revision 1: the ±2 g axle sensors clip on rough ground; the road is good where "
                      "they did not (docs/replay.md gives the accuracy)")
     if roads.saturated > 0.001:
-        notes.append(f"{roads.saturated:.1%} of the records had a sensor beyond its full scale: the road "
-                     "is wrong around them")
+        notes.append(f"{roads.saturated:.1%} of the records had a sensor beyond its full scale: where it "
+                     "clipped the road is restored from the records around, not measured")
     if roads.airborne > 0.001:
         notes.append(f"a wheel was in the air for {roads.airborne:.1%} of the ride: the axle's path is "
                      "written there, not the ground")
@@ -93,15 +95,13 @@ def replay(rf, name, bike_path, speed=None):
 
 def ride_again(rf, rp, bike_path, seed=1):
     """The logged ride ridden again on its replay: the same board revision, strategy and
-    setup (the log's), on the bench. Returns (logged stroke, replayed stroke) in mm at
-    the log's records, each band-passed to 0.5-20 Hz (the replay's band), or None on a
-    board without a stroke sensor."""
+    setup (the log's, ``setup``), on the bench. Returns (logged stroke, replayed stroke)
+    in mm at the log's records, each band-passed to 0.5-20 Hz (the replay's band), or
+    None on a board without a stroke sensor."""
     if hal.BOARDS[rf.revision].stroke_channel is None:
         return None
-    values = {k: v for k, v in (rf.setup or {}).items() if k not in ("strategy", "log_auto")}
-    strategy = rf.strategy_name
-    block = recording.user_block(seed, strategy, bike=bike_path, revision=rf.revision,
-                                 **{k: v for k, v in values.items() if isinstance(v, int)})
+    strategy, values = setup(rf)
+    block = recording.user_block(seed, strategy, bike=bike_path, revision=rf.revision, **values)
     rec = recording.ride(rp.scenario(), strategy, seed, rp.duration_s, block, bike=bike_path,
                          revision=rf.revision)
     period = rec.board.period.seconds
@@ -111,3 +111,26 @@ def ride_again(rf, rp, bike_path, seed=1):
     logged = rf.stroke_mm[:len(ticks)]
     sos = signal.butter(4, (0.5, min(20.0, 0.45 * rf.record_hz)), "bandpass", fs=rf.record_hz, output="sos")
     return signal.sosfiltfilt(sos, logged - logged.mean()), signal.sosfiltfilt(sos, replayed - replayed.mean())
+
+
+def setup(rf):
+    """(strategy, {name: raw}) of the log's setup page that this firmware's bench can
+    ride: the values unlike the defaults, SKIPPED aside; one line for a log without a
+    setup page, or one naming a strategy, a parameter or a value this firmware lacks."""
+    if rf.setup is None:
+        raise UserError("the log has no setup page (a firmware before format 1's setup pages): the rider's "
+                        "setting is not known; update the firmware and ride again")
+    strategy = rf.strategy_name
+    if strategy not in table.STRATEGIES:
+        raise UserError(f"the log's strategy ({strategy}) is not one this mrs knows: update mrs")
+    values = {}
+    for name, raw in rf.setup.items():
+        p = table.BY_NAME.get(name)
+        if p is None:
+            raise UserError(f"the log's setup holds {name}, which this mrs does not know: update mrs")
+        if name in SKIPPED or int(raw) == p.default:
+            continue
+        if not p.allows(int(raw)):
+            raise UserError(f"the log's setup has {name} = {raw}, outside this firmware's {p.span()}: update mrs")
+        values[name] = int(raw)
+    return strategy, values

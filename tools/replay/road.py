@@ -22,7 +22,9 @@ it is exact for the plant's equations up to the small-angle terms. What it canno
   (the bike rides them rigidly; the issue's band starts at 0.5 Hz);
 - a wheel in the air: its tyre force is zero and the road beneath unknown (the axle's
   path is what is written);
-- a sensor beyond its full scale: the records are counted and the road there is wrong.
+- a sensor beyond its saturation: its clipped runs are restored by a cubic through the
+  records either side (``declipped``), which gives back most of the area the integrals
+  would lose, not the peak's shape.
 
 The sensors' first-order response (their datasheets' bandwidth) is undone on every
 channel, as the identification does (``tools.identify.grey_box``).
@@ -30,7 +32,7 @@ channel, as the identification does (``tools.identify.grey_box``).
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import interpolate, signal
 
 import hal
 from emulator.plant import layout as L
@@ -43,6 +45,8 @@ LOWPASS_HZ = 100.0           # above it the undone 30 Hz lag amplifies the MEMSI
 MIN_RIDE_S = 5.0
 MAX_FAULTED = 0.1
 CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
+PLATEAU_G = 0.01
+DECLIP_SIDE = 4
 
 
 @dataclass
@@ -72,6 +76,32 @@ def check(rf, name):
         raise UserError(f"{name}: its records' ticks do not increase")
 
 
+def declipped(g, full_g, side=DECLIP_SIDE):
+    """A channel (g) with its clipped runs restored: a sensor driven past its saturation
+    holds its extreme reading, and the integrals lose the area beyond it — the axle's
+    velocity steps and its position drifts for seconds (on ISO D at 5 m/s the rear
+    wheel's road 43 % off, 14 % restored). A clipped run is a plateau at the ride's top
+    or bottom reading: two records or more within PLATEAU_G of it, beyond half the part's
+    full scale ``full_g`` (one record there is a peak, not a clip). It is replaced by the
+    cubic through ``side`` records either side, never below the plateau."""
+    g = np.array(g, dtype=float)
+    clipped = np.zeros(len(g), dtype=bool)
+    for sign in (1.0, -1.0):
+        top = float((sign * g).max())
+        at = sign * g >= top - PLATEAU_G
+        if at.sum() >= 2 and top > 0.5 * full_g:
+            clipped |= at
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], clipped.astype(np.int8), [0]))))
+    for a, b in zip(edges[::2], edges[1::2]):
+        around = np.r_[max(0, a - side):a, b:min(len(g), b + side)]
+        if len(around) < 4:
+            continue
+        fill = interpolate.CubicSpline(around, g[around])(np.arange(a, b))
+        sign = np.sign(g[a])
+        g[a:b] = sign * np.maximum(sign * fill, sign * g[a])
+    return g
+
+
 def reconstruct(rf, p):
     """Roads under the wheels of ride file ``rf`` on the bike of parameter vector ``p``
     (``emulator.plant.params.vector``). Records lost to corrupt pages are filled by
@@ -79,17 +109,17 @@ def reconstruct(rf, p):
     fs = rf.record_hz
     parts = hal.BOARDS[rf.revision].parts
     step = round(1e9 / rf.period_ns / fs)
-    # a gap of skipped pages: the records placed on their own ticks, the hole held
+    # a gap of skipped pages: the records on their own ticks, the hole at the ride's mean
+    # (held, its acceleration would be integrated twice into a drift)
     index = (rf.ticks - rf.ticks[0]) // step
     n = int(index[-1]) + 1
     acc = np.empty((n, 4))
     clipped = np.empty((n, 4), dtype=bool)
     for k, ch in enumerate(CHANNELS):
-        col = np.full(n, np.nan)
+        col = np.full(n, float(np.mean(rf.g[:, ch])))
         col[index] = rf.g[:, ch]
-        held = np.maximum.accumulate(np.where(np.isnan(col), 0, np.arange(n)))
-        col = col[held]
         clipped[:, k] = np.abs(col) >= FULL_SCALE_G[parts[ch].name]
+        col = declipped(col, FULL_SCALE_G[parts[ch].name])
         alpha = 1.0 - np.exp(-2 * np.pi * BANDWIDTH_HZ[parts[ch].name] / fs)
         acc[:, k] = undo_lag((col - col.mean()) * G, alpha)
     saturated = float(clipped.any(axis=1).mean())
@@ -123,7 +153,7 @@ def reconstruct(rf, p):
 
 MIN_LAG_S_PER_M = 1 / 20.0       # the speeds searched: 0.5 to 20 m/s, the bench's range
 MAX_LAG_S_PER_M = 1 / 0.5
-ALIASED_BELOW_HZ = 500           # below it the rear axle's hysteresis transients alias (docs/replay.md)
+ALIASED_BELOW_HZ = 500           # the rear axle's hysteresis transients alias below (docs/replay.md)
 
 
 def speed(roads, wheelbase_m):
@@ -132,9 +162,7 @@ def speed(roads, wheelbase_m):
     (their cross-correlation's peak, refined by a parabola through its three top lags).
     Returns (speed, the correlation at the peak)."""
     fs = roads.rate_hz
-    # below ALIASED_BELOW_HZ the rear axle's aliased transients swamp its road above a few Hz
-    top = 20.0 if fs >= ALIASED_BELOW_HZ else 5.0
-    sos = signal.butter(4, (1.0, top), "bandpass", fs=fs, output="sos")
+    sos = signal.butter(4, (1.0, 20.0), "bandpass", fs=fs, output="sos")
     a, b = (signal.sosfiltfilt(sos, r) for r in (roads.front, roads.rear))
     lo = max(1, int(np.floor(wheelbase_m * MIN_LAG_S_PER_M * fs)))
     hi = min(len(a) // 2, int(np.ceil(wheelbase_m * MAX_LAG_S_PER_M * fs)))
@@ -147,7 +175,8 @@ def speed(roads, wheelbase_m):
     y0, y1, y2 = xc[k - 1], xc[k], xc[k + 1]
     shift = 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2) if y0 - 2 * y1 + y2 != 0 else 0.0
     lag = (k + shift) / fs
-    peak = float(xc[k] / np.sqrt(np.sum(a * a) * np.sum(b * b)))
+    # over the stretch both wheels rode at that lag: a short ride's ends do not count against it
+    peak = float(xc[k] / np.sqrt(np.sum(a[:len(a) - k] ** 2) * np.sum(b[k:] ** 2)))
     return wheelbase_m / lag, peak
 
 

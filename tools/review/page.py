@@ -128,19 +128,28 @@ def render(review):
                        data=payload.replace("</", "<\\/"), script=SCRIPT, style=STYLE)
 
 
-def write(review, path, inputs=()):
-    """Write the page to ``path`` whole or not at all (a temporary file renamed over
-    it); one line when it would overwrite one of ``inputs`` or cannot be written."""
+def check_out(path, inputs=(), option="--out"):
+    """One line when ``path`` is one of ``inputs``, a file that is not a review page, or
+    in a folder that is not there: before any work is done for it."""
     path = Path(path)
     if any(path.resolve() == Path(i).resolve() for i in inputs):
-        raise UserError(f"--out {path}: that is one of the rides read; choose another file")
+        raise UserError(f"{option} {path}: that is one of the rides read; choose another file")
     if path.is_file() and not _is_page(path):
-        raise UserError(f"--out {path}: that file is there and is not a review page; choose another file")
+        raise UserError(f"{option} {path}: that file is there and is not a review page; choose another file")
+    if not path.resolve().parent.is_dir():
+        raise UserError(f"{option} {path}: no folder {path.parent}")
+    return path
+
+
+def write(review, path, inputs=(), option="--out"):
+    """Write the page to ``path`` whole or not at all (a temporary file renamed over
+    it); one line when it would overwrite one of ``inputs`` or cannot be written."""
+    path = check_out(path, inputs, option)
     text = render(review)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".html.part")
     except OSError as e:
-        raise UserError(f"--out {path}: cannot write ({e.strerror})") from None
+        raise UserError(f"{option} {path}: cannot write ({e.strerror})") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
@@ -150,7 +159,7 @@ def write(review, path, inputs=()):
         os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
-        raise UserError(f"--out {path}: cannot write ({e.strerror})") from None
+        raise UserError(f"{option} {path}: cannot write ({e.strerror})") from None
     return path.stat().st_size
 
 
