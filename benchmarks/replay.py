@@ -15,13 +15,14 @@ logged ride is ridden again on the replay (``--check``'s figure).
 and on the scenario's own road (same board seed and duration): Kendall's τ between the
 two rankings by Wk RMS, and the worst of the replay's Wk RMS against the true ride's.
 
-``--long``: the time ``mrs logs replay`` and ``mrs logs advise`` take on a log of
+``--long``: the time ``mrs logs replay`` and ``mrs logs advise`` take on a rev-2 log of
 ``--minutes`` (a 30 s ride at 200 Hz, its pages repeated end to end as a board logging
 that long writes them; the chip holds 61 min at 200 Hz, 12 at the tick rate), as
-processes, ``--speed`` given (a 200 Hz log cannot tell it).
+processes.
 """
 import argparse
 import dataclasses
+import json
 import subprocess
 import sys
 import tempfile
@@ -98,7 +99,7 @@ def main(argv=None):
     for label, scenario in cases(a.seconds):
         with tempfile.TemporaryDirectory() as folder:
             rf = logged(scenario, a.seconds, a.revision, a.log_hz, Path(folder))
-        given = None if a.log_hz >= 500 else scenario.speed_ms
+        given = scenario.speed_ms if a.log_hz < 500 and a.revision == 1 else None     # rev 1 cannot tell it
         try:
             rp = replay.replay(rf, label, "g-zero", given)
         except UserError as e:
@@ -152,9 +153,11 @@ def long_log(minutes):
         print(f"a log of {rf.duration_s / 60:.1f} min at {rf.record_hz:.0f} Hz, {path.stat().st_size / 1e6:.1f} MB")
         for action in ("replay", "advise"):
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "tools.cli", "logs", action, str(path), "--speed", "5"],
-                           check=True, stdout=subprocess.DEVNULL)
-            print(f"mrs logs {action}: {time.perf_counter() - t0:.1f} s", flush=True)
+            done = subprocess.run([sys.executable, "-m", "tools.cli", "logs", action, str(path), "--json"],
+                                  check=True, capture_output=True, text=True)
+            speed = json.loads(done.stdout)["speed_ms"]
+            print(f"mrs logs {action}: {time.perf_counter() - t0:.1f} s (speed read off the log: {speed:.2f} m/s, "
+                  "ridden at 5)", flush=True)
     return 0
 
 

@@ -95,9 +95,9 @@ def test_ridden_again_on_its_replay_the_stroke_follows_the_log(ride_file, capsys
     assert code == 0
     check = json.loads(text)["check"]
     # on the true road the same ride gives the logged stroke to the pot's noise (5 µm); on the
-    # replay the road's own error moves it (docs/replay.md: 15-46 % on ISO C)
+    # replay the road's own error moves it (docs/replay.md: 7.6 % on this road, skyhook, 30 s)
     assert check["stroke_rms_mm"] > 0.3
-    assert check["difference_share"] < 0.5
+    assert check["difference_share"] < 0.15
 
 
 @settings(max_examples=25, deadline=None)
@@ -121,11 +121,19 @@ def test_a_short_ride_a_fail_safe_ride_and_a_slow_log_are_refused(tmp_path, caps
     faulted = _ride(tmp_path / "fault", seconds=8.0, fault_at=1.0)
     code, _, err = _mrs(capsys, "logs", "replay", faulted)
     assert code == 2 and "fail-safe" in err and "saddle_z" in err
-    slow = _ride(tmp_path / "slow", log_hz=200, seconds=8.0)
+    slow = _ride(tmp_path / "slow", revision=1, log_hz=200, seconds=8.0)
     code, _, err = _mrs(capsys, "logs", "replay", slow)
     assert code == 2 and "log_hz 1000" in err and "--speed" in err
     code, text, _ = _mrs(capsys, "logs", "replay", slow, "--speed", 5, "--json")
     assert code == 0 and json.loads(text)["wheels"] == "front"
+
+
+def test_at_200_hz_the_rear_wheel_is_read_by_the_stroke(tmp_path, capsys):
+    slow = _ride(tmp_path / "slow", log_hz=200, seconds=10.0)
+    code, text, _ = _mrs(capsys, "logs", "replay", slow, "--json")
+    result = json.loads(text)
+    assert code == 0 and result["wheels"] == "both" and abs(result["speed_ms"] / 5.0 - 1) < 0.05
+    assert any("shock's stroke" in n for n in result["notes"])
 
 
 def test_a_rev1_ride_replays_but_cannot_be_checked(tmp_path, capsys):
@@ -167,7 +175,6 @@ def test_the_sweep_rides_a_road_file(ride_file, capsys, tmp_path):
                          "--board", "rev2", "--duration", 3, "--out", tmp_path / "sw")
     assert code == 0 and "2 of 2 rides" in text
     assert any(p.name.startswith("road-skyhook") for p in (tmp_path / "sw").glob("*.png"))
-
 
 
 def test_advise_ranks_every_strategy_and_yours_tuned(ride_file, capsys, tmp_path):

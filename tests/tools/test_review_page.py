@@ -199,7 +199,6 @@ def test_decimation_keeps_every_columns_extremes_in_time_order(n, columns, seed)
         assert (dy == y).all()
 
 
-
 def test_the_advice_is_a_section_of_the_review_page(browser, two_rides, tmp_path):
     from tools import cli
     from tools.bench import suite

@@ -422,7 +422,8 @@ def replay(args):
     if args.check:
         c = result["check"]
         print(f"  ridden again: the stroke {c['difference_rms_mm']:.2f} mm rms from the logged one "
-              f"({c['difference_share']:.1%} of its {c['stroke_rms_mm']:.2f} mm rms, 0.5-20 Hz)")
+              f"({c['difference_share']:.1%} of its {c['stroke_rms_mm']:.2f} mm rms, 0.5-20 Hz, "
+              f"{replays.EDGE_S:g} s left out at either end)")
     print(f"{out}: ride it with mrs bench --road {out}")
     return 0
 

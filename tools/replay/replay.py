@@ -17,6 +17,7 @@ from tools.replay import road
 from tools.errors import UserError
 
 MIN_CORRELATION = 0.5        # below it the two wheels' roads do not line up: no speed to trust
+EDGE_S = 2.0
 # what the bench sets itself (its tick, its log) or the rider's board alone needs
 SKIPPED = ("tick_hz", "log_hz", "log_auto", "strategy", "watchdog")
 
@@ -58,12 +59,16 @@ def replay(rf, name, bike_path, speed=None):
     roads = road.reconstruct(rf, p)
     wheelbase = bike["geometry.wheelbase_m"]
     notes = []
-    both = rf.record_hz >= road.ALIASED_BELOW_HZ
+    both = rf.record_hz >= road.ALIASED_BELOW_HZ or roads.rear_by_stroke
+    if roads.rear_by_stroke:
+        notes.append(f"logged at {rf.record_hz:.0f} Hz: the rear axle's transients alias below "
+                     f"{road.ALIASED_BELOW_HZ} Hz, so the rear wheel's road is the frame's plus the shock's "
+                     "stroke (log at the tick rate for the best: mrs param set log_hz 1000)")
     if not both:
         if speed is None:
-            raise UserError(f"{name}: logged at {rf.record_hz:.0f} Hz, where the rear axle's transients alias "
-                            "and the speed cannot be read off the wheels' lag: log at the tick rate "
-                            "(mrs param set log_hz 1000) and ride again, or give --speed M/S")
+            raise UserError(f"{name}: logged at {rf.record_hz:.0f} Hz on a board without a stroke sensor, where "
+                            "the rear axle's transients alias and the speed cannot be read off the wheels' lag: "
+                            "log at the tick rate (mrs param set log_hz 1000) and ride again, or give --speed M/S")
         notes.append(f"logged at {rf.record_hz:.0f} Hz: the rear axle's transients alias below "
                      f"{road.ALIASED_BELOW_HZ} Hz, so the road is the front wheel's alone and the speed "
                      "the one given")
@@ -96,8 +101,10 @@ def replay(rf, name, bike_path, speed=None):
 def ride_again(rf, rp, bike_path, seed=1):
     """The logged ride ridden again on its replay: the same board revision, strategy and
     setup (the log's, ``setup``), on the bench. Returns (logged stroke, replayed stroke)
-    in mm at the log's records, each band-passed to 0.5-20 Hz (the replay's band), or
-    None on a board without a stroke sensor."""
+    in mm at the log's records, each band-passed to 0.5-20 Hz (the replay's band) and
+    EDGE_S left out at either end (where the road's zero-phase filters start and stop,
+    and the bike settles from rest: on ISO C at 5 m/s those seconds took the stroke's
+    difference from 3.7 % to 22 %), or None on a board without a stroke sensor."""
     if hal.BOARDS[rf.revision].stroke_channel is None:
         return None
     strategy, values = setup(rf)
@@ -110,7 +117,8 @@ def ride_again(rf, rp, bike_path, seed=1):
     replayed = rec.obs[ticks, L.O_STROKE] * 1000.0
     logged = rf.stroke_mm[:len(ticks)]
     sos = signal.butter(4, (0.5, min(20.0, 0.45 * rf.record_hz)), "bandpass", fs=rf.record_hz, output="sos")
-    return signal.sosfiltfilt(sos, logged - logged.mean()), signal.sosfiltfilt(sos, replayed - replayed.mean())
+    edge = int(EDGE_S * rf.record_hz)
+    return tuple(signal.sosfiltfilt(sos, s - s.mean())[edge:len(s) - edge] for s in (logged, replayed))
 
 
 def setup(rf):

@@ -19,7 +19,7 @@ it is exact for the plant's equations up to the small-angle terms. What it canno
 
 - below HIGHPASS_HZ: the axles' positions are the accelerations integrated twice, and
   the sensors' offsets and noise drift them; the road's long waves are high-passed away
-  (the bike rides them rigidly; the issue's band starts at 0.5 Hz);
+  (the bike rides them rigidly; the replay is scored from 0.5 Hz, docs/replay.md);
 - a wheel in the air: its tyre force is zero and the road beneath unknown (the axle's
   path is what is written);
 - a sensor beyond its saturation: its clipped runs are restored by a cubic through the
@@ -27,7 +27,9 @@ it is exact for the plant's equations up to the small-angle terms. What it canno
   would lose, not the peak's shape.
 
 The sensors' first-order response (their datasheets' bandwidth) is undone on every
-channel, as the identification does (``tools.identify.grey_box``).
+channel, as the identification does (``tools.identify.grey_box``). A log below
+ALIASED_BELOW_HZ on a board with the shock's potentiometer takes the rear axle's path
+from the frame and the stroke instead of the rear axle's sensor (``reconstruct``).
 """
 from dataclasses import dataclass
 
@@ -58,6 +60,7 @@ class Roads:
     rate_hz: float
     saturated: float         # share of records with a channel beyond its full scale
     airborne: float          # share of records with a tyre force of zero or less
+    rear_by_stroke: bool = False    # the rear axle's path: the frame's rear point plus the shock's travel
 
 
 def check(rf, name):
@@ -124,6 +127,15 @@ def reconstruct(rf, p):
         acc[:, k] = undo_lag((col - col.mean()) * G, alpha)
     saturated = float(clipped.any(axis=1).mean())
     a_front, a_bars, a_saddle, a_rear = acc.T
+    # below ALIASED_BELOW_HZ the rear axle's transients alias and its integrals drift
+    # (ISO C at 5 m/s, 200 Hz: 422 % off); where the shock's stroke is measured, the rear
+    # axle is the frame's rear point (the saddle's site) plus the strut's travel (9.0 %)
+    pot = hal.BOARDS[rf.revision].stroke_channel
+    by_stroke = pot is not None and fs < ALIASED_BELOW_HZ
+    if by_stroke:
+        stroke = np.full(n, float(np.mean(rf.stroke_mm)))
+        stroke[index] = rf.stroke_mm
+        travel = (stroke - stroke.mean()) * 1e-3 * p[L.P_LEVER]
     # the frame: heave and pitch from the two sites (eqs 7-8), then the struts' forces
     # on it from eqs (1) and (4) (static loads balance: deviations only)
     f_ax, r_ax = p[L.P_F_AX], p[L.P_R_AX]
@@ -144,11 +156,14 @@ def reconstruct(rf, p):
         tau = p[L.P_CT] / p[L.P_KT]
         decay = np.exp(-1.0 / (fs * tau)) if tau > 0 else 0.0
         deflection = signal.lfilter([1 - decay], [1, -decay], tyre / p[L.P_KT])
-        z, _ = integrated(a, fs, HIGHPASS_HZ)
+        if by_stroke and a is a_rear:
+            z = integrated(a_saddle, fs, HIGHPASS_HZ)[0] + travel
+        else:
+            z = integrated(a, fs, HIGHPASS_HZ)[0]
         roads.append(z + deflection)
     sos = signal.butter(4, (HIGHPASS_HZ, min(LOWPASS_HZ, 0.45 * fs)), "bandpass", fs=fs, output="sos")
     front, rear = (signal.sosfiltfilt(sos, r) for r in roads)
-    return Roads(np.arange(n) / fs, front, rear, fs, saturated, float(air.mean()))
+    return Roads(np.arange(n) / fs, front, rear, fs, saturated, float(air.mean()), by_stroke)
 
 
 MIN_LAG_S_PER_M = 1 / 20.0       # the speeds searched: 0.5 to 20 m/s, the bench's range

@@ -137,7 +137,7 @@ def check_out(path, inputs=(), option="--out"):
     if path.is_file() and not _is_page(path):
         raise UserError(f"{option} {path}: that file is there and is not a review page; choose another file")
     if not path.resolve().parent.is_dir():
-        raise UserError(f"{option} {path}: no folder {path.parent}")
+        raise UserError(f"{option} {path}: cannot write (no folder {path.parent})")
     return path
 
 
