@@ -133,7 +133,6 @@ def advise(rf, rp, bike, jobs=2, generations=3, popsize=3, seed=1, progress=None
             return {r.key: ridden[r.key] for r in rides}
 
         try:
-
             # the rider's setting at the shipped values is ridden once, as theirs
             settings = [mine] + [Setting("shipped", s, ()) for s in strategies
                                  if (s, ()) != (mine.strategy, mine.values)]
