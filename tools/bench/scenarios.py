@@ -1,5 +1,6 @@
 """The bench's scenarios (tools/scenarios.toml) and roads from CSV files, as plant Rides."""
 import csv
+import functools
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -100,8 +101,20 @@ def named(name):
     """A scenario by the name a sweep's rides carry: the bench's own, or ``road:PATH``, a
     road file (ridden at its own speed_ms)."""
     if name.startswith(ROAD_PREFIX):
-        return from_csv(name[len(ROAD_PREFIX):])
+        path = name[len(ROAD_PREFIX):]
+        try:
+            stat = Path(path).stat()
+        except OSError as e:
+            raise UserError(f"--road {path}: cannot read ({e.strerror})") from None
+        return _road_file(path, stat.st_mtime_ns, stat.st_size)
     return pick([name])[0]
+
+
+@functools.lru_cache(maxsize=16)
+def _road_file(path, _mtime_ns, _size):
+    """A road file read once a process while it is unchanged: a worker rides many rides
+    of it (an hour's road file is 700 000 lines)."""
+    return from_csv(path)
 
 
 def short(name):
