@@ -86,7 +86,7 @@ def declipped(g, full_g, side=DECLIP_SIDE):
     wheel's road 43 % off, 14 % restored). A clipped run is a plateau at the ride's top
     or bottom reading: two records or more within PLATEAU_G of it, beyond half the part's
     full scale ``full_g`` (one record there is a peak, not a clip). It is replaced by the
-    cubic through ``side`` records either side, never below the plateau."""
+    cubic through ``side`` records either side, never below what was read."""
     g = np.array(g, dtype=float)
     clipped = np.zeros(len(g), dtype=bool)
     for sign in (1.0, -1.0):
@@ -101,7 +101,7 @@ def declipped(g, full_g, side=DECLIP_SIDE):
             continue
         fill = interpolate.CubicSpline(around, g[around])(np.arange(a, b))
         sign = np.sign(g[a])
-        g[a:b] = sign * np.maximum(sign * fill, sign * g[a])
+        g[a:b] = sign * np.maximum(sign * fill, sign * g[a:b])
     return g
 
 
