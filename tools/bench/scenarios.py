@@ -175,9 +175,14 @@ def from_csv(path, speed_ms=None, duration_s=None):
     if not (0.5 <= speed_ms <= 20.0):
         raise UserError(f"{where} {speed_ms} m/s is out of range (0.5 to 20)")
     start = given.get("start_m", xs[0])
-    duration = duration_s or max(1.0, (xs[-1] - start) / speed_ms)
-    road = {"kind": "profile", "x": xs, "z": zs, "start_m": start}
-    return CsvScenario(path.stem, road, speed_ms, duration, {"kind": "still"})
+    return profile(path.stem, xs, zs, speed_ms, duration_s or max(1.0, (xs[-1] - start) / speed_ms), start)
+
+
+def profile(name, x, z, speed_ms, duration_s, start_m):
+    """A scenario of a drawn or measured road (heights ``z`` at distances ``x``, m), the
+    front wheel starting at ``start_m``, no rider forces."""
+    return CsvScenario(name, {"kind": "profile", "x": list(x), "z": list(z), "start_m": start_m}, speed_ms,
+                       duration_s, {"kind": "still"})
 
 
 def write_csv(path, x, z, notes, speed_ms, start_m=0.0):

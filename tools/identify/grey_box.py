@@ -122,7 +122,7 @@ class Data:
         return self.records - self.scored
 
 
-def _runs(mask):
+def runs(mask):
     """(start, stop) of the runs of True in a boolean array."""
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
     return list(zip(edges[::2], edges[1::2]))
@@ -173,11 +173,8 @@ def check(rides, names, board=None, channels=MODEL_CHANNELS, stroke=True):
         if rf.duration_s < MIN_RIDE_S:
             raise UserError(f"{name}: {rf.duration_s:.1f} s of records; identification needs at least "
                             f"{MIN_RIDE_S:g} s of riding with the identify strategy")
-        faulted = rf.faults != 0
-        if faulted.mean() > MAX_FAULTED:
-            what = ridefile.fault_text(int(rf.faults[np.argmax(faulted)]), rf.revision)
-            raise UserError(f"{name}: the coil was in fail-safe from {rf.t[np.argmax(faulted)]:.1f} s "
-                            f"({faulted.mean():.0%} of the ride): {what}; mend it and ride again")
+        if (line := ridefile.failsafe(rf, name, MAX_FAULTED)) is not None:
+            raise UserError(f"{line}; mend it and ride again")
         pot = hal.BOARDS[rf.revision].stroke_channel
         for ch in tuple(channels) + ((pot,) if pot is not None and stroke else ()):
             codes = rf.codes[:, ch].astype(int)
@@ -223,7 +220,7 @@ def data_of(rides):
         # a corrupt page skipped leaves a gap in the ticks: the integrals start again
         whole = np.ones(len(g), dtype=bool)
         whole[1:][np.diff(rf.ticks) != decimation] = False
-        for a, b in _runs(whole):
+        for a, b in runs(whole):
             if b - a < MIN_SEGMENT_S * fs:
                 continue
             acc = (g[a:b] - rest) * G

@@ -388,10 +388,10 @@ def _replayed(args):
 
 
 def replay(args):
-    replays, bike, rf, rp = _replayed(args)
     out = Path(args.out or Path(args.file).with_suffix(".road.csv"))
     if out.resolve() == Path(args.file).resolve():
         raise UserError(f"--out {out}: that is the ride being replayed")
+    replays, bike, rf, rp = _replayed(args)
     try:
         rp.write(out)
     except OSError as e:
@@ -442,8 +442,9 @@ def advise(args):
         ranked, mine, stretches = advising.advise(rf, rp, bike, args.jobs, args.generations, progress=bar.update)
     lines = advising.advice(ranked, mine)
     header = ["rank", "setting", "strategy", "Wk RMS (m/s²)", "vs yours", "bottom-outs", "knobs"]
-    rows = [[str(k + 1), s.label, s.strategy, f"{s.wk:.3f}", f"{100 * (s.wk / mine.wk - 1):+.1f} %",
-             str(s.bottom_outs), s.shown()] for k, s in enumerate(ranked)]
+    change = [100.0 * (s.wk / mine.wk - 1.0) for s in ranked]
+    rows = [[str(k + 1), s.label, s.strategy, f"{s.wk:.3f}", f"{c:+.1f} %", str(s.bottom_outs), s.shown()]
+            for k, (s, c) in enumerate(zip(ranked, change))]
     if args.review:
         from tools.review import ride_review
         scored, labels, result = _scored([args.file], bike)
@@ -457,7 +458,7 @@ def advise(args):
             "windows": [{"start_m": a, "seconds": b} for a, b in stretches], "advice": lines[0],
             "settings": [{"rank": k + 1, "label": s.label, "strategy": s.strategy, "values": dict(s.values),
                           "shown": s.shown(), "wk_rms_saddle_ms2": s.wk, "bottom_outs": s.bottom_outs,
-                          "wk_change_pct": 100.0 * (s.wk / mine.wk - 1.0)} for k, s in enumerate(ranked)]}))
+                          "wk_change_pct": c} for k, (s, c) in enumerate(zip(ranked, change))]}))
         return 0
     ridden = "the whole ride" if len(stretches) == 1 else \
         f"{len(stretches)} windows of {stretches[0][1]:g} s spread over its {rp.duration_s / 60:.0f} min"

@@ -162,6 +162,17 @@ FAULT_KINDS = ((safety.FAULT_RAILED, "railed: its sensor disconnected or shorted
                (safety.FAULT_IMPLAUSIBLE, "implausible"), (safety.FAULT_OVERRUN, "tick overruns"))
 
 
+def failsafe(rf, name, most):
+    """The line that says ride ``rf`` (named ``name``) had its coil in fail-safe for more
+    than ``most`` of its records — from when, how long, which channel and why — or None."""
+    faulted = rf.faults != 0
+    if faulted.mean() <= most:
+        return None
+    first = int(np.argmax(faulted))
+    return (f"{name}: the coil was in fail-safe from {rf.t[first]:.1f} s ({faulted.mean():.0%} of the ride): "
+            f"{fault_text(int(rf.faults[first]), rf.revision)}")
+
+
 def fault_text(word, revision):
     """A record's fault word in words: the channels it names and what is wrong with them."""
     channels = [hal.channel_names(revision)[ch] for ch in range(8) if word >> ch & 1]

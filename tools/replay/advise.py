@@ -25,9 +25,8 @@ from firmware import params as table
 from tools.bench import scenarios, suite
 from tools.replay import replay
 from tools.field import parameters
-from tools.sweep import sweep_backends
+from tools.sweep import sweep_backends, sweep_plan
 from tools.sweep.sweep_optimize import Optimisation
-from tools.sweep import sweep_plan
 from tools.sweep.sweep_plan import Axis, Ride
 from tools.errors import UserError
 

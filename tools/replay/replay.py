@@ -41,9 +41,7 @@ class Replay:
         return float(1000 * np.nanstd(self.z))
 
     def scenario(self, duration_s=None):
-        return scenarios.CsvScenario(self.name, {"kind": "profile", "x": list(self.x), "z": list(self.z),
-                                                 "start_m": 0.0},
-                                     self.speed_ms, duration_s or self.duration_s, {"kind": "still"})
+        return scenarios.profile(self.name, self.x, self.z, self.speed_ms, duration_s or self.duration_s, 0.0)
 
     def write(self, path):
         scenarios.write_csv(path, self.x, self.z, [f"mrs logs replay of {self.name}"] + self.notes,
@@ -53,6 +51,8 @@ class Replay:
 def replay(rf, name, bike_path, speed=None):
     """The replay of ride file ``rf`` (named ``name``) on the bike of ``bike_path``; the
     speed read off the log, or ``speed`` (m/s) where it is given."""
+    if speed is not None and not 0.5 <= speed <= 20.0:
+        raise UserError(f"--speed {speed} m/s is out of range (0.5 to 20)")
     road.check(rf, name)
     bike = load_bike(bike_path)
     p = vector(bike, bike_damper(bike))
@@ -79,8 +79,6 @@ def replay(rf, name, bike_path, speed=None):
                             f"{peak:.2f} at best): no speed can be read off this ride (a wheel in the air, "
                             "or a sensor beyond its range most of the ride); give --speed M/S")
     else:
-        if not 0.5 <= speed <= 20.0:
-            raise UserError(f"--speed {speed} m/s is out of range (0.5 to 20)")
         peak = float("nan")
         if both:
             notes.append("the speed is the one given, not read off the log")

@@ -38,7 +38,8 @@ from scipy import interpolate, signal
 
 import hal
 from emulator.plant import layout as L
-from tools.identify.grey_box import BANDWIDTH_HZ, FULL_SCALE_G, G, integrated, undo_lag
+from tools.identify.grey_box import BANDWIDTH_HZ, FULL_SCALE_G, G, integrated, runs, undo_lag
+from tools.logs import ridefile
 from tools.errors import UserError
 
 HIGHPASS_HZ = 0.1
@@ -49,6 +50,9 @@ MAX_FAULTED = 0.1
 CHANNELS = (hal.CH_FRONT_Z, hal.CH_BARS_Z, hal.CH_SADDLE_Z, hal.CH_REAR_Z)
 PLATEAU_G = 0.01
 DECLIP_SIDE = 4
+ALIASED_BELOW_HZ = 500           # the rear axle's hysteresis transients alias below (docs/replay.md)
+MIN_LAG_S_PER_M = 1 / 20.0       # the speeds searched: 0.5 to 20 m/s, the bench's range
+MAX_LAG_S_PER_M = 1 / 0.5
 
 
 @dataclass
@@ -68,13 +72,8 @@ def check(rf, name):
     if rf.duration_s < MIN_RIDE_S:
         raise UserError(f"{name}: {rf.duration_s:.1f} s of records; a replay needs at least {MIN_RIDE_S:g} s "
                         "of riding")
-    faulted = rf.faults != 0
-    if faulted.mean() > MAX_FAULTED:
-        from tools.logs import ridefile
-        what = ridefile.fault_text(int(rf.faults[np.argmax(faulted)]), rf.revision)
-        raise UserError(f"{name}: the coil was in fail-safe from {rf.t[np.argmax(faulted)]:.1f} s "
-                        f"({faulted.mean():.0%} of the ride): {what}; the road cannot be told from a "
-                        "sensor that reads nothing")
+    if (line := ridefile.failsafe(rf, name, MAX_FAULTED)) is not None:
+        raise UserError(f"{line}; the road cannot be told from a sensor that reads nothing")
     if np.any(np.diff(rf.ticks) <= 0):
         raise UserError(f"{name}: its records' ticks do not increase")
 
@@ -94,8 +93,7 @@ def declipped(g, full_g, side=DECLIP_SIDE):
         at = sign * g >= top - PLATEAU_G
         if at.sum() >= 2 and top > 0.5 * full_g:
             clipped |= at
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], clipped.astype(np.int8), [0]))))
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in runs(clipped):
         around = np.r_[max(0, a - side):a, b:min(len(g), b + side)]
         if len(around) < 4:
             continue
@@ -107,8 +105,8 @@ def declipped(g, full_g, side=DECLIP_SIDE):
 
 def reconstruct(rf, p):
     """Roads under the wheels of ride file ``rf`` on the bike of parameter vector ``p``
-    (``emulator.plant.params.vector``). Records lost to corrupt pages are filled by
-    holding the last one (counted in the log's warnings already)."""
+    (``emulator.plant.params.vector``). Records lost to corrupt pages (counted in the
+    log's warnings already) are filled at the ride's mean reading."""
     fs = rf.record_hz
     parts = hal.BOARDS[rf.revision].parts
     step = round(1e9 / rf.period_ns / fs)
@@ -165,10 +163,6 @@ def reconstruct(rf, p):
     front, rear = (signal.sosfiltfilt(sos, r) for r in roads)
     return Roads(np.arange(n) / fs, front, rear, fs, saturated, float(air.mean()), by_stroke)
 
-
-MIN_LAG_S_PER_M = 1 / 20.0       # the speeds searched: 0.5 to 20 m/s, the bench's range
-MAX_LAG_S_PER_M = 1 / 0.5
-ALIASED_BELOW_HZ = 500           # the rear axle's hysteresis transients alias below (docs/replay.md)
 
 
 def speed(roads, wheelbase_m):
