@@ -11,7 +11,8 @@ bench's emulated board — the same scenario, board seed and plant as ``mrs benc
 the true state down to the firmware, each row adding one effect to the row above:
 
 1. the law in floating point on the plant's true state, read at the tick, 0-2 A, no coil
-   limiter (the DAC's 0.5 mA steps and the W-Box stay: they are hardware);
+   limiter (the command in whole mA, the DAC and the W-Box stay in every row: they are
+   the board's, so no row separates them);
 2. the coil's I² limiter (``firmware.safety.CoilLimiter``: its mean above (1 A)² holds the
    command to 1 A);
 3. the firm current at ``firm_ma`` (the shipped 1000 mA) instead of 2 A;
@@ -19,13 +20,16 @@ the true state down to the firmware, each row adding one effect to the row above
    tick later would see; the firmware writes within its tick, so this row is what one
    more tick would cost);
 5. the firmware's estimate instead of the true state (its fixed-point estimator,
-   ``firmware/estimator.py``, on the ADC's codes), the law still in floating point;
-6. the firmware itself: the integer law (``Observer.command``), its rounding and
-   Q15/µA arithmetic.
+   ``firmware/estimator.py``, on the ADC's codes: its own arithmetic is in this row), the
+   law still in floating point;
+6. the firmware itself: the law's integer arithmetic (``Observer.command``: the
+   extension in 8 µm, the division by 125, µA sums floored to mA).
 
 Row 4 is left out of the running sum (the firmware has no such tick): rows 5 and 6 build
 on row 3. Each figure is the Wk RMS of the saddle against passive-soft (0 A) on the same
-board, and the points each effect costs are the differences. Bottom-outs are printed beside.
+board, and the points each effect costs are the differences. Printed beside: bottom-outs,
+the share of ticks whose command asked for more than 1 A, and the share the limiter cut
+(a limit that never acts costs nothing, and says nothing).
 The gains are the shipped ones, or ``--gains``; ``--search N`` first searches them for
 row 1 on each road (the true-state law's best, as ``ceiling.py`` searches its family),
 ~1 minute a road for 8 rounds on 2 cores. Table and reading: docs/results.md.
@@ -43,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emulator.plant import bicycle, layout as L  # noqa: E402
 from firmware import params as table  # noqa: E402
-from firmware.safety import MAX_MA  # noqa: E402
+from firmware.safety import CONTINUOUS_MA, MAX_MA  # noqa: E402
 from tools.bench import recording, scenarios  # noqa: E402
 
 GAIN_NAMES = ("obs_k_x", "obs_k_v", "obs_k_s", "obs_k_w")
@@ -53,8 +57,25 @@ SEARCH_RIDES = 24
 class NoLimiter:
     """A coil limiter that only clips to the intermittent rating."""
 
+    limited = False
+
     def limit(self, ma):
         return min(max(ma, 0), MAX_MA)
+
+
+class Counted:
+    """A limiter counted: the ticks asked for more than the continuous rating, and the
+    ticks the limiter held the command to it."""
+
+    def __init__(self, limiter):
+        self.limiter, self.ticks, self.over, self.held = limiter, 0, 0, 0
+
+    def limit(self, ma):
+        out = self.limiter.limit(ma)
+        self.ticks += 1
+        self.over += ma > CONTINUOUS_MA
+        self.held += out < min(ma, MAX_MA)
+        return out
 
 
 class FloatLaw:
@@ -95,8 +116,9 @@ class FloatLaw:
 
 
 def ride(sc, seed, revision, values, law=None, limiter=True):
-    """(Wk RMS, bottom-outs) of the observer strategy with ``values`` on ``sc``; ``law``
-    (app, board) → a strategy standing in for the firmware's law."""
+    """(Wk RMS, bottom-outs, share of ticks asking past 1 A, share the limiter cut) of the
+    observer strategy with ``values`` on ``sc``; ``law`` (app, board) → a strategy
+    standing in for the firmware's law."""
     block = recording.user_block(seed, "observer", revision=revision, **values)
     board = []
 
@@ -106,12 +128,12 @@ def ride(sc, seed, revision, values, law=None, limiter=True):
     def booted(app):
         if law is not None:
             app.strategy = law(app, board[0])
-        if not limiter:
-            app.limiter = NoLimiter()
+        app.limiter = counted[0] = Counted(app.limiter if limiter else NoLimiter())
+    counted = [None]
     rec = recording.ride(sc, "observer", seed, sc.duration_s, block, instrument=instrument, booted=booted,
                          revision=revision)
-    m = rec.indices()
-    return m["wk_rms_saddle_ms2"], m["bottom_outs"]
+    m, c = rec.indices(), counted[0]
+    return m["wk_rms_saddle_ms2"], m["bottom_outs"], c.over / c.ticks, c.held / c.ticks
 
 
 def passive(sc, seed, revision):
@@ -145,14 +167,14 @@ def search(sc, seed, revision, start, soft_a, rounds, rng_seed=0):
             trial[0] = best_g
             trial = np.clip(np.round(trial), -limit, limit).astype(int)
             out = pool.map(_true_ride, [(sc, seed, revision, list(map(int, g)), soft_a) for g in trial])
-            for g, (wk, b) in zip(trial, out):
+            for g, (wk, b, _, _) in zip(trial, out):
                 if b <= bottoms and wk < best:
                     best, best_g = wk, list(map(int, g))
             spread *= 0.75
     return best_g
 
 
-def rows(gains, firm_ma):
+def rows(firm_ma):
     """(label, firm A, limiter, truth, delay, float law?) of each row."""
     return (("true state, float, 0-2 A, no limiter", 2.0, False, True, 0, True),
             ("+ I² limiter", 2.0, True, True, 0, True),
@@ -191,16 +213,18 @@ def main(argv=None):
         gains_si = np.array(gains, dtype=float) * 1e-3
         values = dict(zip(GAIN_NAMES, gains))
         last = None
-        for label, firm, limiter, truth, delay, is_float in rows(gains, a.firm_ma):
+        for label, firm, limiter, truth, delay, is_float in rows(a.firm_ma):
             v = dict(values, firm_ma=min(MAX_MA, round(firm * 1000)))
             law = None
             if is_float:
                 def law(app, board, firm=firm, truth=truth, delay=delay):
                     return FloatLaw(app, board, gains_si, soft_a, firm, truth, delay)
-            wk, bottoms = ride(sc, a.seed, a.revision, v, law, limiter)
+            wk, bottoms, over, held = ride(sc, a.seed, a.revision, v, law, limiter)
             change = wk / base - 1
-            lost = "" if last is None or delay else f"{(change - last) * 100:+6.2f} points"
-            print(f"  {label:<40} {change:+7.2%}  {lost:<14} {bottoms} bottom-outs", flush=True)
+            # the tick-old row against the row it adds to (row 3), the others against the row above
+            lost = "" if last is None else f"{(change - last) * 100:+6.2f} points"
+            print(f"  {label:<40} {change:+7.2%}  {lost:<14} {bottoms} bottom-outs; past 1 A {over:6.2%} "
+                  f"of ticks, cut by the limiter {held:6.2%}", flush=True)
             if not delay:
                 last = change
     return 0
