@@ -41,6 +41,34 @@ BUDGETS = ("4:5", "4:20", "16:20", "64:25", "256:25")
 REPLAN_MS = 20
 
 
+def choose(opt, state, k, previous, plans, horizon, rng):
+    """The cheapest of ``plans`` candidate plans of ``horizon`` knots from ``state`` at knot
+    ``k`` (``previous``: the last plan, already shifted to start at k), ridden on the
+    inputs foreseen there."""
+    trial = np.clip(previous + SPREAD_A * rng.standard_normal((plans, horizon)), 0.0, MAX_A)
+    trial[0] = previous
+    if plans > 2:
+        trial[1], trial[2] = 0.0, MAX_A
+    s, z, stop = state
+    snap_s, _, snap_k = opt.ride(np.zeros(plans, dtype=int), (np.tile(s, (plans, 1)), np.tile(z, (plans, 1, 1)),
+                                                              np.full(plans, stop)), trial, opt.foreseen(k, 2 * horizon))
+    prices = opt.price(snap_s, snap_k, horizon) + STOP_PRICE * snap_k[:, -1, SNAP_ENTRIES]
+    return trial[int(np.argmin(prices))]
+
+
+def shift(plan, knots):
+    """A plan ``knots`` later: its tail, the last level held."""
+    return np.append(plan[knots:], np.full(min(knots, plan.size), plan[-1]))[:plan.size]
+
+
+def advance(opt, state, k, levels):
+    """The true ride from ``state`` at knot k through ``levels`` (A per knot): the state after."""
+    s, z, stop = state
+    snap_s, snap_z, snap_k = opt.ride([k], (s[None], z[None], [stop]), np.asarray(levels, dtype=float)[None])
+    m = len(levels)
+    return snap_s[0, m], snap_z[0, m], bool(snap_k[0, m, SNAP_STOP])
+
+
 def plan_on_budget(opt, plans, horizon, replan_knots, seed=0):
     """The currents (A per knot) of the budgeted receding-horizon controller."""
     rng = np.random.default_rng(seed)
@@ -48,22 +76,10 @@ def plan_on_budget(opt, plans, horizon, replan_knots, seed=0):
     plan = np.zeros(horizon)
     chosen = np.empty(opt.knots)
     for k in range(0, opt.knots, replan_knots):
-        shifted = np.append(plan[replan_knots:], np.full(min(replan_knots, horizon), plan[-1]))[:horizon]
-        trial = np.clip(shifted + SPREAD_A * rng.standard_normal((plans, horizon)), 0.0, MAX_A)
-        trial[0] = shifted
-        if plans > 2:
-            trial[1], trial[2] = 0.0, MAX_A
-        u = opt.foreseen(k, 2 * horizon)
-        s, z, stop = state
-        snap_s, _, snap_k = opt.ride(np.zeros(plans, dtype=int), (np.tile(s, (plans, 1)),
-                                                                   np.tile(z, (plans, 1, 1)),
-                                                                   np.full(plans, stop)), trial, u)
-        prices = opt.price(snap_s, snap_k, horizon) + STOP_PRICE * snap_k[:, -1, SNAP_ENTRIES]
-        plan = trial[int(np.argmin(prices))]
+        plan = choose(opt, state, k, shift(plan, replan_knots), plans, horizon, rng)
         m = min(replan_knots, opt.knots - k)
         chosen[k:k + m] = plan[:m]
-        snap_s, snap_z, snap_k = opt.ride([k], (s[None], z[None], [stop]), plan[None, :m])
-        state = (snap_s[0, m], snap_z[0, m], bool(snap_k[0, m, SNAP_STOP]))
+        state = advance(opt, state, k, plan[:m])
     return chosen
 
 
