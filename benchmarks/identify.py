@@ -13,17 +13,31 @@ and worst error, the median interval half-width; the fits' time and held-out VAF
 the identified damper against the true one on the dyno's grid (``trial.damper_error``).
 ``--scenario`` and ``--current`` change the ride.
 The seeds start at 1000, beyond any the suite uses.
+
+``--true-inputs`` (rev 2) asks where the errors come from: the same bikes and ride, but
+the fit is given the plant's own axle motion (positions and velocities, read from its
+state every tick) and the true saddle, bars and stroke (each tick's mean acceleration,
+through the saddle sensor's lag the model applies): no sensor, no integration and no
+high-pass. ``--high-pass HZ`` high-passes those true axle positions and velocities as
+the pipeline high-passes its integrals (zero phase, ``grey_box.integrated``'s padding).
 """
 import argparse
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
+from scipy import signal
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tools.identify import trial  # noqa: E402
+import hal  # noqa: E402
+from emulator.plant import bicycle, layout as L  # noqa: E402
+from emulator.plant.params import bike_damper, load_bike  # noqa: E402
+from firmware.app import main as firmware  # noqa: E402
+from tools.bench import recording, scenarios  # noqa: E402
+from tools.identify import grey_box, trial  # noqa: E402
 
 
 def main(argv=None):
@@ -34,10 +48,16 @@ def main(argv=None):
     ap.add_argument("--first-seed", type=int, default=1000)
     ap.add_argument("--scenario", default="tarmac-4")
     ap.add_argument("--current", type=int, nargs=2, default=[200, 200], metavar=("MEAN_MA", "AMP_MA"))
+    ap.add_argument("--true-inputs", action="store_true",
+                    help="fit on the plant's own axle motion and outputs instead of the log (rev 2)")
+    ap.add_argument("--high-pass", type=float, default=None, metavar="HZ",
+                    help="with --true-inputs: high-pass the true axle motion at HZ first")
     ap.add_argument("--design", action="store_true",
                     help="also design clipped-optimal by mrs design lqr on the identified and the true "
                          "bike and ride both on the true one (iso-c-5, iso-d-5)")
     a = ap.parse_args(argv)
+    if a.true_inputs:
+        return true_inputs(a)
     for revision in a.revisions:
         outcomes = []
         for seed in range(a.first_seed, a.first_seed + a.bikes):
@@ -56,6 +76,70 @@ def main(argv=None):
                               for n, e, p in zip(o.names, o.error, o.pinned)), flush=True)
         report(revision, outcomes)
     return 0
+
+
+def true_inputs(a):
+    """The fit on the plant's own motion, bike by bike: each parameter's error."""
+    for seed in range(a.first_seed, a.first_seed + a.bikes):
+        with tempfile.TemporaryDirectory() as folder:
+            folder = Path(folder)
+            bike, truth = trial.make_bike(seed, folder)
+            data = plant_data(bike, seed, a.seconds[0], folder / "board", a.scenario, a.current, a.high_pass)
+        shipped = load_bike("g-zero")
+        model = grey_box.Model(shipped, bike_damper(shipped), list(trial.IDENTIFIED))
+        bounds = {n: (v * (1 - trial.BOUND), v * (1 + trial.BOUND)) for n, v in zip(model.free, model.start())}
+        t0 = time.perf_counter()
+        fit = grey_box.fit(model, data, bounds)
+        at_truth = grey_box.vaf(np.array([model.row([truth[n] for n in model.free])]), data)[0]
+        print(f"bike {seed}: fit {time.perf_counter() - t0:.1f} s, VAF {fit.vaf_fit:.3f} % (at the truth "
+              f"{at_truth:.4f} %); " + ", ".join(f"{n.split('.')[-1]} {v / truth[n] - 1:+.1%}{'' if p else ' (kept)'}"
+                                                  for n, v, p in zip(fit.names, fit.value, fit.pinned)), flush=True)
+    return 0
+
+
+def plant_data(bike, seed, seconds, folder, scenario, current, high_pass=None, skip_s=0.5):
+    """``grey_box.Data`` of the identify strategy's ride on a rev-2 board, from the plant:
+    record k is the state when tick k starts (as the ADC reads it), its accelerations the
+    mean over the tick before, its command the DAC code tick k writes."""
+    folder.mkdir(parents=True)
+    sc = scenarios.SCENARIOS[scenario]
+    block = recording.user_block(seed, "identify", bike=str(bike), revision=2, log_hz=1000,
+                                 id_mean_ma=current[0], id_amp_ma=current[1])
+    board = recording.board_for(folder, sc, seed, block, bike=str(bike), revision=2)
+    board.boot(firmware)
+    app = board.main_loop.__self__
+    p = board.plant.P[0]
+    n = int(round(seconds * 1000))
+    states, sites, stroke, codes = np.empty((n, L.NSTATE)), np.zeros((n, 4)), np.empty(n), np.empty(n)
+    for k in range(n):
+        s = board.plant.S[0]
+        states[k] = s
+        bicycle.site_velocities(s, p, sites[k])
+        stroke[k] = bicycle.rear_stroke(s, p)[0]
+        board.frame()
+        codes[k] = app.code
+    board.close()
+    fs = 1000.0
+    acc = np.zeros((n, 4))
+    acc[1:] = np.diff(sites, axis=0) * fs
+    alpha = 1.0 - np.exp(-2 * np.pi * grey_box.BANDWIDTH_HZ[hal.BOARDS[2].parts[hal.CH_SADDLE_Z].name] / fs)
+    a = int(skip_s * fs)
+
+    def lagged(x):
+        return grey_box._scoring(signal.lfilter([alpha], [1, -(1 - alpha)], x), fs)
+
+    def axle(z, v):
+        if high_pass is None:
+            return z[a:], v[a:]
+        sos = signal.butter(2, high_pass, "highpass", fs=fs, output="sos")
+        pad = min(n - a - 1, int(3 * fs / high_pass))
+        return tuple(signal.sosfiltfilt(sos, x[a:], padlen=pad) for x in (z, v))
+    scored = np.ones(n - a - 1, dtype=bool)
+    scored[:int(grey_box.SETTLE_S * fs)] = False
+    seg = grey_box.Segment(0.0, axle(states[:, L.Z2], states[:, L.VZ2]), axle(states[:, L.Z3], states[:, L.VZ3]),
+                           codes[a:] * hal.DAC_VREF_V / hal.DAC_FULL_SCALE, lagged(acc[a:, 2]), lagged(acc[a:, 1]),
+                           scored, grey_box._scoring(stroke[a:], fs))
+    return grey_box.Data(fs, [seg], n - a, 0, 2)
 
 
 def report(revision, outcomes):
