@@ -19,7 +19,8 @@ the fit is given the plant's own axle motion (positions and velocities, read fro
 state every tick) and the true saddle, bars and stroke (each tick's mean acceleration,
 through the saddle sensor's lag the model applies): no sensor, no integration and no
 high-pass. ``--high-pass HZ`` high-passes those true axle positions and velocities as
-the pipeline high-passes its integrals (zero phase, ``grey_box.integrated``'s padding).
+the pipeline high-passes its integrals (``--edges pad``, the default); ``--edges gust`` and
+``detrend`` start and end the filter other ways (``highpassed``).
 """
 import argparse
 import sys
@@ -52,6 +53,8 @@ def main(argv=None):
                     help="fit on the plant's own axle motion and outputs instead of the log (rev 2)")
     ap.add_argument("--high-pass", type=float, default=None, metavar="HZ",
                     help="with --true-inputs: high-pass the true axle motion at HZ first")
+    ap.add_argument("--edges", choices=("pad", "gust", "detrend"), default="pad",
+                    help="with --high-pass: the zero-phase filter's start and end (default: the pipeline's)")
     ap.add_argument("--design", action="store_true",
                     help="also design clipped-optimal by mrs design lqr on the identified and the true "
                          "bike and ride both on the true one (iso-c-5, iso-d-5)")
@@ -84,7 +87,8 @@ def true_inputs(a):
         with tempfile.TemporaryDirectory() as folder:
             folder = Path(folder)
             bike, truth = trial.make_bike(seed, folder)
-            data = plant_data(bike, seed, a.seconds[0], folder / "board", a.scenario, a.current, a.high_pass)
+            data = plant_data(bike, seed, a.seconds[0], folder / "board", a.scenario, a.current, a.high_pass,
+                              a.edges)
         shipped = load_bike("g-zero")
         model = grey_box.Model(shipped, bike_damper(shipped), list(trial.IDENTIFIED))
         bounds = {n: (v * (1 - trial.BOUND), v * (1 + trial.BOUND)) for n, v in zip(model.free, model.start())}
@@ -97,7 +101,7 @@ def true_inputs(a):
     return 0
 
 
-def plant_data(bike, seed, seconds, folder, scenario, current, high_pass=None, skip_s=0.5):
+def plant_data(bike, seed, seconds, folder, scenario, current, high_pass=None, edges="pad", skip_s=0.5):
     """``grey_box.Data`` of the identify strategy's ride on a rev-2 board, from the plant:
     record k is the state when tick k starts (as the ADC reads it), its accelerations the
     mean over the tick before, its command the DAC code tick k writes."""
@@ -131,15 +135,27 @@ def plant_data(bike, seed, seconds, folder, scenario, current, high_pass=None, s
     def axle(z, v):
         if high_pass is None:
             return z[a:], v[a:]
-        sos = signal.butter(2, high_pass, "highpass", fs=fs, output="sos")
-        pad = min(n - a - 1, int(3 * fs / high_pass))
-        return tuple(signal.sosfiltfilt(sos, x[a:], padlen=pad) for x in (z, v))
+        return tuple(highpassed(x[a:], fs, high_pass, edges) for x in (z, v))
     scored = np.ones(n - a - 1, dtype=bool)
     scored[:int(grey_box.SETTLE_S * fs)] = False
     seg = grey_box.Segment(0.0, axle(states[:, L.Z2], states[:, L.VZ2]), axle(states[:, L.Z3], states[:, L.VZ3]),
                            codes[a:] * hal.DAC_VREF_V / hal.DAC_FULL_SCALE, lagged(acc[a:, 2]), lagged(acc[a:, 1]),
                            scored, grey_box._scoring(stroke[a:], fs))
     return grey_box.Data(fs, [seg], n - a, 0, 2)
+
+
+def highpassed(x, fs, hz, edges):
+    """``x`` high-passed at ``hz``, zero phase (2nd-order Butterworth), its ends treated as
+    ``edges`` says: "pad", the pipeline's (``grey_box.integrated``: an odd extension of
+    3/hz); "gust", Gustafsson's initial conditions (no padding); "detrend", the
+    least-squares line taken out first, then Gustafsson's."""
+    if edges == "pad":
+        sos = signal.butter(2, hz, "highpass", fs=fs, output="sos")
+        return signal.sosfiltfilt(sos, x, padlen=min(len(x) - 1, int(3 * fs / hz)))
+    if edges == "detrend":
+        x = signal.detrend(x, type="linear")
+    b, a = signal.butter(2, hz, "highpass", fs=fs)
+    return signal.filtfilt(b, a, x, method="gust")
 
 
 def report(revision, outcomes):
