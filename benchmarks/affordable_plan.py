@@ -9,8 +9,8 @@ the rear road up to a wheelbase ahead (where the front wheel has been). It polis
 plan with L-BFGS-B, hundreds of rides of the model for every 20 ms. This script gives that
 planner a budget. Every ``--replan`` ms, M candidate plans of H knots (5 ms each) are
 ridden on the plant's own model from the true state, on the inputs foreseen
-(``Optimiser.foreseen``), and priced as the causal controller prices them (Σ Wk(a)², the
-bump stops' depth and entries). The cheapest one's first ``--replan`` ms ride the true road.
+(``Optimiser.foreseen``), and priced as ``clairvoyant.py``'s receding horizon prices them
+(Σ Wk(a)², the bump stops' depth and entries). The cheapest one's first ``--replan`` ms ride the true road.
 The candidates are:
 - the last plan, shifted;
 - 0 A and 2 A held;

@@ -18,8 +18,9 @@ The seeds start at 1000, beyond any the suite uses.
 the fit is given the plant's own axle motion (positions and velocities, read from its
 state every tick) and the true saddle, bars and stroke (each tick's mean acceleration,
 through the saddle sensor's lag the model applies): no sensor, no integration and no
-high-pass. ``--high-pass HZ`` high-passes those true axle positions and velocities as
-the pipeline high-passes its integrals (``--edges pad``, the default); ``--edges gust`` and
+high-pass. ``--high-pass HZ`` high-passes those true axle positions and velocities, each
+once, with the pipeline's filter (``--edges pad``, the default; the pipeline itself
+filters its velocity, then the position integrated from it); ``--edges gust`` and
 ``detrend`` start and end the filter other ways (``highpassed``).
 """
 import argparse
