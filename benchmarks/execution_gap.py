@@ -57,8 +57,6 @@ SEARCH_RIDES = 24
 class NoLimiter:
     """A coil limiter that only clips to the intermittent rating."""
 
-    limited = False
-
     def limit(self, ma):
         return min(max(ma, 0), MAX_MA)
 
