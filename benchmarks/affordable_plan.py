@@ -83,6 +83,19 @@ def plan_on_budget(opt, plans, horizon, replan_knots, seed=0):
     return chosen
 
 
+def against_held(sc, seconds, plans):
+    """Each plan (A per knot) ridden from rest on the plant beside every held current
+    (``clairvoyant.score``): (the plans' indices, the best held current's index in
+    CURRENTS, its indices)."""
+    ticks = int(round(seconds / TICK_S))
+    amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1)]
+                     + [per_tick(c, KNOT_TICKS, ticks) for c in plans])
+    res = score(sc, seconds, amps)
+    held = res[:len(CURRENTS)]
+    j = min(range(len(held)), key=lambda i: held[i]["wk_rms_saddle_ms2"])
+    return res[len(CURRENTS):], j, held[j]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--roads", nargs="+", default=["iso-c-5", "iso-d-5"])
@@ -111,17 +124,13 @@ def main(argv=None):
             t0 = time.perf_counter()
             chosen.append(plan_on_budget(opt, plans, horizon, replan_knots))
             chosen[-1] = (plans, horizon, chosen[-1], time.perf_counter() - t0)
-        amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1)]
-                         + [per_tick(c[2], KNOT_TICKS, ticks) for c in chosen])
-        res = score(sc, seconds, amps)
-        held = res[:len(CURRENTS)]
-        j = min(range(len(held)), key=lambda i: held[i]["wk_rms_saddle_ms2"])
-        best = held[j]["wk_rms_saddle_ms2"]
+        res, j, held = against_held(sc, seconds, [c[2] for c in chosen])
+        best = held["wk_rms_saddle_ms2"]
         print(f"\n{name}: best held current {CURRENTS[j]:g} A, Wk RMS {best:.4f} m/s², "
-              f"{held[j]['bottom_outs']} bottom-outs")
+              f"{held['bottom_outs']} bottom-outs")
         print(f"  {'plans':>5} {'knots':>5} {'horizon':>8} {'cost/tick':>9} {'Wk RMS':>8} {'bottom-outs':>11} "
               f"{'rms A':>6} {'took':>6}")
-        for (plans, horizon, c, took), r in zip(chosen, res[len(CURRENTS):]):
+        for (plans, horizon, c, took), r in zip(chosen, res):
             cost = plans * horizon * KNOT_TICKS / (replan_knots * KNOT_TICKS)
             rms_a = float(np.sqrt(np.mean(per_tick(c, KNOT_TICKS, ticks) ** 2)))
             print(f"  {plans:>5} {horizon:>5} {horizon * KNOT_TICKS:>6} ms {cost:>9.0f} "

@@ -28,10 +28,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.affordable_plan import advance, choose, shift  # noqa: E402
-from benchmarks.clairvoyant import CURRENTS, KNOT_TICKS, MAX_A, Optimiser, per_tick, score  # noqa: E402
+from benchmarks.affordable_plan import advance, against_held, choose, shift  # noqa: E402
+from benchmarks.clairvoyant import KNOT_TICKS, MAX_A, Optimiser  # noqa: E402
+from benchmarks.execution_gap import true_state  # noqa: E402
 from emulator.plant import bicycle, layout as L  # noqa: E402
-from emulator.plant.simulation import TICK_S  # noqa: E402
 from tools.bench import scenarios  # noqa: E402
 
 ROUGH = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
@@ -46,12 +46,10 @@ def features(opt, s, k, sag, hysteresis=True):
     rate, both axles' velocities, the W-Box's current and eq (15)'s filtered one, the
     Bouc-Wen state (``hysteresis``), and the rear road's rate LEADS_MS ahead where the
     front wheel has seen it."""
-    p = opt.p
     sites = np.zeros(4)
-    bicycle.site_velocities(s, p, sites)
-    stroke, rate = bicycle.rear_stroke(s, p)
-    state = [p[L.P_LEVER] * (sag - stroke), -p[L.P_LEVER] * rate, sites[2], sites[1], s[L.VPHI],
-             s[L.VZ2], s[L.VZ3], s[L.DRV], s[L.U]] + ([s[L.ZBW]] if hysteresis else [])
+    x, v, v_saddle, v_wheel = true_state(s, opt.p, sag, sites)
+    state = [x, v, v_saddle, sites[1], s[L.VPHI], s[L.VZ2], v_wheel, s[L.DRV], s[L.U]] \
+        + ([s[L.ZBW]] if hysteresis else [])
     tick = k * KNOT_TICKS
     ahead = [opt.u[(tick + lead) * opt.sub, L.RRD] if lead <= opt.preview_ticks else 0.0 for lead in LEADS_MS]
     return np.array(state + ahead)
@@ -153,13 +151,9 @@ def evaluate(policy, hysteresis, budget):
     out = {}
     for name in ROUGH:
         sc = scenarios.SCENARIOS[name]
-        opt = Optimiser(sc, sc.duration_s, False)
-        ticks = int(round(sc.duration_s / TICK_S))
-        chosen = rollout(opt, budget, policy, hysteresis, label=False)[0]
-        amps = np.vstack([np.repeat(np.asarray(CURRENTS)[:, None], ticks, axis=1), per_tick(chosen, KNOT_TICKS, ticks)])
-        res = score(sc, sc.duration_s, amps)
-        best = min(r["wk_rms_saddle_ms2"] for r in res[:len(CURRENTS)])
-        out[name] = (res[-1]["wk_rms_saddle_ms2"] / best - 1, res[-1]["bottom_outs"])
+        chosen = rollout(Optimiser(sc, sc.duration_s, False), budget, policy, hysteresis, label=False)[0]
+        (r,), _, held = against_held(sc, sc.duration_s, [chosen])
+        out[name] = (r["wk_rms_saddle_ms2"] / held["wk_rms_saddle_ms2"] - 1, r["bottom_outs"])
     return out
 
 

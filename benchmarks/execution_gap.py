@@ -76,6 +76,16 @@ class Counted:
         return out
 
 
+def true_state(s, p, sag, sites):
+    """The observer's four states from a plant state ``s``: the strut's extension past the
+    shock stroke ``sag`` and its rate, at the wheel (firmware: x = L·(sag − stroke)), the
+    frame's velocity at the saddle and the rear wheel's; ``sites`` (4) gets the sites'
+    velocities (``bicycle.site_velocities``)."""
+    bicycle.site_velocities(s, p, sites)
+    stroke, rate = bicycle.rear_stroke(s, p)
+    return p[L.P_LEVER] * (sag - stroke), -p[L.P_LEVER] * rate, sites[2], s[L.VZ3]
+
+
 class FloatLaw:
     """The observer's law in floating point (SI: A per m, A per m/s) on the true state
     (``truth``) or on the firmware's estimate, ``delay`` ticks old."""
@@ -93,11 +103,9 @@ class FloatLaw:
         # from the state, which the plant holds from the start (its observables are
         # written by its first step, after the first tick's command)
         s, p = self.board.plant.S[0], self.board.plant.P[0]
-        bicycle.site_velocities(s, p, self.sites)
-        stroke, rate = bicycle.rear_stroke(s, p)
         if self.sag is None:
-            self.sag = stroke
-        return np.array([p[L.P_LEVER] * (self.sag - stroke), -p[L.P_LEVER] * rate, self.sites[2], s[L.VZ3]])
+            self.sag = bicycle.rear_stroke(s, p)[0]
+        return np.array(true_state(s, p, self.sag, self.sites))
 
     def command(self, signals):
         e = self.estimator.step(signals)

@@ -147,12 +147,11 @@ def plant_data(bike, seed, seconds, folder, scenario, current, high_pass=None, e
 
 def highpassed(x, fs, hz, edges):
     """``x`` high-passed at ``hz``, zero phase (2nd-order Butterworth), its ends treated as
-    ``edges`` says: "pad", the pipeline's (``grey_box.integrated``: an odd extension of
-    3/hz); "gust", Gustafsson's initial conditions (no padding); "detrend", the
-    least-squares line taken out first, then Gustafsson's."""
+    ``edges`` says: "pad", the pipeline's (``grey_box.highpassed``); "gust",
+    Gustafsson's initial conditions (no padding); "detrend", the least-squares line taken
+    out first, then Gustafsson's."""
     if edges == "pad":
-        sos = signal.butter(2, hz, "highpass", fs=fs, output="sos")
-        return signal.sosfiltfilt(sos, x, padlen=min(len(x) - 1, int(3 * fs / hz)))
+        return grey_box.highpassed(x, fs, hz)
     if edges == "detrend":
         x = signal.detrend(x, type="linear")
     b, a = signal.butter(2, hz, "highpass", fs=fs)

@@ -128,13 +128,18 @@ def runs(mask):
     return list(zip(edges[::2], edges[1::2]))
 
 
+def highpassed(x, fs, highpass_hz=HIGHPASS_HZ):
+    """``x`` high-passed at ``highpass_hz``: a 2nd-order Butterworth forward and back (zero
+    phase), padded by an odd extension of 3/highpass_hz."""
+    sos = signal.butter(2, highpass_hz, "highpass", fs=fs, output="sos")
+    return signal.sosfiltfilt(sos, x, padlen=min(len(x) - 1, int(3 * fs / highpass_hz)))
+
+
 def integrated(acc, fs, highpass_hz=HIGHPASS_HZ):
     """Velocity and position from the records' mean accelerations, each integral
-    high-passed (zero phase) at ``highpass_hz`` against the offsets' drift."""
-    sos = signal.butter(2, highpass_hz, "highpass", fs=fs, output="sos")
-    pad = min(len(acc) - 1, int(3 * fs / highpass_hz))
-    v = signal.sosfiltfilt(sos, np.concatenate(([0.0], np.cumsum(acc[1:]) / fs)), padlen=pad)
-    z = signal.sosfiltfilt(sos, integrate.cumulative_trapezoid(v, dx=1 / fs, initial=0), padlen=pad)
+    ``highpassed`` at ``highpass_hz`` against the offsets' drift."""
+    v = highpassed(np.concatenate(([0.0], np.cumsum(acc[1:]) / fs)), fs, highpass_hz)
+    z = highpassed(integrate.cumulative_trapezoid(v, dx=1 / fs, initial=0), fs, highpass_hz)
     return z, v
 
 
