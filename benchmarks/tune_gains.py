@@ -1,7 +1,7 @@
-"""Tune a linear law's gains (``clipped-optimal`` or ``observer``) on the comfort index,
+"""Tune a law's gains (``clipped-optimal``, ``observer`` or ``whole-bike``) on the comfort index,
 firmware in the loop, with ``mrs sweep --optimize``, then score them on the bench's roads.
 
-    .venv/bin/python benchmarks/tune_gains.py [--strategy clipped-optimal|observer]
+    .venv/bin/python benchmarks/tune_gains.py [--strategy clipped-optimal|observer|whole-bike]
         [--board rev1|rev2] [--generations N] [--popsize N] [--board-seeds A-B]
         [--jobs N | --cluster local|tcp://HOST:PORT] [--out DIR]
     (~10 minutes on 2 cores with the defaults)
@@ -38,7 +38,10 @@ ROADS = ("iso-c-3", "iso-c-5", "iso-c-8", "iso-d-3", "iso-d-5", "iso-d-8")
 RANGES = {"clipped-optimal": {"co_v_saddle": "0:3000:1", "co_v_rel": "-2000:1000:1",
                                "co_a_saddle": "-50:100:0.1", "co_a_rear": "-50:50:0.1"},
           "observer": {"obs_k_x": "-32000:8000:1", "obs_k_v": "-3000:1000:1",
-                       "obs_k_s": "0:3000:1", "obs_k_w": "-2000:2000:1"}}
+                       "obs_k_s": "0:3000:1", "obs_k_w": "-2000:2000:1"},
+          "whole-bike": {"wb_k_x": "-120000:0:10", "wb_k_v": "-5000:1000:1", "wb_k_s": "0:3000:1",
+                         "wb_k_w": "-2000:1000:1", "wb_k_p": "-1000:1000:1", "wb_k_f": "-2000:500:1",
+                         "wb_dead_ma": "0:150:1"}}
 TRAIN_SEED_SHIFT = 1000
 BENCH_BOARD, HELD_OUT_BOARD = 1, 4
 

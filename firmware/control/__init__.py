@@ -6,7 +6,7 @@ limits it afterwards. Sign conventions: velocities up positive, ``v_rel`` = fram
 rear wheel, positive when the strut extends.
 """
 from firmware.control import (antibob, clipped_optimal, groundhook, hybrid, identify, observer,
-                              onoff, passive, preview, shaped, skyhook, skyhook_cont)
+                              onoff, passive, preview, shaped, skyhook, skyhook_cont, whole_bike)
 
 FACTORIES = {
     "passive-soft": passive.soft, "passive-medium": passive.medium, "passive-firm": passive.firm,
@@ -14,6 +14,7 @@ FACTORIES = {
     "groundhook": groundhook.Groundhook, "hybrid": hybrid.Hybrid, "preview": preview.Preview,
     "antibob": antibob.AntiBob, "clipped-optimal": clipped_optimal.ClippedOptimal,
     "identify": identify.Identify, "shaped": shaped.Shaped, "observer": observer.Observer,
+    "whole-bike": whole_bike.WholeBike,
 }
 
 

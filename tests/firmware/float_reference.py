@@ -29,7 +29,7 @@ def pipeline(codes, offsets, period_s=1.000434e-3, tick_hz=1000):
 
     def velocity(acc):
         hp = acc - ema(acc, 8)
-        return signal.lfilter([period_s], [1, -(1 - 2.0 ** -9)], hp)
+        return leaky(hp, period_s, 9)
 
     a_s = accel(hal.CH_SADDLE_Z)
     a_f = signal.lfilter(b, a, accel(hal.CH_FRONT_Z))
@@ -132,6 +132,26 @@ def observer(s, p):
     return observer_law(estimator(s, leverage=p["leverage"] / 1000, blend=p["est_blend"]), s["v_saddle"], p)
 
 
+def leaky(a, period_s=1.000434e-3, shift=8):
+    """``dsp.integrator.LeakyIntegrator``: v ← v·(1 − 2^−shift) + a·dt."""
+    return signal.lfilter([period_s], [1, -(1 - 2.0 ** -shift)], a)
+
+
+def whole_bike_law(e, v_saddle, v_pitch, v_fork, p):
+    """Whole-bike's current from the estimator's x, v, v_wheel and the two rates."""
+    d = (p["wb_k_x"] * 10 * e["x"] / 1000 + p["wb_k_v"] * e["v"] + p["wb_k_s"] * v_saddle
+         + p["wb_k_w"] * e["v_wheel"] + p["wb_k_p"] * v_pitch + p["wb_k_f"] * v_fork) / 1000   # mA
+    over = np.abs(d) - p["wb_dead_ma"]
+    on = (d * e["v"] > 0) & (over > 0)
+    return np.where(on, np.clip(p["soft_ma"] + over, p["soft_ma"], p["firm_ma"]), p["soft_ma"])
+
+
+def whole_bike(s, p):
+    e = estimator(s, leverage=p["leverage"] / 1000, blend=p["est_blend"])
+    return whole_bike_law(e, s["v_saddle"], leaky(s["a_bars"] - s["a_saddle"]),
+                          leaky(s["a_front_raw"] - s["a_bars"]), p)
+
+
 def antibob_envelopes(s):
     """The pedalling detector's two envelopes (mm/s²): saddle band 0.6-10 Hz, rear axle
     above ~20 Hz."""
@@ -194,4 +214,5 @@ LAWS = {"passive-soft": passive("soft_ma"), "passive-medium": passive("medium_ma
         "passive-firm": passive("firm_ma"), "onoff": onoff, "skyhook": skyhook,
         "skyhook-cont": skyhook_cont, "groundhook": groundhook, "hybrid": hybrid,
         "preview": preview, "antibob": antibob, "clipped-optimal": clipped_optimal,
-        "identify": identify, "shaped": shaped, "observer": observer}
+        "identify": identify, "shaped": shaped, "observer": observer,
+        "whole-bike": whole_bike}

@@ -113,7 +113,8 @@ USES = {"passive-soft": (), "passive-medium": (), "passive-firm": (), "onoff": (
         "preview": ("a_front", "v_saddle", "v_rel"),
         "antibob": ("env_bob", "env_road", "v_saddle", "v_rel"),
         "clipped-optimal": ("v_saddle", "v_rel", "a_saddle", "a_rear"), "identify": (),
-        "shaped": ("a_saddle",), "observer": ("v_saddle", "v_rel")}
+        "shaped": ("a_saddle",), "observer": ("v_saddle", "v_rel"),
+        "whole-bike": ("v_saddle", "v_rel", "a_saddle", "a_bars", "a_front_raw")}
 
 
 def variants(x, b):

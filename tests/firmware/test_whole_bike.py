@@ -1,0 +1,94 @@
+"""The whole-bike strategy (firmware/control/whole_bike.py) against its float law on a
+rev-2 trace, its dead zone, and its integer widths at the table's bounds.
+
+Quantization bound: the estimator's (tests/firmware/test_estimator.py: x within
+lever·2 µm + 0.2 % of its peak, v within 1 % + 4 mm/s), and for the two leaky-integrated
+rates the pipeline's velocity bound (2 % of the peak + 6 mm/s, tests/firmware/test_strategies.py);
+every sign combination of the four, ± 1 mA.
+"""
+import itertools
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+import float_reference as ref
+from firmware import control, fixed
+from firmware.params import BY_NAME, Params
+from firmware.sensing import Pipeline, Signals
+from test_estimator import LEVER, PERIOD_NS, traces  # noqa: F401  (the module's traces fixture)
+
+SIGNALS = ("a_saddle", "a_rear", "a_bars", "a_front_raw", "v_saddle", "v_rel", "stroke_um")
+
+
+def ride(rev, offs, codes, p):
+    was = fixed.checking(True)
+    try:
+        pipe, law = Pipeline(offs, PERIOD_NS, 1000, rev), control.make("whole-bike", p, PERIOD_NS)
+        sig, got = {k: [] for k in SIGNALS}, []
+        for c in codes.tolist():
+            s = pipe.step(c)
+            got.append(law.command(s))
+            for k in sig:
+                sig[k].append(getattr(s, k))
+    finally:
+        fixed.checking(was)
+    return {k: np.array(v, dtype=float) for k, v in sig.items()}, np.array(got)
+
+
+def test_on_rev2_whole_bike_is_its_float_law_within_the_bound(traces):
+    rev, offs, codes, _, _ = traces[2]
+    p = Params()
+    sig, got = ride(rev, offs, codes, p)
+    e = ref.estimator(sig, leverage=LEVER, blend=p["est_blend"])
+    pitch, fork = ref.leaky(sig["a_bars"] - sig["a_saddle"]), ref.leaky(sig["a_front_raw"] - sig["a_bars"])
+    bx, bv = LEVER * 2 + 0.002 * np.abs(e["x"]).max(), 0.01 * np.abs(e["v"]).max() + 4
+    bp, bf = (0.02 * np.abs(r).max() + 6 for r in (pitch, fork))
+    near = np.abs(e["v"]) <= bv
+    vs = [e["v"] + sv * bv for sv in (-1, 0, 1)] + [np.where(near, edge, e["v"]) for edge in (-1e-9, 1e-9)]
+    outs = [ref.whole_bike_law(dict(e, x=e["x"] + sx * bx, v=v, v_wheel=sig["v_saddle"] - v), sig["v_saddle"],
+                               pitch + sp * bp, fork + sf * bf, p.values)
+            for sx, v, sp, sf in itertools.product((-1, 0, 1), vs, (-1, 0, 1), (-1, 0, 1))]
+    lo, hi = np.min(outs, axis=0), np.max(outs, axis=0)
+    assert not ((got < lo - 1) | (got > hi + 1)).any()
+    assert np.count_nonzero(got > p["soft_ma"]) > 200            # the law works on this ride
+
+
+def test_the_dead_zone_takes_the_small_commands_away(traces):
+    """With the dead zone at 0 the law is clipped linear; the default's dead zone leaves
+    soft every tick whose linear command was within it, and lowers the rest by it (the
+    same ride: both laws see the same signals)."""
+    rev, offs, codes, _, _ = traces[2]
+    p = Params()
+    _, with_dead = ride(rev, offs, codes, p)
+    p.set("wb_dead_ma", 0)
+    _, linear = ride(rev, offs, codes, p)
+    soft, firm, dead = p["soft_ma"], p["firm_ma"], BY_NAME["wb_dead_ma"].default
+    assert np.array_equal(with_dead == soft, linear - soft <= dead)
+    on = (linear - soft > dead) & (linear < firm)
+    assert on.sum() > 100 and np.array_equal(with_dead[on], linear[on] - dead)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(-10_000, 66_000), st.integers(-170_000, 170_000),
+                          st.integers(-200_000, 200_000), st.integers(-4096, 4096),
+                          st.integers(-8192, 8192), st.integers(-200_000, 200_000),
+                          st.integers(-200_000, 200_000)), min_size=2, max_size=40),
+       st.sampled_from((100, 1000, 2000)), st.booleans(), st.booleans())
+def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
+    """Checking mode raises WidthError on any intermediate past int32."""
+    p = Params()
+    for name in ("wb_k_x", "wb_k_v", "wb_k_s", "wb_k_w", "wb_k_p", "wb_k_f"):
+        p.set(name, BY_NAME[name].max if high else BY_NAME[name].min)
+    p.set("leverage", BY_NAME["leverage"].max)
+    p.set("firm_ma", 2000)
+    p.set("wb_dead_ma", 0)
+    law = control.make("whole-bike", p, 1_000_000_000 // tick_hz)
+    was = fixed.checking(True)
+    try:
+        for stroke, a_s, a_r, v_s, v_rel, a_b, a_f in samples:
+            s = Signals()
+            s.a_saddle, s.a_rear, s.v_saddle, s.v_rel, s.a_bars, s.a_front_raw = a_s, a_r, v_s, v_rel, a_b, a_f
+            s.stroke_um = stroke if rev2 else None
+            assert p["soft_ma"] <= law.command(s) <= 2000
+    finally:
+        fixed.checking(was)
