@@ -27,7 +27,7 @@ and rate, at the wheel — beside the best linear estimate any causal filter cou
 the rate from the board's eight channels (``observer.py``, fitted on two other rides);
 and bob while pedalling (seated at 60-110 rpm, standing at 70) on the bench's board and
 on board 4: the bob energy against passive-soft and the coil's mean-square current, for
-anti-bob (on rev 2 also anti-bob holding firm, ``bob_gain`` 0) and the observer.
+anti-bob (on rev 2 also anti-bob holding firm, ``bob_gain`` 0), the observer and whole-bike.
 """
 import argparse
 import json
@@ -114,9 +114,10 @@ def estimator(revision, name):
 def bob(revision, name, seed):
     """{rider: (bob energy change against passive-soft %, mean-square current A²)} on a
     pedalling scenario: anti-bob, on rev 2 also anti-bob holding firm (``bob_gain`` 0),
-    and the observer."""
+    the observer and whole-bike."""
     sc = scenarios.SCENARIOS[name]
-    riders = {"passive-soft": ("passive-soft", {}), "antibob": ("antibob", {}), "observer": ("observer", {})}
+    riders = {"passive-soft": ("passive-soft", {}), "antibob": ("antibob", {}), "observer": ("observer", {}),
+              "whole-bike": ("whole-bike", {})}
     if hal.BOARDS[revision].stroke_channel is not None:     # anti-bob reads the stroke
         riders["antibob, firm held"] = ("antibob", {"bob_gain": 0})
     out = {}

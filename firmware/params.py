@@ -89,13 +89,13 @@ TABLE = (
     Param(51, "est_blend", U16, 0, 8, 4, "", doc="estimator: crossover shift, fs/(2pi 2^b)"),
     Param(52, "bob_gain", U16, 0, 2000, 520, "mA/mm/s",
           doc="anti-bob on rev 2: current per mm/s of strut rate while pedalling (0: firm held)"),
-    Param(53, "wb_k_x", I16, -32000, 32000, -6000, "uA/mm", 1, doc="whole-bike: gain on the rear strut's extension"),
-    Param(54, "wb_k_v", I16, -5000, 5000, -2000, "uA/mm/s", doc="whole-bike: gain on the rear strut's rate"),
-    Param(55, "wb_k_s", I16, -5000, 5000, 1300, "uA/mm/s", doc="whole-bike: gain on frame velocity"),
-    Param(56, "wb_k_w", I16, -5000, 5000, -1000, "uA/mm/s", doc="whole-bike: gain on rear wheel velocity"),
-    Param(57, "wb_k_p", I16, -5000, 5000, 0, "uA/mm/s", doc="whole-bike: gain on the bars' velocity over the saddle's"),
-    Param(58, "wb_k_f", I16, -5000, 5000, -600, "uA/mm/s", doc="whole-bike: gain on the fork's rate"),
-    Param(59, "wb_dead_ma", U16, 0, 1000, 60, "mA", doc="whole-bike: dead zone of the law's current"),
+    Param(53, "wb_k_x", I16, -32000, 32000, -4135, "uA/mm", 1, doc="whole-bike: gain on the rear strut's extension"),
+    Param(54, "wb_k_v", I16, -5000, 5000, -2302, "uA/mm/s", doc="whole-bike: gain on the rear strut's rate"),
+    Param(55, "wb_k_s", I16, -5000, 5000, 2198, "uA/mm/s", doc="whole-bike: gain on frame velocity"),
+    Param(56, "wb_k_w", I16, -5000, 5000, -1335, "uA/mm/s", doc="whole-bike: gain on rear wheel velocity"),
+    Param(57, "wb_k_p", I16, -5000, 5000, -376, "uA/mm/s", doc="whole-bike: gain on the bars' velocity over the saddle's"),
+    Param(58, "wb_k_f", I16, -5000, 5000, -558, "uA/mm/s", doc="whole-bike: gain on the fork's rate"),
+    Param(59, "wb_dead_ma", U16, 0, 1000, 122, "mA", doc="whole-bike: dead zone of the law's current"),
 )
 BY_NAME = {p.name: p for p in TABLE}
 BY_ID = {p.id: p for p in TABLE}

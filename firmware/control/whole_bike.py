@@ -11,17 +11,17 @@ the saddle (the frame's pitch rate times the distance between them) and v_fork t
 axle's relative to the bars (the fork's rate, compressing positive), each a leaky
 integral of the difference of two accelerometers (``dsp.integrator``, 2^LEAK_SHIFT ticks,
 0.26 s at 1 kHz). The fork's rate is what the front wheel has just met, a wheelbase
-before the rear does. The dead zone is the nonlinearity: a small |d| asks for nothing,
-where the clipped linear law would ask for a little current the strut then pays for in
-harshness; searched on the bench it was worth 0.2–0.7 points at equal effort.
+before the rear does. The dead zone is the nonlinearity: a small |d| asks for nothing
+where the clipped linear law asks for a little current (``benchmarks/law_family.py``
+measures what each part is worth).
 
 Gains: wb_k_x in 10 µA per mm (its optimum lies past the ±32 000 µA/mm an int16 gives in
 µA per mm), the others in µA per mm/s; wb_dead_ma in mA. The defaults were tuned by
 ``benchmarks/tune_gains.py --strategy whole-bike --board rev2`` on boards and roads the
 bench does not score. d is summed in µA: the extension in 8 µm (|x| ≤ 300 mm: 37 500)
 times the gain's ±32 000 is below 1.2·10⁹, and 2·⌊p/25⌋ is k_x·x in µA (the 10 µA and
-8 µm over 1000, to 2 µA); the five rates (|v| ≤ 16 m/s, the integrators' ±4 m/s) at
-±5000 add at most 4·10⁸ (int32). On rev 1, whose x stays at the sag and whose v is the
+8 µm over 1000, to 2 µA); the five rates (|v| ≤ 32 m/s, the estimator's state; the
+integrators' ±4 m/s) at ±5000 add at most 4·10⁸ (int32; tests/firmware/test_whole_bike.py). On rev 1, whose x stays at the sag and whose v is the
 pipeline's v_rel, the same law runs on what it has.
 """
 from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier

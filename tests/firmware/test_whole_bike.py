@@ -1,5 +1,6 @@
 """The whole-bike strategy (firmware/control/whole_bike.py) against its float law on a
-rev-2 trace, its dead zone, and its integer widths at the table's bounds.
+rev-2 trace, its dead zone, its integer widths at the table's bounds, in the menu, and on
+the bench against the observer.
 
 Quantization bound: the estimator's (tests/firmware/test_estimator.py: x within
 lever·2 µm + 0.2 % of its peak, v within 1 % + 4 mm/s), and for the two leaky-integrated
@@ -12,11 +13,17 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 import float_reference as ref
+import hal
+from emulator.board import EmulatedBoard
 from firmware import control, fixed
-from firmware.params import BY_NAME, Params
+from firmware.app import main as firmware
+from firmware.control.whole_bike import WholeBike
+from firmware.params import BY_NAME, STRATEGIES, TABLE, Params
 from firmware.sensing import Pipeline, Signals
 from test_estimator import LEVER, PERIOD_NS, traces  # noqa: F401  (the module's traces fixture)
+from tools.bench import recording, scenarios
 
+UP, DOWN, OK, BACK = hal.BTN_UP, hal.BTN_DOWN, hal.BTN_OK, hal.BTN_BACK
 SIGNALS = ("a_saddle", "a_rear", "a_bars", "a_front_raw", "v_saddle", "v_rel", "stroke_um")
 
 
@@ -92,3 +99,45 @@ def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
             assert p["soft_ma"] <= law.command(s) <= 2000
     finally:
         fixed.checking(was)
+
+
+def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_path):
+    """From the panel: the strategy by name, the tick running it, and wb_k_x shown and
+    stepped in its 10 µA/mm (the LCD's integers, with the scale)."""
+    b = EmulatedBoard(tmp_path, seed=3, revision=2)
+    b.boot(firmware)
+    app = b.main_loop.__self__
+    menu = app.panel.menu
+    menu.key(OK, 0, 0)
+    menu.key(OK, 0, 0)                                   # Strategy
+    for _ in range(STRATEGIES.index("skyhook") + 1):    # up past the first, round to the last
+        menu.key(UP, 0, 0)
+    assert menu.render(0) == ("Strategy", " whole-bike")
+    menu.key(OK, 0, 0)
+    b.run(0.05)
+    assert app.strategy_name == "whole-bike" and isinstance(app.strategy, WholeBike)
+    menu.key(BACK, 0, 0)
+    menu.key(DOWN, 0, 0)                                 # Parameters
+    menu.key(OK, 0, 0)
+    for _ in range(TABLE.index(BY_NAME["wb_k_x"])):
+        menu.key(DOWN, 0, 0)
+    assert menu.render(0) == ("wb_k_x", "-41350 uA/mm")
+    menu.key(OK, 0, 0)
+    menu.key(UP, 0, 0)
+    assert menu.render(0) == ("wb_k_x?", "-41340 uA/mm")
+    menu.key(OK, 0, 0)
+    b.run(0.05)
+    assert app.params["wb_k_x"] == -4134 and app.strategy.k_x == -4134       # the tick's law took it
+
+
+def test_on_the_bench_whole_bike_rides_smoother_than_the_observer(tmp_path):
+    """Rev 2, the bench's board and iso-d-5: below the observer's Wk RMS and passive-soft's,
+    with no more bottom-outs."""
+    sc = scenarios.SCENARIOS["iso-d-5"]
+    got = {}
+    for strategy in ("passive-soft", "observer", "whole-bike"):
+        block = recording.user_block(1, strategy, revision=2)
+        got[strategy] = recording.ride(sc, strategy, 1, sc.duration_s, block, revision=2).indices()
+    wk = {s: m["wk_rms_saddle_ms2"] for s, m in got.items()}
+    assert wk["whole-bike"] < 0.97 * wk["observer"] < wk["passive-soft"]
+    assert got["whole-bike"]["bottom_outs"] <= got["passive-soft"]["bottom_outs"]

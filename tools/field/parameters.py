@@ -59,7 +59,7 @@ class Row:
                 raise UserError(f"{self.name} {text!r}: not a number{valid}") from None
             if exact != exact.to_integral_value():
                 raise UserError(f"{self.name} {text}: finer than its step of "
-                                f"{self.show(1) if self.scale_exp < 0 else 1}")
+                                f"{self.show(1)}")
             raw = int(exact)
         if not self.min <= raw <= self.max:
             raise UserError(f"{self.name} {text}: out of range {self.show(self.min)} .. "
