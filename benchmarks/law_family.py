@@ -18,8 +18,8 @@ limiter in place. d is a weighted sum of the states:
 
 The shapes: ``lin`` |d| (the clipped linear family); ``dead`` max(|d| − θ, 0); ``force``
 |d| / (1 + |v| / v₀) (a force wanted, the current cut as the strut's rate grows); ``pow``
-|d|^q; ``bang`` 1 A where |d| > θ; ``asym`` a dead zone and gains of their own for
-compression and rebound. Each law's weights (and its one shape parameter) are found by the
+|d|^q; ``bang`` 1 A where |d| > θ; ``asym`` a dead zone and weights of their own while
+the strut extends and while it compresses. Each law's weights (and its one shape parameter) are found by the
 same random search (``execution_gap.search``'s: 24 Gaussian steps a round about the best,
 shrinking by 0.8 a round, no more bottom-outs than passive-soft), from the same start, on
 the bench's own seed: a comparison of what each family can reach, not settings to ship
@@ -47,7 +47,7 @@ START = [-60000.0, -2000.0, 1300.0, -1000.0]
 LAWS = {"four-lin": (4, "lin", None), "four-dead": (4, "dead", (0.0, 0.2)),
         "four-force": (4, "force", (0.05, 1.0)), "four-pow": (4, "pow", (0.5, 2.0)),
         "four-bang": (4, "bang", (0.02, 0.5)), "four-asym": (4, "asym", (0.0, 0.2)),
-        "six-lin": (6, "lin", None), "six-dead": (6, "dead", (0.0, 0.2))}
+        "six-lin": (6, "lin", None), "six-dead": (6, "dead", (0.0, 0.2)), "six-asym": (6, "asym", (0.0, 0.2))}
 
 
 class Shaped(FloatLaw):
@@ -67,7 +67,8 @@ class Shaped(FloatLaw):
         f = np.array([e.x * 1e-6, v, s.v_saddle * 1e-3, e.v_wheel * 1e-3, self.pitch, self.fork])
         k = self.k
         if self.shape == "asym":
-            k = k[:4] if v > 0 else k[4:]
+            half = k.size // 2
+            k = k[:half] if v > 0 else k[half:]
         d = float(k @ f[:k.size])
         if d * v <= 0:
             return 0
@@ -88,7 +89,8 @@ def _ride(job):
 
 
 def start(states, shape):
-    return np.array(START + ([0.0, 0.0] if states == 6 else START if shape == "asym" else []))
+    one = START + [0.0, 0.0] if states == 6 else START
+    return np.array(one * (2 if shape == "asym" else 1))
 
 
 def search(sc, seed, name, rounds, rng_seed=0):

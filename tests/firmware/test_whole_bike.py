@@ -17,7 +17,7 @@ import hal
 from emulator.board import EmulatedBoard
 from firmware import control, fixed
 from firmware.app import main as firmware
-from firmware.control.whole_bike import WholeBike
+from firmware.control.whole_bike import STATES, WholeBike
 from firmware.params import BY_NAME, STRATEGIES, TABLE, Params
 from firmware.sensing import Pipeline, Signals
 from test_estimator import LEVER, PERIOD_NS, traces  # noqa: F401  (the module's traces fixture)
@@ -84,7 +84,7 @@ def test_the_dead_zone_takes_the_small_commands_away(traces):
 def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
     """Checking mode raises WidthError on any intermediate past int32."""
     p = Params()
-    for name in ("wb_k_x", "wb_k_v", "wb_k_s", "wb_k_w", "wb_k_p", "wb_k_f"):
+    for name in (f"wb_{phase}_{k}" for phase in "rc" for k in STATES):
         p.set(name, BY_NAME[name].max if high else BY_NAME[name].min)
     p.set("leverage", BY_NAME["leverage"].max)
     p.set("firm_ma", 2000)
@@ -102,7 +102,7 @@ def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
 
 
 def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_path):
-    """From the panel: the strategy by name, the tick running it, and wb_k_x shown and
+    """From the panel: the strategy by name, the tick running it, and wb_r_x shown and
     stepped in its 10 µA/mm (the LCD's integers, with the scale)."""
     b = EmulatedBoard(tmp_path, seed=3, revision=2)
     b.boot(firmware)
@@ -119,15 +119,16 @@ def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_p
     menu.key(BACK, 0, 0)
     menu.key(DOWN, 0, 0)                                 # Parameters
     menu.key(OK, 0, 0)
-    for _ in range(TABLE.index(BY_NAME["wb_k_x"])):
+    for _ in range(TABLE.index(BY_NAME["wb_r_x"])):
         menu.key(DOWN, 0, 0)
-    assert menu.render(0) == ("wb_k_x", "-41350 uA/mm")
+    shown = BY_NAME["wb_r_x"].default
+    assert menu.render(0) == ("wb_r_x", f"{shown * 10} uA/mm")
     menu.key(OK, 0, 0)
     menu.key(UP, 0, 0)
-    assert menu.render(0) == ("wb_k_x?", "-41340 uA/mm")
+    assert menu.render(0) == ("wb_r_x?", f"{shown * 10 + 10} uA/mm")
     menu.key(OK, 0, 0)
     b.run(0.05)
-    assert app.params["wb_k_x"] == -4134 and app.strategy.k_x == -4134       # the tick's law took it
+    assert app.params["wb_r_x"] == shown + 1 and app.strategy.rebound[0] == shown + 1   # the tick's law took it
 
 
 def test_on_the_bench_whole_bike_rides_smoother_than_the_observer(tmp_path):
