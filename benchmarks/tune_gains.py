@@ -39,11 +39,9 @@ RANGES = {"clipped-optimal": {"co_v_saddle": "0:3000:1", "co_v_rel": "-2000:1000
                                "co_a_saddle": "-50:100:0.1", "co_a_rear": "-50:50:0.1"},
           "observer": {"obs_k_x": "-32000:8000:1", "obs_k_v": "-3000:1000:1",
                        "obs_k_s": "0:3000:1", "obs_k_w": "-2000:2000:1"},
-          # about the symmetric law's tuned weights (the same for rebound and compression:
-          # docs/results.md, "A law outside the family"), each phase its own
-          "whole-bike": {**{f"wb_{phase}_{k}": r for phase in "rc" for k, r in (
-              ("x", "-120000:-10000:10"), ("v", "-4500:-500:1"), ("s", "0:4000:1"), ("w", "-3000:0:1"),
-              ("p", "-1500:800:1"), ("f", "-1500:0:1"))}, "wb_dead_ma": "40:200:1"}}
+          "whole-bike": {"wb_k_x": "-120000:0:10", "wb_k_v": "-5000:1000:1", "wb_k_s": "0:3000:1",
+                         "wb_k_w": "-2000:1000:1", "wb_k_p": "-1000:1000:1", "wb_k_f": "-2000:500:1",
+                         "wb_dead_ma": "0:150:1"}}
 TRAIN_SEED_SHIFT = 1000
 BENCH_BOARD, HELD_OUT_BOARD = 1, 4
 

@@ -1,11 +1,8 @@
 """Whole-bike: a piecewise-affine law on six estimated states, both struts and both ends
-of the frame, with weights of its own for rebound and for compression and a dead zone —
-the first law here outside the clipped linear family (docs/results.md, "A law outside the
-family"):
+of the frame, with a dead zone — the first law here outside the clipped linear family
+(docs/results.md, "A law outside the family"):
 
     d = k_x·x + k_v·v + k_s·v_saddle + k_w·v_wheel + k_p·v_pitch + k_f·v_fork
-        (the k the rebound's, wb_r_*, while the strut extends, v > 0; the compression's,
-        wb_c_*, while it compresses)
     I = soft + max(|d| − dead, 0)   where d·v > 0,   clipped to [soft, firm]; else soft
 
 x, v, v_wheel are the rear strut's (``firmware.estimator``, as ``control.observer``),
@@ -14,33 +11,32 @@ the saddle (the frame's pitch rate times the distance between them) and v_fork t
 axle's relative to the bars (the fork's rate, compressing positive), each a leaky
 integral of the difference of two accelerometers (``dsp.integrator``, 2^LEAK_SHIFT ticks,
 0.26 s at 1 kHz). The fork's rate is what the front wheel has just met, a wheelbase
-before the rear does. The two weight sets and the dead zone are the nonlinearity: a small
-|d| asks for nothing where the clipped linear law asks for a little current
-(``benchmarks/law_family.py`` measures what each part is worth).
+before the rear does. The dead zone is the nonlinearity: a small |d| asks for nothing
+where the clipped linear law asks for a little current (``benchmarks/law_family.py``
+measures what each part is worth).
 
-Gains: wb_r_x and wb_c_x in 10 µA per mm (their optimum lies past the ±32 000 µA/mm an
-int16 gives in µA per mm), the others in µA per mm/s; wb_dead_ma in mA. The defaults were
-tuned by ``benchmarks/tune_gains.py --strategy whole-bike --board rev2`` on boards and
-roads the bench does not score. d is summed in µA: the extension in 8 µm (|x| ≤ 300 mm:
-37 500) times the gain's ±32 000 is below 1.2·10⁹, and 2·⌊p/25⌋ is k_x·x in µA (the
-10 µA and 8 µm over 1000, to 2 µA); the five rates (|v| ≤ 32 m/s, the estimator's state;
-the integrators' ±4 m/s) at ±5000 add at most 4·10⁸ (int32; tests/firmware/test_whole_bike.py).
-On rev 1, whose x stays at the sag and whose v is the pipeline's v_rel, the same law runs
-on what it has.
+Gains: wb_k_x in 10 µA per mm (its optimum lies past the ±32 000 µA/mm an int16 gives in
+µA per mm), the others in µA per mm/s; wb_dead_ma in mA. The defaults were tuned by
+``benchmarks/tune_gains.py --strategy whole-bike --board rev2`` on boards and roads the
+bench does not score. d is summed in µA: the extension in 8 µm (|x| ≤ 300 mm: 37 500)
+times the gain's ±32 000 is below 1.2·10⁹, and 2·⌊p/25⌋ is k_x·x in µA (the 10 µA and
+8 µm over 1000, to 2 µA); the five rates (|v| ≤ 32 m/s, the estimator's state; the
+integrators' ±4 m/s) at ±5000 add at most 4·10⁸ (int32; tests/firmware/test_whole_bike.py). On rev 1, whose x stays at the sag and whose v is the
+pipeline's v_rel, the same law runs on what it has.
 """
 from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
 from firmware.estimator import Estimator
 from firmware.fixed import clamp, div_pos, i32, widths
 
 LEAK_SHIFT = 8
-STATES = ("x", "v", "s", "w", "p", "f")
 
 
 class WholeBike:
     def __init__(self, params, period_ns):
         self.soft, self.firm, self.dead = params["soft_ma"], params["firm_ma"], params["wb_dead_ma"]
-        self.rebound = tuple(params[f"wb_r_{k}"] for k in STATES)
-        self.compression = tuple(params[f"wb_c_{k}"] for k in STATES)
+        self.k_x, self.k_v = params["wb_k_x"], params["wb_k_v"]
+        self.k_s, self.k_w = params["wb_k_s"], params["wb_k_w"]
+        self.k_p, self.k_f = params["wb_k_p"], params["wb_k_f"]
         self.estimator = Estimator(period_ns, params["leverage"], params["est_blend"])
         dt_q = dt_multiplier(period_ns)
         self.pitch, self.fork = LeakyIntegrator(LEAK_SHIFT, dt_q), LeakyIntegrator(LEAK_SHIFT, dt_q)
@@ -51,13 +47,10 @@ class WholeBike:
         v_pitch = self.pitch.step(s.a_bars - s.a_saddle)
         v_fork = self.fork.step(s.a_front_raw - s.a_bars)
         v = e.v
-        if v == 0:
-            return self.soft
-        k_x, k_v, k_s, k_w, k_p, k_f = self.rebound if v > 0 else self.compression
-        p = i32(k_x * (e.x >> 3))
+        p = i32(self.k_x * (e.x >> 3))
         d_x = 2 * div_pos(p, 25) if p >= 0 else -2 * div_pos(-p, 25)
-        d = i32(i32(k_v * v) + i32(k_s * s.v_saddle) + i32(k_w * e.v_wheel))
-        d = i32(d + i32(k_p * v_pitch) + i32(k_f * v_fork) + d_x)
+        d = i32(i32(self.k_v * v) + i32(self.k_s * s.v_saddle) + i32(self.k_w * e.v_wheel))
+        d = i32(d + i32(self.k_p * v_pitch) + i32(self.k_f * v_fork) + d_x)
         if (d > 0 and v > 0) or (d < 0 and v < 0):
             over = div_pos(d if d > 0 else -d, 1000) - self.dead
             return clamp(self.soft + over, self.soft, self.firm) if over > 0 else self.soft

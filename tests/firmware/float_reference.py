@@ -138,12 +138,9 @@ def leaky(a, period_s=1.000434e-3, shift=8):
 
 
 def whole_bike_law(e, v_saddle, v_pitch, v_fork, p):
-    """Whole-bike's current from the estimator's x, v, v_wheel and the two rates: the
-    rebound's weights where v > 0, the compression's elsewhere."""
-    def k(name):
-        return np.where(e["v"] > 0, p[f"wb_r_{name}"], p[f"wb_c_{name}"])
-    d = (k("x") * 10 * e["x"] / 1000 + k("v") * e["v"] + k("s") * v_saddle
-         + k("w") * e["v_wheel"] + k("p") * v_pitch + k("f") * v_fork) / 1000                # mA
+    """Whole-bike's current from the estimator's x, v, v_wheel and the two rates."""
+    d = (p["wb_k_x"] * 10 * e["x"] / 1000 + p["wb_k_v"] * e["v"] + p["wb_k_s"] * v_saddle
+         + p["wb_k_w"] * e["v_wheel"] + p["wb_k_p"] * v_pitch + p["wb_k_f"] * v_fork) / 1000   # mA
     over = np.abs(d) - p["wb_dead_ma"]
     on = (d * e["v"] > 0) & (over > 0)
     return np.where(on, np.clip(p["soft_ma"] + over, p["soft_ma"], p["firm_ma"]), p["soft_ma"])

@@ -102,18 +102,13 @@ def test_the_estimator_is_its_float_law_within_the_quantization_bound(traces, re
         assert np.abs(want["x"]).max() > 2000 and np.abs(want["v"]).max() > 300
 
 
-def test_on_rev2_the_observer_is_its_float_law_within_the_estimators_bound(traces):
-    """The strategy's current against ``ref.observer`` over x and v moved by the bound
-    above (every sign combination, and v just either side of 0 where the bound reaches
-    it: the law is linear in x and v between its switch), ± 1 mA: the k_x term's scale
-    and sign included."""
-    rev, offs, codes, _, _ = traces[2]         # rev 1's is the velocity law of test_strategies
-    p = Params()
+def law_ride(rev, offs, codes, strategy, p, signals):
+    """(the ``signals`` of each tick, float arrays; the strategy's commands) of a trace,
+    in checking mode."""
     was = fixed.checking(True)
     try:
-        pipe, law = Pipeline(offs, PERIOD_NS, 1000, rev), control.make("observer", p, PERIOD_NS)
-        sig = {k: [] for k in ("a_saddle", "a_rear", "v_saddle", "v_rel", "stroke_um")}
-        got = []
+        pipe, law = Pipeline(offs, PERIOD_NS, 1000, rev), control.make(strategy, p, PERIOD_NS)
+        sig, got = {k: [] for k in signals}, []
         for c in codes.tolist():
             s = pipe.step(c)
             got.append(law.command(s))
@@ -121,15 +116,30 @@ def test_on_rev2_the_observer_is_its_float_law_within_the_estimators_bound(trace
                 sig[k].append(getattr(s, k))
     finally:
         fixed.checking(was)
-    sig = {k: np.array(v, dtype=float) for k, v in sig.items()}
-    e = ref.estimator(sig, leverage=LEVER, blend=p["est_blend"])
+    return {k: np.array(v, dtype=float) for k, v in sig.items()}, np.array(got)
+
+
+def estimate_bounds(e):
+    """The bound of x, and v moved by its bound: every sign, and just either side of 0
+    where the bound reaches it."""
     bx, bv = LEVER * 2 + 0.002 * np.abs(e["x"]).max(), 0.01 * np.abs(e["v"]).max() + 4
     near = np.abs(e["v"]) <= bv
-    vs = [e["v"] + sv * bv for sv in (-1, 0, 1)] + [np.where(near, edge, e["v"]) for edge in (-1e-9, 1e-9)]
+    return bx, [e["v"] + sv * bv for sv in (-1, 0, 1)] + [np.where(near, edge, e["v"]) for edge in (-1e-9, 1e-9)]
+
+
+def test_on_rev2_the_observer_is_its_float_law_within_the_estimators_bound(traces):
+    """The strategy's current against ``ref.observer`` over x and v moved by the bound
+    above (every sign combination, and v just either side of 0 where the bound reaches
+    it: the law is linear in x and v between its switch), ± 1 mA: the k_x term's scale
+    and sign included."""
+    rev, offs, codes, _, _ = traces[2]         # rev 1's is the velocity law of test_strategies
+    p = Params()
+    sig, got = law_ride(rev, offs, codes, "observer", p, ("a_saddle", "a_rear", "v_saddle", "v_rel", "stroke_um"))
+    e = ref.estimator(sig, leverage=LEVER, blend=p["est_blend"])
+    bx, vs = estimate_bounds(e)
     outs = [ref.observer_law(dict(e, x=e["x"] + sx * bx, v=v, v_wheel=sig["v_saddle"] - v), sig["v_saddle"], p.values)
             for sx in (-1, 0, 1) for v in vs]
     lo, hi = np.min(outs, axis=0), np.max(outs, axis=0)
-    got = np.array(got)
     assert not ((got < lo - 1) | (got > hi + 1)).any()
     assert np.count_nonzero(got > p["soft_ma"]) > 200            # the law works on this ride
 

@@ -17,10 +17,10 @@ import hal
 from emulator.board import EmulatedBoard
 from firmware import control, fixed
 from firmware.app import main as firmware
-from firmware.control.whole_bike import STATES, WholeBike
+from firmware.control.whole_bike import WholeBike
 from firmware.params import BY_NAME, STRATEGIES, TABLE, Params
-from firmware.sensing import Pipeline, Signals
-from test_estimator import LEVER, PERIOD_NS, traces  # noqa: F401  (the module's traces fixture)
+from firmware.sensing import Signals
+from test_estimator import LEVER, estimate_bounds, law_ride, traces  # noqa: F401  (the module's traces fixture)
 from tools.bench import recording, scenarios
 
 UP, DOWN, OK, BACK = hal.BTN_UP, hal.BTN_DOWN, hal.BTN_OK, hal.BTN_BACK
@@ -28,18 +28,7 @@ SIGNALS = ("a_saddle", "a_rear", "a_bars", "a_front_raw", "v_saddle", "v_rel", "
 
 
 def ride(rev, offs, codes, p):
-    was = fixed.checking(True)
-    try:
-        pipe, law = Pipeline(offs, PERIOD_NS, 1000, rev), control.make("whole-bike", p, PERIOD_NS)
-        sig, got = {k: [] for k in SIGNALS}, []
-        for c in codes.tolist():
-            s = pipe.step(c)
-            got.append(law.command(s))
-            for k in sig:
-                sig[k].append(getattr(s, k))
-    finally:
-        fixed.checking(was)
-    return {k: np.array(v, dtype=float) for k, v in sig.items()}, np.array(got)
+    return law_ride(rev, offs, codes, "whole-bike", p, SIGNALS)
 
 
 def test_on_rev2_whole_bike_is_its_float_law_within_the_bound(traces):
@@ -48,10 +37,8 @@ def test_on_rev2_whole_bike_is_its_float_law_within_the_bound(traces):
     sig, got = ride(rev, offs, codes, p)
     e = ref.estimator(sig, leverage=LEVER, blend=p["est_blend"])
     pitch, fork = ref.leaky(sig["a_bars"] - sig["a_saddle"]), ref.leaky(sig["a_front_raw"] - sig["a_bars"])
-    bx, bv = LEVER * 2 + 0.002 * np.abs(e["x"]).max(), 0.01 * np.abs(e["v"]).max() + 4
+    bx, vs = estimate_bounds(e)
     bp, bf = (0.02 * np.abs(r).max() + 6 for r in (pitch, fork))
-    near = np.abs(e["v"]) <= bv
-    vs = [e["v"] + sv * bv for sv in (-1, 0, 1)] + [np.where(near, edge, e["v"]) for edge in (-1e-9, 1e-9)]
     outs = [ref.whole_bike_law(dict(e, x=e["x"] + sx * bx, v=v, v_wheel=sig["v_saddle"] - v), sig["v_saddle"],
                                pitch + sp * bp, fork + sf * bf, p.values)
             for sx, v, sp, sf in itertools.product((-1, 0, 1), vs, (-1, 0, 1), (-1, 0, 1))]
@@ -84,7 +71,7 @@ def test_the_dead_zone_takes_the_small_commands_away(traces):
 def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
     """Checking mode raises WidthError on any intermediate past int32."""
     p = Params()
-    for name in (f"wb_{phase}_{k}" for phase in "rc" for k in STATES):
+    for name in ("wb_k_x", "wb_k_v", "wb_k_s", "wb_k_w", "wb_k_p", "wb_k_f"):
         p.set(name, BY_NAME[name].max if high else BY_NAME[name].min)
     p.set("leverage", BY_NAME["leverage"].max)
     p.set("firm_ma", 2000)
@@ -102,7 +89,7 @@ def test_whole_bike_fits_int32_at_every_bound(samples, tick_hz, rev2, high):
 
 
 def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_path):
-    """From the panel: the strategy by name, the tick running it, and wb_r_x shown and
+    """From the panel: the strategy by name, the tick running it, and wb_k_x shown and
     stepped in its 10 µA/mm (the LCD's integers, with the scale)."""
     b = EmulatedBoard(tmp_path, seed=3, revision=2)
     b.boot(firmware)
@@ -119,16 +106,15 @@ def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_p
     menu.key(BACK, 0, 0)
     menu.key(DOWN, 0, 0)                                 # Parameters
     menu.key(OK, 0, 0)
-    for _ in range(TABLE.index(BY_NAME["wb_r_x"])):
+    for _ in range(TABLE.index(BY_NAME["wb_k_x"])):
         menu.key(DOWN, 0, 0)
-    shown = BY_NAME["wb_r_x"].default
-    assert menu.render(0) == ("wb_r_x", f"{shown * 10} uA/mm")
+    assert menu.render(0) == ("wb_k_x", "-41350 uA/mm")
     menu.key(OK, 0, 0)
     menu.key(UP, 0, 0)
-    assert menu.render(0) == ("wb_r_x?", f"{shown * 10 + 10} uA/mm")
+    assert menu.render(0) == ("wb_k_x?", "-41340 uA/mm")
     menu.key(OK, 0, 0)
     b.run(0.05)
-    assert app.params["wb_r_x"] == shown + 1 and app.strategy.rebound[0] == shown + 1   # the tick's law took it
+    assert app.params["wb_k_x"] == -4134 and app.strategy.k_x == -4134       # the tick's law took it
 
 
 def test_on_the_bench_whole_bike_rides_smoother_than_the_observer(tmp_path):

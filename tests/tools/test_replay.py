@@ -12,7 +12,6 @@ from scipy import signal
 
 import hal
 from firmware.app import main as firmware
-from firmware.params import BY_NAME
 from tools import cli
 from tools.bench import recording, scenarios, suite
 from tools.logs import rides
@@ -234,10 +233,9 @@ def test_the_optimisation_searches_around_the_riders_values():
     assert got["co_a_rear"] == (-76, -19)                     # not in the log: from its default, -38
     axes, bounds = _axes("passive-soft", ())                  # soft_ma's default is 0: 0..200 mA
     assert [(a.name, b) for a, b in zip(axes, bounds)] == [("soft_ma", (0, 200))]
-    axes, bounds = _axes("whole-bike", ())                    # its thirteen knobs from their defaults
+    axes, bounds = _axes("whole-bike", ())                    # its seven knobs from their defaults
     got = {a.name: b for a, b in zip(axes, bounds)}
-    x, dead = BY_NAME["wb_r_x"].default, BY_NAME["wb_dead_ma"].default
-    assert len(got) == 13 and got["wb_r_x"] == (2 * x, x // 2) and got["wb_dead_ma"] == (dead // 2, 2 * dead)
+    assert len(got) == 7 and got["wb_k_x"] == (-8270, -2068) and got["wb_dead_ma"] == (61, 244)
 
 
 def test_a_long_ride_is_advised_on_windows_spread_over_it():

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from firmware import params as table
-from firmware.control import whole_bike
 from tools.bench import scenarios, suite
 from tools.replay import replay
 from tools.field import parameters
@@ -44,7 +43,7 @@ KNOBS = {
     "preview": ("preview_mg", "firm_ma"), "antibob": ("bob_mg", "bob_gain"),
     "clipped-optimal": ("co_v_saddle", "co_v_rel", "co_a_saddle", "co_a_rear"),
     "observer": ("obs_k_x", "obs_k_v", "obs_k_s", "obs_k_w"),
-    "whole-bike": tuple(f"wb_{phase}_{k}" for phase in "rc" for k in whole_bike.STATES) + ("wb_dead_ma",),
+    "whole-bike": ("wb_k_x", "wb_k_v", "wb_k_s", "wb_k_w", "wb_k_p", "wb_k_f", "wb_dead_ma"),
 }
 
 
