@@ -41,7 +41,8 @@ from firmware.control.whole_bike import LEAK_SHIFT  # noqa: E402
 from tools.bench import scenarios  # noqa: E402
 
 RIDES = 24
-# the observer's shipped gains, the extension's scaled up: the searches' common start (SI after × 1e-3)
+# the searches' common start: about where a first search of the four-state law went, its
+# extension's weight past the observer's ±32000 (mA per m, mA per m/s)
 START = [-60000.0, -2000.0, 1300.0, -1000.0]
 # (states, shape, the shape parameter's range)
 LAWS = {"four-lin": (4, "lin", None), "four-dead": (4, "dead", (0.0, 0.2)),

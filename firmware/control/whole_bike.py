@@ -24,9 +24,9 @@ times the gain's ±32 000 is below 1.2·10⁹, and 2·⌊p/25⌋ is k_x·x in µ
 integrators' ±4 m/s) at ±5000 add at most 4·10⁸ (int32; tests/firmware/test_whole_bike.py). On rev 1, whose x stays at the sag and whose v is the
 pipeline's v_rel, the same law runs on what it has.
 """
-from firmware.dsp.integrator import LeakyIntegrator, dt_multiplier
+from firmware.dsp.integrator import VEL_FRAC, dt_multiplier
 from firmware.estimator import Estimator
-from firmware.fixed import clamp, div_pos, i32, widths
+from firmware.fixed import clamp, div_pos, i32, sat32, shr_round, widths
 
 LEAK_SHIFT = 8
 
@@ -34,23 +34,28 @@ LEAK_SHIFT = 8
 class WholeBike:
     def __init__(self, params, period_ns):
         self.soft, self.firm, self.dead = params["soft_ma"], params["firm_ma"], params["wb_dead_ma"]
-        self.k_x, self.k_v = params["wb_k_x"], params["wb_k_v"]
-        self.k_s, self.k_w = params["wb_k_s"], params["wb_k_w"]
-        self.k_p, self.k_f = params["wb_k_p"], params["wb_k_f"]
+        self.k = tuple(params[f"wb_k_{k}"] for k in "xvswpf")
         self.estimator = Estimator(period_ns, params["leverage"], params["est_blend"])
-        dt_q = dt_multiplier(period_ns)
-        self.pitch, self.fork = LeakyIntegrator(LEAK_SHIFT, dt_q), LeakyIntegrator(LEAK_SHIFT, dt_q)
+        self.dt_q = dt_multiplier(period_ns)
+        self.pitch_q = self.fork_q = 0
 
     @widths
     def command(self, s):
         e = self.estimator.step(s)
-        v_pitch = self.pitch.step(s.a_bars - s.a_saddle)
-        v_fork = self.fork.step(s.a_front_raw - s.a_bars)
+        # the two leaky integrals (``dsp.integrator.LeakyIntegrator``, inline: a call a tick
+        # costs the emulated board more than the arithmetic)
+        q = self.pitch_q
+        self.pitch_q = q = sat32(q - (q >> LEAK_SHIFT) + i32((s.a_bars - s.a_saddle) * self.dt_q))
+        v_pitch = shr_round(q, VEL_FRAC)
+        q = self.fork_q
+        self.fork_q = q = sat32(q - (q >> LEAK_SHIFT) + i32((s.a_front_raw - s.a_bars) * self.dt_q))
+        v_fork = shr_round(q, VEL_FRAC)
         v = e.v
-        p = i32(self.k_x * (e.x >> 3))
+        k_x, k_v, k_s, k_w, k_p, k_f = self.k
+        p = i32(k_x * (e.x >> 3))
         d_x = 2 * div_pos(p, 25) if p >= 0 else -2 * div_pos(-p, 25)
-        d = i32(i32(self.k_v * v) + i32(self.k_s * s.v_saddle) + i32(self.k_w * e.v_wheel))
-        d = i32(d + i32(self.k_p * v_pitch) + i32(self.k_f * v_fork) + d_x)
+        d = i32(i32(k_v * v) + i32(k_s * s.v_saddle) + i32(k_w * e.v_wheel))
+        d = i32(d + i32(k_p * v_pitch) + i32(k_f * v_fork) + d_x)
         if (d > 0 and v > 0) or (d < 0 and v < 0):
             over = div_pos(d if d > 0 else -d, 1000) - self.dead
             return clamp(self.soft + over, self.soft, self.firm) if over > 0 else self.soft

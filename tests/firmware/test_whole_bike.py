@@ -114,7 +114,7 @@ def test_a_rider_picks_whole_bike_and_steps_its_extension_gain_in_the_menu(tmp_p
     assert menu.render(0) == ("wb_k_x?", "-41340 uA/mm")
     menu.key(OK, 0, 0)
     b.run(0.05)
-    assert app.params["wb_k_x"] == -4134 and app.strategy.k_x == -4134       # the tick's law took it
+    assert app.params["wb_k_x"] == -4134 and app.strategy.k[0] == -4134       # the tick's law took it
 
 
 def test_on_the_bench_whole_bike_rides_smoother_than_the_observer(tmp_path):
