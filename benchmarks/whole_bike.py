@@ -3,17 +3,17 @@ ISO roads and a trail no tuning used, on the bench's board and a held-out one, o
 board revisions; and bob while pedalling.
 
     .venv/bin/python benchmarks/whole_bike.py [--boards 1 4] [--revisions 2 1] [--jobs 2]
-    (~2 minutes on 2 cores)
+    (~20 s on 2 cores)
 
 Firmware in the loop (``tools.bench.suite``, the bench's seeded roads, each board's own
 units and noise): Wk RMS of the saddle against the best passive setting of the same board
 and road, with bottom-outs against passive's. Its gains were tuned by
 ``benchmarks/tune_gains.py --strategy whole-bike --board rev2`` on boards 2-3 and the
 roads' seeds shifted by 1000, so neither the bench's board (1), the held-out board (4)
-nor these road seeds took part; nor did the root garden or the pedalling rides. The goal
-column is issue 34's: 70 % of the causal controller's figure (docs/results.md's bounds
-table, ``benchmarks/ride_quality.py``), read from CAUSAL. Table: docs/results.md, "A law
-outside the family".
+nor these road seeds took part; nor did the root garden or the pedalling rides. Beside
+each ISO road: the causal controller's figure (docs/results.md's bounds table,
+``benchmarks/ride_quality.py``; CAUSAL) and whole-bike's share of it. Table:
+docs/results.md, "A law outside the family".
 """
 import argparse
 import sys

@@ -13,7 +13,8 @@ Units (integers): acceleration in mm/s² (int32), velocity in mm/s (int32).
    not need it.
 3. high-pass 2^−8 (0.62 Hz at 1 kHz) against sensor drift, then a leaky integrator
    (2^−9) to absolute vertical velocity: sprung (saddle) and rear unsprung (the only
-   damper the board drives is the rear one, so no law asks for the fork's velocity).
+   damper the board drives is the rear one; ``control.whole_bike`` makes the fork's rate
+   itself, from the front axle and the bars).
 4. the rear strut's relative velocity, frame minus wheel (positive = extending).
 
 Board revision 2: the axles' ADXL326 read 1494 codes per g (hal.codes_per_g), and at 500 Hz they

@@ -1,6 +1,6 @@
 """Whole-bike: a piecewise-affine law on six estimated states, both struts and both ends
-of the frame, with a dead zone — the first law here outside the clipped linear family
-(docs/results.md, "A law outside the family"):
+of the frame, with a dead zone — outside the clipped linear family of ``observer`` and
+``clipped-optimal`` (docs/results.md, "A law outside the family"):
 
     d = k_x·x + k_v·v + k_s·v_saddle + k_w·v_wheel + k_p·v_pitch + k_f·v_fork
     I = soft + max(|d| − dead, 0)   where d·v > 0,   clipped to [soft, firm]; else soft
@@ -9,8 +9,8 @@ x, v, v_wheel are the rear strut's (``firmware.estimator``, as ``control.observe
 v_saddle the frame's velocity at the saddle. v_pitch is the bars' velocity relative to
 the saddle (the frame's pitch rate times the distance between them) and v_fork the front
 axle's relative to the bars (the fork's rate, compressing positive), each a leaky
-integral of the difference of two accelerometers (``dsp.integrator``, 2^LEAK_SHIFT ticks,
-0.26 s at 1 kHz). The fork's rate is what the front wheel has just met, a wheelbase
+integral of the difference of two accelerometers (``dsp.integrator``, 2^LEAK_SHIFT ticks:
+0.26 s at 1 kHz, the rate it was tuned at; the corner moves with the tick rate). The fork's rate is what the front wheel has just met, a wheelbase
 before the rear does. The dead zone is the nonlinearity: a small |d| asks for nothing
 where the clipped linear law asks for a little current (``benchmarks/law_family.py``
 measures what each part is worth).
@@ -20,8 +20,9 @@ Gains: wb_k_x in 10 µA per mm (its optimum lies past the ±32 000 µA/mm an int
 ``benchmarks/tune_gains.py --strategy whole-bike --board rev2`` on boards and roads the
 bench does not score. d is summed in µA: the extension in 8 µm (|x| ≤ 300 mm: 37 500)
 times the gain's ±32 000 is below 1.2·10⁹, and 2·⌊p/25⌋ is k_x·x in µA (the 10 µA and
-8 µm over 1000, to 2 µA); the five rates (|v| ≤ 32 m/s, the estimator's state; the
-integrators' ±4 m/s) at ±5000 add at most 4·10⁸ (int32; tests/firmware/test_whole_bike.py). On rev 1, whose x stays at the sag and whose v is the
+8 µm over 1000, to 2 µA); the five rates (|v| ≤ 32 m/s, the estimator's state, |v_wheel|
+≤ 37 m/s; the integrators' ±4 m/s) at ±5000 add at most 4.1·10⁸ (int32;
+tests/firmware/test_whole_bike.py). On rev 1, whose x stays at the sag and whose v is the
 pipeline's v_rel, the same law runs on what it has.
 """
 from firmware.dsp.integrator import VEL_FRAC, dt_multiplier

@@ -102,6 +102,7 @@ def test_bad_input_is_one_line(board, tmp_path):
             (["set", "--port", e.url, "sky_gain", "20001"], "sky_gain 20001: out of range 0 .. 20000"),
             (["set", "--port", e.url, "hybrid_alpha", "0.7005"], "finer than its step of 0.001"),
             (["set", "--port", e.url, "wb_k_x", "-41355"], "wb_k_x -41355: finer than its step of 10"),
+            (["set", "--port", e.url, "strategy", "1.5"], "strategy 1.5: finer than its step of 1"),
             (["set", "--port", e.url, "strategy", "rocket"], "not a number (or one of: passive-soft"),
             (["set", "--port", e.url, "sky_gain"], "give NAME VALUE pairs"),
             (["set", "--port", e.url, "ground_gain", "650", "firm_ma", "5000"], "firm_ma 5000: out of range"),

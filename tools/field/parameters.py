@@ -58,8 +58,8 @@ class Row:
                 valid = f" (or one of: {', '.join(names)})" if names else ""
                 raise UserError(f"{self.name} {text!r}: not a number{valid}") from None
             if exact != exact.to_integral_value():
-                raise UserError(f"{self.name} {text}: finer than its step of "
-                                f"{self.show(1)}")
+                step = self.show(1) if self.scale_exp < 0 else 10 ** self.scale_exp
+                raise UserError(f"{self.name} {text}: finer than its step of {step}")
             raw = int(exact)
         if not self.min <= raw <= self.max:
             raise UserError(f"{self.name} {text}: out of range {self.show(self.min)} .. "
