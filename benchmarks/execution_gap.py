@@ -10,9 +10,10 @@ rear wheel's velocity; ``firmware/control/observer.py``). Here its law is ridden
 bench's emulated board — the same scenario, board seed and plant as ``mrs bench`` — from
 the true state down to the firmware, each row adding one effect to the row above:
 
-1. the law in floating point on the plant's true state, read at the tick, 0-2 A, no coil
-   limiter (the command in whole mA, the DAC and the W-Box stay in every row: they are
-   the board's, so no row separates them);
+0. the law in floating point on the plant's true state, read at the tick, 0-2 A, no coil
+   limiter, its current exact at the W-Box's input (the DAC's output set from it);
+1. the command in whole mA and the DAC's 12-bit code (0.49 mA a code), as the firmware
+   writes it (the W-Box and the coil stay in every row: they are the plant's);
 2. the coil's I² limiter (``firmware.safety.CoilLimiter``: its mean above (1 A)² holds the
    command to 1 A);
 3. the firm current at ``firm_ma`` (the shipped 1000 mA) instead of 2 A;
@@ -24,6 +25,9 @@ the true state down to the firmware, each row adding one effect to the row above
    law still in floating point;
 6. the firmware itself: the law's integer arithmetic (``Observer.command``: the
    extension in 8 µm, the division by 125, µA sums floored to mA).
+
+The ADC's quantisation is not separated: the estimator works on its codes, so it is
+inside row 5.
 
 Row 4 is left out of the running sum (the firmware has no such tick): rows 5 and 6 build
 on row 3. Each figure is the Wk RMS of the saddle against passive-soft (0 A) on the same
@@ -48,6 +52,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from emulator.plant import bicycle, layout as L  # noqa: E402
 from firmware import params as table  # noqa: E402
 from firmware.safety import CONTINUOUS_MA, MAX_MA  # noqa: E402
+from hal.board import WBOX_AMPS_PER_VOLT_MILLI  # noqa: E402
 from tools.bench import recording, scenarios  # noqa: E402
 
 GAIN_NAMES = ("obs_k_x", "obs_k_v", "obs_k_s", "obs_k_w")
@@ -88,9 +93,11 @@ def true_state(s, p, sag, sites):
 
 class FloatLaw:
     """The observer's law in floating point (SI: A per m, A per m/s) on the true state
-    (``truth``) or on the firmware's estimate, ``delay`` ticks old."""
+    (``truth``) or on the firmware's estimate, ``delay`` ticks old. ``exact``: its current
+    reaches the W-Box exactly, the DAC's output set from it after every write the
+    firmware makes (no whole mA, no 12-bit code)."""
 
-    def __init__(self, app, board, gains_si, soft_a, firm_a, truth, delay):
+    def __init__(self, app, board, gains_si, soft_a, firm_a, truth, delay, exact=False):
         self.estimator = app.strategy.estimator
         self.board, self.k = board, np.asarray(gains_si)
         self.soft, self.firm = soft_a, firm_a
@@ -98,6 +105,16 @@ class FloatLaw:
         self.past = deque(maxlen=delay + 1)
         self.sag = None
         self.sites = np.zeros(4)
+        self.exact, self.volts = exact, 0.0
+        if exact:
+            chip = board.dac_chip
+            write = chip.transaction
+
+            def transaction(tx):
+                out = write(tx)
+                chip.vout = self.volts
+                return out
+            chip.transaction = transaction
 
     def _true(self):
         # from the state, which the plant holds from the start (its observables are
@@ -116,9 +133,10 @@ class FloatLaw:
         self.past.append(f)
         f = self.past[0]
         d = float(self.k @ f)
-        if d * f[1] > 0:
-            return int(round(1000 * min(max(self.soft + abs(d), self.soft), self.firm)))
-        return int(round(1000 * self.soft))
+        amps = min(max(self.soft + abs(d), self.soft), self.firm) if d * f[1] > 0 else self.soft
+        if self.exact:
+            self.volts = self.board.dac_chip.vout = amps / (WBOX_AMPS_PER_VOLT_MILLI / 1000)
+        return int(round(1000 * amps))
 
 
 def ride(sc, seed, revision, values, law=None, limiter=True):
@@ -181,13 +199,14 @@ def search(sc, seed, revision, start, soft_a, rounds, rng_seed=0):
 
 
 def rows(firm_ma):
-    """(label, firm A, limiter, truth, delay, float law?) of each row."""
-    return (("true state, float, 0-2 A, no limiter", 2.0, False, True, 0, True),
-            ("+ I² limiter", 2.0, True, True, 0, True),
-            (f"+ firm at {firm_ma} mA", firm_ma / 1000, True, True, 0, True),
-            ("(+ a tick old)", firm_ma / 1000, True, True, 1, True),
-            ("+ firmware's estimate", firm_ma / 1000, True, False, 0, True),
-            ("+ integer law (the firmware)", firm_ma / 1000, True, False, 0, False))
+    """(label, firm A, limiter, truth, delay, float law?, exact current?) of each row."""
+    return (("true state, float, exact current", 2.0, False, True, 0, True, True),
+            ("+ whole mA and the DAC's 12 bits", 2.0, False, True, 0, True, False),
+            ("+ I² limiter", 2.0, True, True, 0, True, False),
+            (f"+ firm at {firm_ma} mA", firm_ma / 1000, True, True, 0, True, False),
+            ("(+ a tick old)", firm_ma / 1000, True, True, 1, True, False),
+            ("+ firmware's estimate", firm_ma / 1000, True, False, 0, True, False),
+            ("+ integer law (the firmware)", firm_ma / 1000, True, False, 0, False, False))
 
 
 def main(argv=None):
@@ -219,12 +238,12 @@ def main(argv=None):
         gains_si = np.array(gains, dtype=float) * 1e-3
         values = dict(zip(GAIN_NAMES, gains))
         last = None
-        for label, firm, limiter, truth, delay, is_float in rows(a.firm_ma):
+        for label, firm, limiter, truth, delay, is_float, exact in rows(a.firm_ma):
             v = dict(values, firm_ma=min(MAX_MA, round(firm * 1000)))
             law = None
             if is_float:
-                def law(app, board, firm=firm, truth=truth, delay=delay):
-                    return FloatLaw(app, board, gains_si, soft_a, firm, truth, delay)
+                def law(app, board, firm=firm, truth=truth, delay=delay, exact=exact):
+                    return FloatLaw(app, board, gains_si, soft_a, firm, truth, delay, exact)
             wk, bottoms, over, held = ride(sc, a.seed, a.revision, v, law, limiter)
             change = wk / base - 1
             # the tick-old row against the row it adds to (row 3), the others against the row above
