@@ -1,5 +1,5 @@
 """The whole-bike strategy (firmware/control/whole_bike.py) against its float law on a
-rev-2 trace, its dead zone, its integer widths at the table's bounds, in the menu, and on
+rev-2 trace, its dead zone, its integer widths with every gain at its maximum or minimum, in the menu, and on
 the bench against the observer.
 
 Quantization bound: the estimator's (tests/firmware/test_estimator.py: x within
