@@ -1,6 +1,6 @@
 """The whole-bike strategy (firmware/control/whole_bike.py) against its float law on a
-rev-2 trace, its dead zone, its integer widths with every gain at its maximum or minimum, in the menu, and on
-the bench against the observer.
+rev-2 trace, its dead zone, its integer widths with every gain at its maximum or its
+minimum, in the menu, and on the bench against the observer.
 
 Quantization bound: the estimator's (tests/firmware/test_estimator.py: x within
 lever·2 µm + 0.2 % of its peak, v within 1 % + 4 mm/s), and for the two leaky-integrated
