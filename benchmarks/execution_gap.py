@@ -26,11 +26,12 @@ the true state down to the firmware, each row adding one effect to the row above
 6. the firmware itself: the law's integer arithmetic (``Observer.command``: the
    extension in 8 µm, the division by 125, µA sums floored to mA).
 
-The ADC's quantisation is not separated: the estimator works on its codes, so it is
-inside row 5.
+The ADC's quantisation cannot be taken away: the firmware's estimator works on its integer
+codes. So a row aside rides row 5 with the codes rounded to ADC_COARSER times the ADC's
+step: what quantisation four times as coarse costs bounds what the real one does.
 
-Row 4 is left out of the running sum (the firmware has no such tick): rows 5 and 6 build
-on row 3. Each figure is the Wk RMS of the saddle against passive-soft (0 A) on the same
+Row 4 and that row are left out of the running sum (the firmware has no such tick, nor
+such an ADC): row 5 builds on row 3, row 6 on row 5. Each figure is the Wk RMS of the saddle against passive-soft (0 A) on the same
 board, and the points each effect costs are the differences. Printed beside: bottom-outs,
 the share of ticks whose command asked for more than 1 A, and the share the limiter cut
 (a limit that never acts costs nothing, and says nothing).
@@ -44,6 +45,7 @@ import multiprocessing
 import sys
 from collections import deque
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,6 +58,7 @@ from hal.board import WBOX_AMPS_PER_VOLT_MILLI  # noqa: E402
 from tools.bench import recording, scenarios  # noqa: E402
 
 GAIN_NAMES = ("obs_k_x", "obs_k_v", "obs_k_s", "obs_k_w")
+ADC_COARSER = 4
 SEARCH_RIDES = 24
 
 
@@ -198,15 +201,35 @@ def search(sc, seed, revision, start, soft_a, rounds, rng_seed=0):
     return best_g
 
 
+class Row(NamedTuple):
+    label: str
+    firm_a: float
+    limiter: bool
+    truth: bool            # the true state, or the firmware's estimate
+    delay: int             # ticks
+    float_law: bool        # or the firmware's own Observer.command
+    exact: bool = False    # the current set at the W-Box exactly
+    adc_step: int = 1      # the ADC's codes rounded to this many
+    in_sum: bool = True    # a row aside is measured against the row above it and left out
+
+
 def rows(firm_ma):
-    """(label, firm A, limiter, truth, delay, float law?, exact current?) of each row."""
-    return (("true state, float, exact current", 2.0, False, True, 0, True, True),
-            ("+ whole mA and the DAC's 12 bits", 2.0, False, True, 0, True, False),
-            ("+ I² limiter", 2.0, True, True, 0, True, False),
-            (f"+ firm at {firm_ma} mA", firm_ma / 1000, True, True, 0, True, False),
-            ("(+ a tick old)", firm_ma / 1000, True, True, 1, True, False),
-            ("+ firmware's estimate", firm_ma / 1000, True, False, 0, True, False),
-            ("+ integer law (the firmware)", firm_ma / 1000, True, False, 0, False, False))
+    firm = firm_ma / 1000
+    return (Row("true state, float, exact current", 2.0, False, True, 0, True, exact=True),
+            Row("+ whole mA and the DAC's 12 bits", 2.0, False, True, 0, True),
+            Row("+ I² limiter", 2.0, True, True, 0, True),
+            Row(f"+ firm at {firm_ma} mA", firm, True, True, 0, True),
+            Row("(+ a tick old)", firm, True, True, 1, True, in_sum=False),
+            Row("+ firmware's estimate", firm, True, False, 0, True),
+            Row(f"(+ the ADC's codes {ADC_COARSER}x coarser)", firm, True, False, 0, True, adc_step=ADC_COARSER,
+                in_sum=False),
+            Row("+ integer law (the firmware)", firm, True, False, 0, False))
+
+
+def coarser(board, step):
+    """The board's ADC scans rounded to ``step`` codes (to the nearest: no bias)."""
+    scan, half = board.adc.scan, step // 2
+    board.adc.scan = lambda: [(c + half) // step * step for c in scan()]
 
 
 def main(argv=None):
@@ -238,19 +261,21 @@ def main(argv=None):
         gains_si = np.array(gains, dtype=float) * 1e-3
         values = dict(zip(GAIN_NAMES, gains))
         last = None
-        for label, firm, limiter, truth, delay, is_float, exact in rows(a.firm_ma):
-            v = dict(values, firm_ma=min(MAX_MA, round(firm * 1000)))
+        for r in rows(a.firm_ma):
+            v = dict(values, firm_ma=min(MAX_MA, round(r.firm_a * 1000)))
             law = None
-            if is_float:
-                def law(app, board, firm=firm, truth=truth, delay=delay, exact=exact):
-                    return FloatLaw(app, board, gains_si, soft_a, firm, truth, delay, exact)
-            wk, bottoms, over, held = ride(sc, a.seed, a.revision, v, law, limiter)
+            if r.float_law:
+                def law(app, board, r=r):
+                    if r.adc_step > 1:
+                        coarser(board, r.adc_step)
+                    return FloatLaw(app, board, gains_si, soft_a, r.firm_a, r.truth, r.delay, r.exact)
+            wk, bottoms, over, held = ride(sc, a.seed, a.revision, v, law, r.limiter)
             change = wk / base - 1
-            # the tick-old row against the row it adds to (row 3), the others against the row above
+            # a row aside against the row it adds to, the others against the row above
             lost = "" if last is None else f"{(change - last) * 100:+6.2f} points"
-            print(f"  {label:<40} {change:+7.2%}  {lost:<14} {bottoms} bottom-outs; past 1 A {over:6.2%} "
+            print(f"  {r.label:<40} {change:+7.2%}  {lost:<14} {bottoms} bottom-outs; past 1 A {over:6.2%} "
                   f"of ticks, cut by the limiter {held:6.2%}", flush=True)
-            if not delay:
+            if r.in_sum:
                 last = change
     return 0
 

@@ -49,6 +49,10 @@ LAWS = {"four-lin": (4, "lin", None), "four-dead": (4, "dead", (0.0, 0.2)),
         "four-force": (4, "force", (0.05, 1.0)), "four-pow": (4, "pow", (0.5, 2.0)),
         "four-bang": (4, "bang", (0.02, 0.5)), "four-asym": (4, "asym", (0.0, 0.2)),
         "six-lin": (6, "lin", None), "six-dead": (6, "dead", (0.0, 0.2)), "six-asym": (6, "asym", (0.0, 0.2))}
+# the current (A, before the 0-1 A clip) for |d|, the strut's rate v and the shape parameter q
+SHAPES = {"lin": lambda a, v, q: a, "dead": lambda a, v, q: a - q, "asym": lambda a, v, q: a - q,
+          "force": lambda a, v, q: a / (1 + abs(v) / q), "pow": lambda a, v, q: a ** q,
+          "bang": lambda a, v, q: 1.0 if a > q else 0.0}
 
 
 class Shaped(FloatLaw):
@@ -56,7 +60,7 @@ class Shaped(FloatLaw):
 
     def __init__(self, app, board, gains_si, shape, q, dt_s):
         super().__init__(app, board, gains_si, 0.0, 1.0, False, 0)
-        self.shape, self.q = shape, q
+        self.shape, self.current, self.q = shape, SHAPES[shape], q
         self.keep, self.dt = 1.0 - 2.0 ** -LEAK_SHIFT, dt_s
         self.pitch = self.fork = 0.0
 
@@ -73,11 +77,7 @@ class Shaped(FloatLaw):
         d = float(k @ f[:k.size])
         if d * v <= 0:
             return 0
-        a = abs(d)
-        i = {"lin": lambda: a, "dead": lambda: a - self.q, "asym": lambda: a - self.q,
-             "force": lambda: a / (1 + abs(v) / self.q), "pow": lambda: a ** self.q,
-             "bang": lambda: 1.0 if a > self.q else 0.0}[self.shape]()
-        return int(round(1000 * min(max(i, 0.0), 1.0)))
+        return int(round(1000 * min(max(self.current(abs(d), v, self.q), 0.0), 1.0)))
 
 
 def _ride(job):
